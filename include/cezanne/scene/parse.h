@@ -1,0 +1,21 @@
+// Reads and validates a TOML scene file (SPEC 9, 10). Each table has its own
+// reader; the result has geometry in world space and raw projection parameters.
+#pragma once
+
+#include "cezanne/scene/scene.h"
+
+#include <filesystem>
+#include <string>
+
+namespace cz {
+
+// Throws InputError naming file, line, key and what was expected. Warnings
+// (unknown keys, unused projections, ...) are collected in Scene::warnings.
+Scene loadScene(const std::filesystem::path& file);
+
+// Same, from TOML text; `displayName` is used in messages and mesh paths are
+// resolved relative to `baseDir`.
+Scene parseScene(const std::string& text, const std::string& displayName,
+                 const std::filesystem::path& baseDir);
+
+}  // namespace cz

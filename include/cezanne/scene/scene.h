@@ -1,0 +1,126 @@
+// The scene as the file describes it (SPEC 9), after parsing and validation but
+// before resolution: geometry is already in world space, projections are still the
+// user's raw parameters (presets and defaults are applied by scene/resolve.h).
+#pragma once
+
+#include "cezanne/common/error.h"
+#include "cezanne/common/math.h"
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace cz {
+
+struct ImageDesc {
+    int width = 640;                  // pixels
+    int height = 480;                 // pixels
+    int spp = 1;                      // samples per pixel, stratified
+    Vec3 background{0.0, 0.0, 0.0};   // linear RGB of pixels that hit nothing
+    uint64_t seed = 0;                // seeds the sample jitter (cezanne extension)
+};
+
+struct CameraDesc {
+    Vec3 eye{0.0, 0.0, 0.0};
+    Vec3 lookAt{0.0, 0.0, -1.0};
+    Vec3 up{0.0, 1.0, 0.0};
+    double fov = 90.0;                               // degrees, spans the shorter axis
+    std::optional<double> nearClip;                  // default 1e-4 * z_far
+    std::optional<std::array<double, 2>> depthRange; // default: the geometry's
+    SourceLoc loc;                                   // of the [camera] table
+};
+
+struct Material {
+    std::string name;
+    Vec3 color{0.8, 0.8, 0.8};  // diffuse albedo, linear
+    double specular = 0.0;      // Blinn-Phong weight
+    double shininess = 32.0;    // Blinn-Phong exponent
+    double mirror = 0.0;        // 0..1 mirror reflection weight
+};
+
+enum class LightType { Point, Directional, Ambient };
+
+struct Light {
+    LightType type = LightType::Point;
+    Vec3 position{0.0, 0.0, 0.0};    // point lights
+    Vec3 direction{0.0, -1.0, 0.0};  // directional lights: the direction light travels
+    Vec3 color{1.0, 1.0, 1.0};
+    double intensity = 1.0;
+    bool shadows = true;
+};
+
+// A triangle mesh in world space. Normals are per vertex (smooth shading) when
+// `normals` has one entry per position, else the faces are flat.
+struct TriangleMesh {
+    std::vector<Vec3> positions;
+    std::vector<Vec3> normals;
+    std::vector<std::array<uint32_t, 3>> triangles;
+};
+
+// An exact sphere in world space (the object's transform was a similarity).
+struct Sphere {
+    Vec3 center{0.0, 0.0, 0.0};
+    double radius = 1.0;
+};
+
+using Geometry = std::variant<Sphere, TriangleMesh>;
+
+struct Object {
+    std::string name;
+    std::string shape;            // "sphere", "box", ... as in the file
+    int material = -1;            // index into Scene::materials; -1: default grey diffuse
+    int projection = 0;           // index into Scene::projections (0: the default one)
+    Geometry geometry;            // copy (0, 0, 0), world space, transform applied
+    std::array<int, 3> repeatCount{1, 1, 1};
+    Vec3 repeatStep{0.0, 0.0, 0.0};  // world-space offset between copies
+    SourceLoc loc;                // of the [[object]] table
+
+    int instances() const { return repeatCount[0] * repeatCount[1] * repeatCount[2]; }
+    // instanceId = ix + count_x (iy + count_y iz) (SPEC 9) -> world offset of that copy.
+    Vec3 instanceOffset(int instanceId) const {
+        const int ix = instanceId % repeatCount[0];
+        const int iy = (instanceId / repeatCount[0]) % repeatCount[1];
+        const int iz = instanceId / (repeatCount[0] * repeatCount[1]);
+        return Vec3(ix * repeatStep.x, iy * repeatStep.y, iz * repeatStep.z);
+    }
+};
+
+// Projection surface parameters as written; missing values come from the preset
+// or from L, the depth of look_at (scene/resolve.h).
+struct SurfaceDesc {
+    std::string kind;                 // plane | sphere | cylinder | bezier
+    std::optional<double> distance;   // plane
+    std::optional<double> radius;     // sphere, cylinder
+    std::optional<std::array<std::array<double, 4>, 4>> depths;  // bezier, depths[row][col], row 0 = top
+};
+
+struct ProjectionDesc {
+    std::string name;
+    std::optional<std::string> preset;
+    std::optional<std::array<double, 4>> n;        // n_0 (near) .. n_3 (far)
+    std::optional<std::array<Vec2, 4>> center;     // C_0 .. C_3, screen units
+    std::optional<Vec3> skew;                      // K, Kz > 0
+    std::optional<double> skewPivot;               // z_k
+    std::optional<SurfaceDesc> surface;
+    std::optional<std::array<double, 4>> window;   // xmin, xmax, ymin, ymax
+    bool fit = true;
+    int layer = 0;
+    SourceLoc loc;                                 // of the [[projection]] table
+};
+
+struct Scene {
+    std::filesystem::path file;       // the scene file as given
+    ImageDesc image;
+    CameraDesc camera;
+    std::vector<Material> materials;
+    std::vector<Light> lights;
+    std::vector<Object> objects;
+    std::vector<ProjectionDesc> projections;  // never empty after loading
+    std::vector<std::string> warnings;        // unknown keys and the like
+};
+
+}  // namespace cz
