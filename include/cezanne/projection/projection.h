@@ -1,0 +1,92 @@
+// One resolved projection (SPEC 2 and 4): the depth curve n(z), the center curve
+// C(z), the projection surface zs, and the skew point K with its pivot, together
+// with the forward transform T and its inverse T_z^-1.
+//
+// Names follow the SPEC: p = (x, y, z) is an eye point, s its skewed (x, y), X a
+// screen point, g = (z / zs)^n the size-with-distance factor.
+//
+// The inverse. Because g is a positive scalar, T(s) = X means
+// s - C = (X - C) / g: s lies on the half-line from C through X. Writing
+// s = C + rho e with e = (X - C) / |X - C| turns the 2D problem into one equation
+// in u = log rho,
+//     H(u) = u + log g(C + e^u e) - log |X - C| = 0,
+// whose derivative is H'(u) = 1 - n rho (grad zs . e) / zs = det J / g^2 (det J
+// of SPEC 4). H -> -inf as rho -> 0 (at C, det J = g^2 > 0), so the principal
+// sheet (det J > 0 on the whole segment from C to s) is exactly the first root
+// of H along the half-line, found where H is still increasing. The iteration is
+// the SPEC's damped Newton continued from C, reduced to the one direction in
+// which the solution can lie; it works in logs, so |n| = 12 cannot overflow.
+#pragma once
+
+#include "cezanne/common/math.h"
+#include "cezanne/projection/surface.h"
+
+#include <array>
+#include <optional>
+#include <string>
+
+namespace cz {
+
+// Outcome of T_z^-1 at one depth.
+enum class InverseStatus {
+    Ok,          // s found on the principal sheet
+    NoPreimage,  // nothing at this depth lands on X (e.g. outside a sphere's disk)
+    Fold,        // the principal sheet folds (det J = 0) before it reaches X
+};
+
+struct Inverse {
+    InverseStatus status = InverseStatus::NoPreimage;
+    Vec2 s{0.0, 0.0};   // skewed point
+    Vec3 p{0.0, 0.0, 0.0};  // eye point (un-skewed)
+    bool ok() const { return status == InverseStatus::Ok; }
+};
+
+struct Projection {
+    std::string name;
+    std::array<double, 4> n{-1.0, -1.0, -1.0, -1.0};  // n_0 (near) .. n_3 (far)
+    std::array<Vec2, 4> C{};                          // C_0 .. C_3, screen units
+    Surface surface = PlaneSurface{1.0};
+    Vec3 K{0.0, 0.0, 1.0};   // skew point, Kz > 0
+    double skewPivot = 0.0;  // z_k
+    double zNear = 0.0;      // depth range that parameterizes n and C (SPEC 3)
+    double zFar = 1.0;
+
+    // t(z) = clamp((z - z_near) / (z_far - z_near), 0, 1); 0 for an empty range.
+    double depthParameter(double z) const;
+    double nAt(double z) const;
+    Vec2 centerAt(double z) const;
+
+    // s = (x - kx (z - zk), y - ky (z - zk)) and back.
+    Vec2 skew(const Vec3& p) const;
+    Vec3 unskew(const Vec2& s, double z) const;
+
+    // log g = n (log z - log zs), clamped to +-700 so that g stays finite.
+    double logG(const Vec2& s, double z) const;
+
+    // The screen point of T(p) (SPEC 2); z is kept by the caller. Never NaN for
+    // z > 0; may be +-inf where g overflows a double.
+    Vec2 forward(const Vec3& p) const;
+
+    // J = dT/ds = g (I - (n / zs) (s - C) grad(zs)^T) at depth z.
+    Mat2 jacobian(const Vec2& s, double z) const;
+    // det J / g^2 = 1 - (n / zs) grad(zs) . (s - C): its sign is det J's, without
+    // the overflow of g^2. <= 0 means the map folds here.
+    double foldFactor(const Vec2& s, double z) const;
+    double detJ(const Vec2& s, double z) const;
+
+    // T_z^-1(X): the eye point at depth z that lands on X, on the principal sheet.
+    Inverse inverse(const Vec2& X, double z) const;
+
+    // Whether n(z), C(z) are constant, and the warped rays are straight lines
+    // (SPEC 4): n = 0 on any surface; n = -1 with C = 0 on any surface; a plane
+    // with n = -1 and constant C. Skew keeps straight rays straight.
+    bool nConstant() const;
+    bool centerConstant() const;
+    bool raysAreStraight() const;
+
+private:
+    Inverse solveAlongHalfLine(const Vec2& X, const Vec2& C, double n, double z) const;
+    Inverse finish(const Vec2& s, double z) const;
+};
+
+}  // namespace cz

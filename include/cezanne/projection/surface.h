@@ -1,0 +1,57 @@
+// The projection surface zs(a, b) of SPEC 2: the four kinds as a closed set
+// (std::variant), each giving the surface depth and its gradient with respect to
+// the skewed point s at eye depth z.
+//
+// Directions are handled through u = tan a = s_x / z and v = tan b = s_y / z, so
+// the plane, sphere and cylinder never call atan; only the Bezier patch, whose
+// control points are evenly spaced in (a, b), needs the angles.
+#pragma once
+
+#include "cezanne/common/math.h"
+
+#include <array>
+#include <string>
+#include <variant>
+
+namespace cz {
+
+// zs and d zs / d s (at fixed z).
+struct SurfaceSample {
+    double zs = 1.0;
+    Vec2 grad{0.0, 0.0};
+};
+
+// `plane`: zs = d.
+struct PlaneSurface {
+    double distance = 1.0;  // d > 0
+};
+
+// `sphere` centered on the eye: zs = R / sqrt(1 + tan^2 a + tan^2 b).
+struct SphereSurface {
+    double radius = 1.0;  // R > 0
+};
+
+// `cylinder` with the eye's y axis as its axis: zs = R / sqrt(1 + tan^2 a).
+struct CylinderSurface {
+    double radius = 1.0;  // R > 0
+};
+
+// `bezier`: zs = sum_i sum_j B_i(p) B_j(q) d[j][i], p = clamp((a + A) / 2A),
+// q = clamp((B - b) / 2B): depths[0] is the top row, depths[j][0] the left column.
+struct BezierSurface {
+    std::array<std::array<double, 4>, 4> depths{};  // all > 0
+    double halfA = 0.5;  // A, horizontal half angle (radians)
+    double halfB = 0.5;  // B, vertical half angle (radians)
+};
+
+using Surface = std::variant<PlaneSurface, SphereSurface, CylinderSurface, BezierSurface>;
+
+// zs(a, b) and its gradient with respect to s = (s_x, s_y) at depth z > 0.
+SurfaceSample sampleSurface(const Surface& surface, const Vec2& s, double z);
+
+// zs in the direction (a, b) given as (tan a, tan b).
+double surfaceDepth(const Surface& surface, double tanA, double tanB);
+
+std::string surfaceKind(const Surface& surface);
+
+}  // namespace cz

@@ -1,0 +1,207 @@
+// The forward transform T, its Jacobian, and the inverse T_z^-1 on the principal
+// sheet (SPEC 2 and 4; the method is explained in projection.h).
+#include "cezanne/projection/projection.h"
+
+#include <algorithm>
+
+namespace cz {
+namespace {
+
+constexpr double kLogGMax = 700.0;  // exp(700) ~ 1e304: finite
+
+}  // namespace
+
+double Projection::depthParameter(double z) const {
+    const double width = zFar - zNear;
+    if (!(width > 0.0)) return 0.0;
+    return std::clamp((z - zNear) / width, 0.0, 1.0);
+}
+
+double Projection::nAt(double z) const {
+    const auto b = bernstein3(depthParameter(z));
+    return b[0] * n[0] + b[1] * n[1] + b[2] * n[2] + b[3] * n[3];
+}
+
+Vec2 Projection::centerAt(double z) const {
+    const auto b = bernstein3(depthParameter(z));
+    return b[0] * C[0] + b[1] * C[1] + b[2] * C[2] + b[3] * C[3];
+}
+
+Vec2 Projection::skew(const Vec3& p) const {
+    const double dz = p.z - skewPivot;
+    return {p.x - K.x / K.z * dz, p.y - K.y / K.z * dz};
+}
+
+Vec3 Projection::unskew(const Vec2& s, double z) const {
+    const double dz = z - skewPivot;
+    return {s.x + K.x / K.z * dz, s.y + K.y / K.z * dz, z};
+}
+
+double Projection::logG(const Vec2& s, double z) const {
+    const double nz = nAt(z);
+    if (nz == 0.0) return 0.0;
+    const double zs = sampleSurface(surface, s, z).zs;
+    return std::clamp(nz * (std::log(z) - std::log(zs)), -kLogGMax, kLogGMax);
+}
+
+Vec2 Projection::forward(const Vec3& p) const {
+    const Vec2 s = skew(p);
+    const Vec2 c = centerAt(p.z);
+    const double g = std::exp(logG(s, p.z));
+    return c + g * (s - c);
+}
+
+Mat2 Projection::jacobian(const Vec2& s, double z) const {
+    const double nz = nAt(z);
+    const Vec2 c = centerAt(z);
+    const SurfaceSample ss = sampleSurface(surface, s, z);
+    const double g = std::exp(logG(s, z));
+    const Vec2 d = s - c;
+    const double k = nz / ss.zs;
+    // glm matrices are column-major: m[col][row].
+    Mat2 J;
+    J[0][0] = g * (1.0 - k * d.x * ss.grad.x);
+    J[0][1] = g * (-k * d.y * ss.grad.x);
+    J[1][0] = g * (-k * d.x * ss.grad.y);
+    J[1][1] = g * (1.0 - k * d.y * ss.grad.y);
+    return J;
+}
+
+double Projection::foldFactor(const Vec2& s, double z) const {
+    const double nz = nAt(z);
+    if (nz == 0.0) return 1.0;
+    const SurfaceSample ss = sampleSurface(surface, s, z);
+    return 1.0 - nz / ss.zs * glm::dot(ss.grad, s - centerAt(z));
+}
+
+double Projection::detJ(const Vec2& s, double z) const {
+    const double g = std::exp(logG(s, z));
+    return g * g * foldFactor(s, z);
+}
+
+Inverse Projection::finish(const Vec2& s, double z) const {
+    Inverse inv;
+    inv.status = InverseStatus::Ok;
+    inv.s = s;
+    inv.p = unskew(s, z);
+    return inv;
+}
+
+Inverse Projection::inverse(const Vec2& X, double z) const {
+    const double nz = nAt(z);
+    const Vec2 c = centerAt(z);
+    const Vec2 d = X - c;
+    // At C the scaling does nothing, whatever g is.
+    if (d.x == 0.0 && d.y == 0.0) return finish(c, z);
+    // n = 0: g = 1, orthographic after skew.
+    if (nz == 0.0) return finish(X, z);
+
+    // Closed forms where g does not depend on s, or where it depends on one
+    // coordinate and C = 0 there.
+    if (const auto* plane = std::get_if<PlaneSurface>(&surface)) {
+        const double lg = std::clamp(nz * (std::log(z) - std::log(plane->distance)),
+                                     -kLogGMax, kLogGMax);
+        return finish(c + d * std::exp(-lg), z);
+    }
+    if (nz == -1.0) {
+        // Central projection onto a sphere: X = R s / sqrt(z^2 + |s|^2).
+        if (const auto* sp = std::get_if<SphereSurface>(&surface); sp && c == Vec2(0.0)) {
+            const double r2 = sp->radius * sp->radius - glm::dot(X, X);
+            if (!(r2 > 0.0)) return {InverseStatus::NoPreimage, {}, {}};
+            return finish(X * (z / std::sqrt(r2)), z);
+        }
+        // Cylinder: g = R / sqrt(z^2 + s_x^2) depends on s_x alone.
+        if (const auto* cy = std::get_if<CylinderSurface>(&surface); cy && c.x == 0.0) {
+            const double r2 = cy->radius * cy->radius - X.x * X.x;
+            if (!(r2 > 0.0)) return {InverseStatus::NoPreimage, {}, {}};
+            const double sx = X.x * z / std::sqrt(r2);
+            const double g = cy->radius / std::sqrt(z * z + sx * sx);
+            return finish({sx, c.y + d.y / g}, z);
+        }
+    }
+    return solveAlongHalfLine(X, c, nz, z);
+}
+
+Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
+                                       double z) const {
+    const Vec2 d = X - c;
+    const double dist = glm::length(d);
+    const Vec2 e = d / dist;
+    const double logDist = std::log(dist);
+    const double logZ = std::log(z);
+
+    // H(u) and H'(u) of projection.h.
+    struct Eval {
+        double H, dH;
+    };
+    auto eval = [&](double u) {
+        const double rho = std::exp(u);
+        const SurfaceSample ss = sampleSurface(surface, c + rho * e, z);
+        const double H = u + nz * (logZ - std::log(ss.zs)) - logDist;
+        const double dH = 1.0 - nz * rho * glm::dot(ss.grad, e) / ss.zs;
+        return Eval{H, dH};
+    };
+
+    // Start where the surface depth at C would put it (exact for a plane).
+    const double zs0 = sampleSurface(surface, c, z).zs;
+    double u = logDist - nz * (logZ - std::log(zs0));
+
+    constexpr double kUMax = 700.0, kStep = 16.0;
+    double lo = -kInf, hi = kInf, fold = kInf;  // H(lo) < 0 < H(hi); H' <= 0 at fold
+    for (int iter = 0; iter < 200; ++iter) {
+        u = std::clamp(u, -kUMax, kUMax);
+        const Eval f = eval(u);
+        if (!(f.dH > 0.0)) {
+            // Beyond the fold (or on it): the principal root, if any, is below u.
+            fold = std::min(fold, u);
+            if (hi > fold) hi = kInf;
+            if (lo > -kInf && fold - lo <= 1e-13 * std::max(1.0, std::abs(lo)))
+                return {InverseStatus::Fold, {}, {}};
+            u = lo > -kInf ? 0.5 * (lo + fold) : u - 1.0;
+            continue;
+        }
+        if (std::abs(f.H) <= 1e-14) break;
+        if (f.H < 0.0) {
+            lo = std::max(lo, u);
+            if (lo >= kUMax) return {InverseStatus::NoPreimage, {}, {}};
+        } else {
+            hi = std::min(hi, u);
+        }
+        const double upper = std::min(hi, fold);
+        if (lo > -kInf && upper < kInf && upper - lo <= 1e-15 * std::max(1.0, std::abs(lo))) {
+            if (hi < kInf) break;  // bracketed root, converged
+            return {InverseStatus::Fold, {}, {}};
+        }
+        double next = u - f.H / f.dH;
+        if (!std::isfinite(next)) next = f.H < 0.0 ? u + kStep : u - kStep;
+        next = std::clamp(next, u - kStep, u + kStep);
+        // Damping: stay strictly inside the bracket, else bisect it.
+        if (next <= lo || next >= upper) {
+            if (lo > -kInf && upper < kInf) next = 0.5 * (lo + upper);
+            else if (lo > -kInf) next = std::max(u, lo) + kStep;
+            else next = std::min(u, upper) - kStep;
+        }
+        if (next == u) break;
+        u = next;
+    }
+    const Eval f = eval(u);
+    if (!(f.dH > 0.0)) return {InverseStatus::Fold, {}, {}};
+    if (!(std::abs(f.H) <= 1e-10)) return {InverseStatus::NoPreimage, {}, {}};
+    return finish(c + std::exp(u) * e, z);
+}
+
+bool Projection::nConstant() const { return n[0] == n[1] && n[1] == n[2] && n[2] == n[3]; }
+
+bool Projection::centerConstant() const {
+    return C[0] == C[1] && C[1] == C[2] && C[2] == C[3];
+}
+
+bool Projection::raysAreStraight() const {
+    if (!nConstant()) return false;
+    if (n[0] == 0.0) return true;
+    if (n[0] != -1.0) return false;
+    if (centerConstant() && C[0] == Vec2(0.0)) return true;
+    return centerConstant() && std::holds_alternative<PlaneSurface>(surface);
+}
+
+}  // namespace cz

@@ -1,0 +1,68 @@
+// Depth and gradient of each projection surface kind (SPEC 2, "Projection surface").
+#include "cezanne/projection/surface.h"
+
+#include <algorithm>
+
+namespace cz {
+namespace {
+
+struct Sampler {
+    Vec2 s;
+    double z;
+
+    SurfaceSample operator()(const PlaneSurface& p) const { return {p.distance, {0.0, 0.0}}; }
+
+    // zs = R z / sqrt(z^2 + |s|^2); d zs/d s = -zs s / (z^2 + |s|^2).
+    SurfaceSample operator()(const SphereSurface& sp) const {
+        const double q = z * z + s.x * s.x + s.y * s.y;
+        const double zs = sp.radius * z / std::sqrt(q);
+        return {zs, -zs * s / q};
+    }
+
+    // zs = R z / sqrt(z^2 + s_x^2).
+    SurfaceSample operator()(const CylinderSurface& c) const {
+        const double q = z * z + s.x * s.x;
+        const double zs = c.radius * z / std::sqrt(q);
+        return {zs, {-zs * s.x / q, 0.0}};
+    }
+
+    // Tensor-product cubic in (p, q); da/ds_x = z / (z^2 + s_x^2), db/ds_y likewise.
+    SurfaceSample operator()(const BezierSurface& bz) const {
+        const double a = std::atan2(s.x, z), b = std::atan2(s.y, z);
+        const double pRaw = (a + bz.halfA) / (2.0 * bz.halfA);
+        const double qRaw = (bz.halfB - b) / (2.0 * bz.halfB);
+        const double p = std::clamp(pRaw, 0.0, 1.0), q = std::clamp(qRaw, 0.0, 1.0);
+        const auto bp = bernstein3(p), bq = bernstein3(q);
+        const auto dp = bernstein3Derivative(p), dq = bernstein3Derivative(q);
+        double zs = 0.0, dzdp = 0.0, dzdq = 0.0;
+        for (int j = 0; j < 4; ++j)
+            for (int i = 0; i < 4; ++i) {
+                const double d = bz.depths[j][i];
+                zs += bp[i] * bq[j] * d;
+                dzdp += dp[i] * bq[j] * d;
+                dzdq += bp[i] * dq[j] * d;
+            }
+        // Beyond the field of view the clamp holds the edge values: no gradient.
+        const double dpda = (pRaw > 0.0 && pRaw < 1.0) ? 1.0 / (2.0 * bz.halfA) : 0.0;
+        const double dqdb = (qRaw > 0.0 && qRaw < 1.0) ? -1.0 / (2.0 * bz.halfB) : 0.0;
+        const double dadsx = z / (z * z + s.x * s.x), dbdsy = z / (z * z + s.y * s.y);
+        return {zs, {dzdp * dpda * dadsx, dzdq * dqdb * dbdsy}};
+    }
+};
+
+}  // namespace
+
+SurfaceSample sampleSurface(const Surface& surface, const Vec2& s, double z) {
+    return std::visit(Sampler{s, z}, surface);
+}
+
+double surfaceDepth(const Surface& surface, double tanA, double tanB) {
+    return sampleSurface(surface, Vec2(tanA, tanB), 1.0).zs;
+}
+
+std::string surfaceKind(const Surface& surface) {
+    static const char* names[] = {"plane", "sphere", "cylinder", "bezier"};
+    return names[surface.index()];
+}
+
+}  // namespace cz

@@ -1,0 +1,213 @@
+// Invariants of the projection model (SPEC 2-4): round trips, limiting cases,
+// fixed points, the Jacobian, folds, and extreme parameters.
+#include "cezanne/projection/projection.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+using namespace cz;
+
+namespace {
+
+BezierSurface testBezier() {
+    BezierSurface b;
+    b.depths = {{{1.0, 1.1, 1.2, 1.0}, {1.0, 0.8, 0.85, 1.0}, {1.1, 0.8, 0.8, 1.0}, {1.0, 1.0, 1.3, 1.0}}};
+    b.halfA = 0.6;
+    b.halfB = 0.45;
+    return b;
+}
+
+std::vector<Surface> allSurfaces() {
+    return {PlaneSurface{2.0}, SphereSurface{2.0}, CylinderSurface{2.0}, testBezier()};
+}
+
+Projection makeProjection(const Surface& s, std::array<double, 4> n, std::array<Vec2, 4> C,
+                          Vec3 K = {0, 0, 1}, double pivot = 0.0) {
+    Projection p;
+    p.surface = s;
+    p.n = n;
+    p.C = C;
+    p.K = K;
+    p.skewPivot = pivot;
+    p.zNear = 1.0;
+    p.zFar = 10.0;
+    return p;
+}
+
+double relErr(const Vec2& a, const Vec2& b) {
+    return glm::length(a - b) / std::max(1e-300, std::max(glm::length(a), glm::length(b)));
+}
+
+}  // namespace
+
+// T(T_z^-1(X)) = X, and T_z^-1(T(p)) = p, for every surface kind, fold-free cases.
+TEST(Projection, RoundTripEverySurface) {
+    std::mt19937_64 rng(7);
+    std::uniform_real_distribution<double> U(-1.0, 1.0), Z(1.0, 12.0);
+    const std::array<Vec2, 4> curvedC = {Vec2(0, 0), Vec2(0.05, 0.02), Vec2(0.1, -0.03), Vec2(0.2, 0)};
+    const std::vector<std::array<double, 4>> ns = {
+        {-1, -1, -1, -1}, {1, 1, 1, 1}, {1, 0.5, -0.5, -1}, {0.3, 0.3, 0.3, 0.3}, {-0.5, -1, -1, -0.7}};
+    for (const Surface& surf : allSurfaces()) {
+        for (const auto& n : ns) {
+            const Projection P = makeProjection(surf, n, curvedC, {0.1, -0.05, 1.0}, 3.0);
+            int okCount = 0;
+            for (int k = 0; k < 400; ++k) {
+                const double z = Z(rng);
+                const Vec3 p(U(rng) * 0.8 * z, U(rng) * 0.6 * z, z);
+                const Vec2 s = P.skew(p);
+                if (P.foldFactor(s, z) <= 0.05) continue;  // fold-free points only
+                const Vec2 X = P.forward(p);
+                const Inverse inv = P.inverse(X, z);
+                ASSERT_TRUE(inv.ok()) << surfaceKind(surf) << " n0=" << n[0] << " z=" << z;
+                EXPECT_LT(relErr(P.forward(inv.p), X), 1e-9) << surfaceKind(surf);
+                EXPECT_LT(glm::length(inv.p - p) / glm::length(p), 1e-9) << surfaceKind(surf);
+                ++okCount;
+            }
+            EXPECT_GT(okCount, 200) << surfaceKind(surf);
+        }
+    }
+}
+
+// n = -1 on a plane is a pinhole: X = d (x / z, y / z).
+TEST(Projection, PlaneWithNMinusOneIsPinhole) {
+    const Projection P = makeProjection(PlaneSurface{3.0}, {-1, -1, -1, -1}, {});
+    for (const Vec3 p : {Vec3(1, 2, 5), Vec3(-3, 0.5, 0.1), Vec3(100, -50, 1000)}) {
+        const Vec2 X = P.forward(p);
+        EXPECT_NEAR(X.x, 3.0 * p.x / p.z, 1e-12 * std::abs(3.0 * p.x / p.z) + 1e-15);
+        EXPECT_NEAR(X.y, 3.0 * p.y / p.z, 1e-12 * std::abs(3.0 * p.y / p.z) + 1e-15);
+    }
+}
+
+// n = 0 is the identity after skew, on every surface and for any C.
+TEST(Projection, NZeroIsIdentityAfterSkew) {
+    for (const Surface& surf : allSurfaces()) {
+        const Projection P =
+            makeProjection(surf, {0, 0, 0, 0}, {Vec2(0.3, 0.1), Vec2(0.3, 0.1), Vec2(0, 0), Vec2(1, 1)},
+                           {-0.35, -0.35, 1.0}, 4.0);
+        for (const Vec3 p : {Vec3(1, 2, 5), Vec3(-3, 0.5, 0.1), Vec3(0.2, -0.1, 9)}) {
+            const Vec2 X = P.forward(p);
+            const Vec2 s = P.skew(p);
+            EXPECT_DOUBLE_EQ(X.x, s.x);
+            EXPECT_DOUBLE_EQ(X.y, s.y);
+            EXPECT_NEAR(s.x, p.x + 0.35 * (p.z - 4.0), 1e-12);
+        }
+    }
+}
+
+// Points on the projection surface are fixed points of the scaling (g = 1).
+TEST(Projection, SurfacePointsAreFixed) {
+    for (const Surface& surf : allSurfaces()) {
+        for (double n0 : {-2.0, -1.0, 0.5, 1.0, 3.0}) {
+            const Projection P = makeProjection(surf, {n0, n0, n0, n0}, {Vec2(0.2, -0.1)});
+            for (double ta : {-0.5, 0.0, 0.3}) {
+                for (double tb : {-0.4, 0.1}) {
+                    const double zs = surfaceDepth(surf, ta, tb);
+                    const Vec3 p(zs * ta, zs * tb, zs);
+                    const Vec2 X = P.forward(p);
+                    EXPECT_NEAR(X.x, p.x, 1e-12) << surfaceKind(surf);
+                    EXPECT_NEAR(X.y, p.y, 1e-12) << surfaceKind(surf);
+                }
+            }
+        }
+    }
+}
+
+// The analytic J = dT/ds matches central finite differences.
+TEST(Projection, JacobianMatchesFiniteDifferences) {
+    for (const Surface& surf : allSurfaces()) {
+        const Projection P = makeProjection(surf, {1.5, 0.5, -1, -2}, {Vec2(0.1, 0.2), Vec2(0.1, 0), Vec2(0), Vec2(-0.2, 0)});
+        for (const Vec3 p : {Vec3(0.4, 0.3, 2.0), Vec3(-1.0, 0.5, 5.0), Vec3(0.1, -0.8, 8.0)}) {
+            const Vec2 s = P.skew(p);
+            const Mat2 J = P.jacobian(s, p.z);
+            const double h = 1e-6;
+            for (int c = 0; c < 2; ++c) {
+                Vec3 dp(0.0);
+                dp[c] = h;  // K = (0,0,1): s moves with x, y
+                const Vec2 fd = (P.forward(p + dp) - P.forward(p - dp)) / (2.0 * h);
+                EXPECT_NEAR(J[c][0], fd.x, 1e-6 * (1.0 + std::abs(fd.x))) << surfaceKind(surf);
+                EXPECT_NEAR(J[c][1], fd.y, 1e-6 * (1.0 + std::abs(fd.y))) << surfaceKind(surf);
+            }
+            EXPECT_NEAR(P.detJ(s, p.z), glm::determinant(J), 1e-9 * (1.0 + std::abs(glm::determinant(J))));
+        }
+    }
+}
+
+// A cylinder with n = -2 folds 45 degrees off axis: det J <= 0 beyond, and a
+// screen point past the fold's image has no preimage on the principal sheet.
+TEST(Projection, CylinderFoldIsDetected) {
+    const Projection P = makeProjection(CylinderSurface{1.0}, {-2, -2, -2, -2}, {});
+    const double z = 3.0;
+    EXPECT_GT(P.foldFactor({0.9 * z, 0.0}, z), 0.0);
+    EXPECT_LT(P.foldFactor({1.1 * z, 0.0}, z), 0.0);
+    // The fold's image: T_x at s_x = z.
+    const double Xfold = P.forward({z, 0.0, z}).x;
+    const Inverse inside = P.inverse({0.9 * Xfold, 0.1}, z);
+    ASSERT_TRUE(inside.ok());
+    EXPECT_LT(inside.s.x, z);  // principal sheet: inside the fold
+    EXPECT_GT(P.foldFactor(inside.s, z), 0.0);
+    const Inverse beyond = P.inverse({1.1 * Xfold, 0.0}, z);
+    EXPECT_EQ(beyond.status, InverseStatus::Fold);
+}
+
+// The sphere with n = -1 covers a disk of radius R: outside, no preimage.
+TEST(Projection, SphereDiskHasNoPreimageOutside) {
+    const Projection P = makeProjection(SphereSurface{2.0}, {-1, -1, -1, -1}, {});
+    EXPECT_TRUE(P.inverse({1.9, 0.0}, 5.0).ok());
+    EXPECT_EQ(P.inverse({1.5, 1.5}, 5.0).status, InverseStatus::NoPreimage);
+    // The same through the numeric path (C != 0 but tiny).
+    const Projection Q = makeProjection(SphereSurface{2.0}, {-1, -1, -1, -1}, {Vec2(1e-9, 0)});
+    EXPECT_TRUE(Q.inverse({1.9, 0.0}, 5.0).ok());
+    EXPECT_NE(Q.inverse({1.5, 1.5}, 5.0).status, InverseStatus::Ok);
+}
+
+// n = +-12, a 179 degree field of view, depths of 1e-6 and Kz = 1e-6 produce no
+// NaN or inf, and every inverse found still round-trips.
+TEST(Projection, ExtremeParametersGiveNoNaN) {
+    const double halfB = 179.0 / 2.0 * kPi / 180.0;
+    BezierSurface wide = testBezier();
+    wide.halfA = halfB;
+    wide.halfB = halfB;
+    const std::vector<Surface> surfaces = {PlaneSurface{1.0}, SphereSurface{1.0}, CylinderSurface{1.0}, wide};
+    for (const Surface& surf : surfaces) {
+        for (double n0 : {-12.0, 12.0}) {
+            for (const Vec3 K : {Vec3(0, 0, 1), Vec3(1e-7, -1e-7, 1e-6)}) {
+                const Projection P = makeProjection(surf, {n0, n0, n0, n0}, {Vec2(0.01, 0)}, K, 1e-6);
+                const double tanEdge = std::tan(halfB);
+                for (double z : {1e-6, 1e-3, 1.0, 1e3}) {
+                    for (double t : {-1.0, -0.3, 0.0, 0.5, 1.0}) {
+                        const Vec3 p(t * tanEdge * z, 0.5 * t * z, z);
+                        const Vec2 X = P.forward(p);
+                        EXPECT_FALSE(std::isnan(X.x) || std::isnan(X.y));
+                        EXPECT_FALSE(std::isnan(P.foldFactor(P.skew(p), z)));
+                        for (const Vec2 Xq : {Vec2(0.5 * t, 0.2), Vec2(t * 50.0, -3.0)}) {
+                            const Inverse inv = P.inverse(Xq, z);
+                            if (!inv.ok()) continue;
+                            EXPECT_TRUE(isFinite(inv.p)) << surfaceKind(surf) << " n=" << n0;
+                            // Where s is indistinguishable from C, or the skew offset swamps s, in
+                            // doubles (g ~ 1e72),
+                            // T cannot give X back: only well-conditioned cases round-trip.
+                            const Vec2 c = P.centerAt(z);
+                            const double cond = std::max({glm::length(c), glm::length(inv.s),
+                                                          glm::length(Vec2(inv.p))}) /
+                                                glm::length(inv.s - c);
+                            const Vec2 back = P.forward(inv.p);
+                            if (isFinite(back) && cond < 1e6) {
+                                EXPECT_LT(relErr(back, Xq), 1e-6) << surfaceKind(surf) << " n=" << n0 << " z=" << z << " K=" << K.x << " X=" << Xq.x << "," << Xq.y << " back=" << back.x << "," << back.y;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+TEST(Projection, StraightRayClassification) {
+    EXPECT_TRUE(makeProjection(PlaneSurface{1}, {-1, -1, -1, -1}, {Vec2(0.2, 0.1), Vec2(0.2, 0.1), Vec2(0.2, 0.1), Vec2(0.2, 0.1)}).raysAreStraight());
+    EXPECT_TRUE(makeProjection(SphereSurface{1}, {-1, -1, -1, -1}, {}).raysAreStraight());
+    EXPECT_TRUE(makeProjection(testBezier(), {0, 0, 0, 0}, {Vec2(0.2, 0.1)}).raysAreStraight());
+    EXPECT_FALSE(makeProjection(SphereSurface{1}, {-1, -1, -1, -1}, {Vec2(0.2, 0.1), Vec2(0.2, 0.1), Vec2(0.2, 0.1), Vec2(0.2, 0.1)}).raysAreStraight());
+    EXPECT_FALSE(makeProjection(PlaneSurface{1}, {1, 1, 1, 1}, {}).raysAreStraight());
+    EXPECT_FALSE(makeProjection(PlaneSurface{1}, {-1, -1, -0.5, 0}, {}).raysAreStraight());
+}
