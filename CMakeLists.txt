@@ -25,6 +25,7 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 # OpenImageIO's CMake config names /usr/include/opencv4 and fails without OpenCV:
 # take it through pkg-config instead.
 find_package(PkgConfig REQUIRED)
@@ -38,7 +39,7 @@ add_library(cezanne_core STATIC ${CZ_LIB_SOURCES})
 target_include_directories(cezanne_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(cezanne_core PUBLIC
   embree TBB::tbb glm::glm tomlplusplus::tomlplusplus CLI11::CLI11 assimp::assimp
-  PkgConfig::OIIO Threads::Threads)
+  PkgConfig::OIIO Threads::Threads nlohmann_json::nlohmann_json)
 
 add_executable(cezanne src/cli/main.cpp)
 target_link_libraries(cezanne PRIVATE cezanne_core)
