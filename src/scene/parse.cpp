@@ -1,0 +1,757 @@
+// The TOML scene file (SPEC 9) into a validated Scene (SPEC 10). Each table has its
+// own reader; a TableReader wraps one TOML table, checks each value it hands out and
+// remembers which keys were read, so the keys nobody asked for can be warned about.
+#include "cezanne/scene/parse.h"
+
+#include "cezanne/scene/mesh_file.h"
+#include "cezanne/scene/shapes.h"
+
+#include <toml++/toml.h>
+#include <unistd.h>
+
+#include <climits>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <initializer_list>
+#include <map>
+#include <set>
+#include <sstream>
+
+namespace cz {
+
+namespace {
+
+struct Context {
+    std::string file;                   // as the user gave it, for messages
+    std::filesystem::path baseDir;      // mesh paths are relative to this
+    std::vector<std::string>& warnings;
+};
+
+std::string formatNumber(double v) {
+    if (std::isnan(v)) return "nan";
+    if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+    std::ostringstream s;
+    s.precision(12);
+    s << v;
+    return s.str();
+}
+
+// A short description of a value for "got ..." in messages.
+std::string describe(const toml::node& n) {
+    if (auto v = n.as_integer()) return std::to_string(v->get());
+    if (auto v = n.as_floating_point()) return formatNumber(v->get());
+    if (auto v = n.as_boolean()) return v->get() ? "true" : "false";
+    if (auto v = n.as_string()) return "\"" + v->get() + "\"";
+    if (auto a = n.as_array()) {
+        if (a->size() > 6) return "an array of " + std::to_string(a->size());
+        std::string out = "[";
+        for (size_t i = 0; i < a->size(); ++i) out += (i ? ", " : "") + describe(*a->get(i));
+        return out + "]";
+    }
+    if (n.is_table()) return "a table";
+    return "a date or time";
+}
+
+bool isNumber(const toml::node& n) { return n.is_integer() || n.is_floating_point(); }
+double toDouble(const toml::node& n) {
+    if (auto v = n.as_integer()) return static_cast<double>(v->get());
+    return n.as_floating_point()->get();
+}
+
+using NumberCheck = std::function<bool(double)>;
+bool anyFinite(double) { return true; }
+
+// One TOML table of the scene with its key path ("object[2]", "projection[0].surface").
+class TableReader {
+public:
+    TableReader(Context& ctx, const toml::table& table, std::string path)
+        : ctx_(ctx), table_(table), path_(std::move(path)) {}
+
+    Context& context() const { return ctx_; }
+    const std::string& path() const { return path_; }
+    std::string keyPath(std::string_view key) const {
+        return path_.empty() ? std::string(key) : path_ + "." + std::string(key);
+    }
+    SourceLoc loc() const { return locOf(table_); }
+    SourceLoc locOf(const toml::node& n) const {
+        return SourceLoc{ctx_.file, static_cast<int>(n.source().begin.line)};
+    }
+    // The line of `key` when given, else of the table.
+    SourceLoc locOf(std::string_view key) const {
+        const toml::node* n = table_.get(key);
+        return n ? locOf(*n) : loc();
+    }
+    bool has(std::string_view key) const { return table_.contains(key); }
+
+    // The value of `key`, marked as read; nullptr when absent.
+    const toml::node* take(std::string_view key) {
+        const toml::node* n = table_.get(key);
+        if (n) used_.insert(std::string(key));
+        return n;
+    }
+
+    [[noreturn]] void fail(std::string_view key, const std::string& message) const {
+        throw InputError(locOf(key), keyPath(key), message);
+    }
+    [[noreturn]] void expected(std::string_view key, const toml::node& got,
+                               const std::string& what) const {
+        throw InputError(locOf(got), keyPath(key), "expected " + what + ", got " + describe(got));
+    }
+    void warn(std::string_view key, const std::string& message) {
+        ctx_.warnings.push_back(formatLocation(locOf(key), "") + message);
+    }
+    // A known key that means nothing here (e.g. `radius` on a plane surface).
+    void ignore(std::string_view key, const std::string& why) {
+        if (!take(key)) return;
+        warn(key, "key '" + keyPath(key) + "' " + why + " (ignored)");
+    }
+
+    std::optional<double> number(std::string_view key, const std::string& what = "a number",
+                                 const NumberCheck& ok = anyFinite) {
+        const toml::node* n = take(key);
+        if (!n) return std::nullopt;
+        if (!isNumber(*n)) expected(key, *n, what);
+        const double v = toDouble(*n);
+        if (!std::isfinite(v) || !ok(v)) expected(key, *n, what);
+        return v;
+    }
+
+    std::optional<int64_t> integer(std::string_view key, const std::string& what,
+                                   const std::function<bool(int64_t)>& ok) {
+        const toml::node* n = take(key);
+        if (!n) return std::nullopt;
+        const auto* v = n->as_integer();
+        if (!v || !ok(v->get())) expected(key, *n, what);
+        return v->get();
+    }
+
+    std::optional<bool> boolean(std::string_view key) {
+        const toml::node* n = take(key);
+        if (!n) return std::nullopt;
+        const auto* v = n->as_boolean();
+        if (!v) expected(key, *n, "true or false");
+        return v->get();
+    }
+
+    std::optional<std::string> string(std::string_view key) {
+        const toml::node* n = take(key);
+        if (!n) return std::nullopt;
+        const auto* v = n->as_string();
+        if (!v) expected(key, *n, "a string");
+        return v->get();
+    }
+
+    std::optional<std::string> choice(std::string_view key,
+                                      std::initializer_list<const char*> options) {
+        const toml::node* n = take(key);
+        if (!n) return std::nullopt;
+        std::string list;
+        for (const char* o : options) list += (list.empty() ? "" : " | ") + std::string(o);
+        const auto* v = n->as_string();
+        if (!v) expected(key, *n, "one of " + list);
+        for (const char* o : options) {
+            if (v->get() == o) return v->get();
+        }
+        expected(key, *n, "one of " + list);
+    }
+
+    // An array of exactly N finite numbers, each passing `ok`.
+    template <size_t N>
+    std::optional<std::array<double, N>> numbers(std::string_view key, const std::string& what,
+                                                 const NumberCheck& ok = anyFinite) {
+        const toml::node* n = take(key);
+        if (!n) return std::nullopt;
+        return numbersOf<N>(key, *n, what, ok);
+    }
+    template <size_t N>
+    std::array<double, N> numbersOf(std::string_view key, const toml::node& n,
+                                    const std::string& what,
+                                    const NumberCheck& ok = anyFinite) const {
+        const auto* a = n.as_array();
+        if (!a || a->size() != N) expected(key, n, what);
+        std::array<double, N> out{};
+        for (size_t i = 0; i < N; ++i) {
+            const toml::node& e = *a->get(i);
+            if (!isNumber(e)) expected(key, n, what);
+            out[i] = toDouble(e);
+            if (!std::isfinite(out[i]) || !ok(out[i])) expected(key, n, what);
+        }
+        return out;
+    }
+
+    std::optional<Vec3> vec3(std::string_view key, const std::string& what = "[x, y, z] (3 numbers)",
+                             const NumberCheck& ok = anyFinite) {
+        auto a = numbers<3>(key, what, ok);
+        if (!a) return std::nullopt;
+        return Vec3((*a)[0], (*a)[1], (*a)[2]);
+    }
+
+    // A nested table (inline or not); an error when the key holds something else.
+    const toml::table* table(std::string_view key) {
+        const toml::node* n = take(key);
+        if (!n) return nullptr;
+        if (!n->is_table()) expected(key, *n, "a table");
+        return n->as_table();
+    }
+
+    // Warns about every key that no reader took.
+    void finish() {
+        for (auto&& [k, v] : table_) {
+            if (used_.count(std::string(k.str()))) continue;
+            ctx_.warnings.push_back(formatLocation(locOf(v), "") + "unknown key '" +
+                                    keyPath(k.str()) + "' (ignored)");
+        }
+    }
+
+private:
+    Context& ctx_;
+    const toml::table& table_;
+    std::string path_;
+    std::set<std::string> used_;
+};
+
+const std::string kColor = "[r, g, b] (3 numbers >= 0)";
+bool nonNegative(double v) { return v >= 0.0; }
+bool positive(double v) { return v > 0.0; }
+bool fitsInt(int64_t v) { return v >= INT_MIN && v <= INT_MAX; }
+
+// ---------------------------------------------------------------------------------
+// [image]
+
+double physicalMemoryBytes() {
+    const long pages = sysconf(_SC_PHYS_PAGES);
+    const long pageSize = sysconf(_SC_PAGE_SIZE);
+    if (pages <= 0 || pageSize <= 0) return 0.0;  // unknown: no limit
+    return static_cast<double>(pages) * static_cast<double>(pageSize);
+}
+
+ImageDesc readImage(TableReader& r) {
+    ImageDesc image;
+    auto positiveInt = [](int64_t v) { return v >= 1 && v <= INT_MAX; };
+    if (auto v = r.integer("width", "an integer >= 1", positiveInt)) image.width = int(*v);
+    if (auto v = r.integer("height", "an integer >= 1", positiveInt)) image.height = int(*v);
+    if (auto v = r.integer("spp", "an integer >= 1", positiveInt)) image.spp = int(*v);
+    if (auto v = r.vec3("background", kColor, nonNegative)) image.background = *v;
+    if (auto v = r.integer("seed", "an integer >= 0", [](int64_t s) { return s >= 0; })) {
+        image.seed = static_cast<uint64_t>(*v);
+    }
+    r.finish();
+
+    // The G-buffer (64 bytes a pixel) and the samples (16 a sample) must fit in half
+    // of the physical memory, else the render would thrash or be killed half-way.
+    const double bytes = double(image.width) * double(image.height) * (64.0 + 16.0 * image.spp);
+    const double limit = 0.5 * physicalMemoryBytes();
+    if (limit > 0.0 && bytes > limit) {
+        r.fail("width", std::to_string(image.width) + " x " + std::to_string(image.height) +
+                            " pixels at " + std::to_string(image.spp) + " spp need " +
+                            formatNumber(bytes / double(1 << 30)) + " GiB, more than half of " +
+                            "the physical memory (" + formatNumber(2.0 * limit / double(1 << 30)) +
+                            " GiB): expected a smaller image");
+    }
+    return image;
+}
+
+// ---------------------------------------------------------------------------------
+// [camera]
+
+CameraDesc readCamera(TableReader& r) {
+    CameraDesc cam;
+    cam.loc = r.loc();
+    if (auto v = r.vec3("eye")) cam.eye = *v;
+    if (auto v = r.vec3("look_at")) cam.lookAt = *v;
+    if (auto v = r.vec3("up")) cam.up = *v;
+    if (auto v = r.number("fov", "a number in (0, 180)",
+                          [](double f) { return f > 0.0 && f < 180.0; })) {
+        cam.fov = *v;
+    }
+    cam.nearClip = r.number("near_clip", "a number > 0", positive);
+    if (const toml::node* n = r.take("depth_range")) {
+        const std::string what = "[z_near, z_far] with 0 <= z_near <= z_far";
+        auto d = r.numbersOf<2>("depth_range", *n, what, nonNegative);
+        if (d[0] > d[1]) r.expected("depth_range", *n, what);
+        cam.depthRange = d;
+    }
+    r.finish();
+
+    // SPEC 1: the view needs a direction and an up that is not along it.
+    const Vec3 forward = cam.lookAt - cam.eye;
+    if (glm::length(forward) == 0.0) {
+        r.fail("look_at", "look_at equals eye: expected a point other than the eye");
+    }
+    const double upLen = glm::length(cam.up);
+    if (upLen == 0.0) r.fail("up", "expected a non-zero vector, got [0, 0, 0]");
+    const double sine = glm::length(glm::cross(glm::normalize(forward), cam.up / upLen));
+    if (sine < 1e-9) {
+        r.fail("up", "up is parallel to the view direction (look_at - eye): expected a "
+                     "vector not along it");
+    }
+    return cam;
+}
+
+// ---------------------------------------------------------------------------------
+// [[material]], [[light]]
+
+Material readMaterial(TableReader& r) {
+    Material m;
+    const toml::node* nameNode = r.take("name");
+    if (!nameNode) r.fail("name", "required, missing (every [[material]] needs a name)");
+    if (!nameNode->is_string() || nameNode->as_string()->get().empty()) {
+        r.expected("name", *nameNode, "a non-empty string");
+    }
+    m.name = nameNode->as_string()->get();
+    if (auto v = r.vec3("color", kColor, nonNegative)) m.color = *v;
+    if (auto v = r.number("specular", "a number >= 0", nonNegative)) m.specular = *v;
+    if (auto v = r.number("shininess", "a number >= 0", nonNegative)) m.shininess = *v;
+    if (auto v = r.number("mirror", "a number in [0, 1]",
+                          [](double x) { return x >= 0.0 && x <= 1.0; })) {
+        m.mirror = *v;
+    }
+    r.finish();
+    return m;
+}
+
+Light readLight(TableReader& r) {
+    Light l;
+    const std::string type = r.choice("type", {"point", "directional", "ambient"})
+                                 .value_or("point");
+    l.type = type == "directional" ? LightType::Directional
+             : type == "ambient"   ? LightType::Ambient
+                                   : LightType::Point;
+    if (l.type == LightType::Point) {
+        if (auto v = r.vec3("position")) l.position = *v;
+    } else {
+        r.ignore("position", "applies to point lights only");
+    }
+    if (l.type == LightType::Directional) {
+        if (auto v = r.vec3("direction")) {
+            if (glm::length(*v) == 0.0) r.fail("direction", "expected a non-zero vector");
+            l.direction = glm::normalize(*v);
+        }
+    } else {
+        r.ignore("direction", "applies to directional lights only");
+    }
+    if (auto v = r.vec3("color", kColor, nonNegative)) l.color = *v;
+    if (auto v = r.number("intensity", "a number >= 0", nonNegative)) l.intensity = *v;
+    if (l.type == LightType::Ambient) {
+        r.ignore("shadows", "does not apply to ambient light");
+    } else if (auto v = r.boolean("shadows")) {
+        l.shadows = *v;
+    }
+    r.finish();
+    return l;
+}
+
+// ---------------------------------------------------------------------------------
+// [[projection]] and its surface
+
+SurfaceDesc readSurface(TableReader& r) {
+    SurfaceDesc s;
+    auto kind = r.choice("kind", {"plane", "sphere", "cylinder", "bezier"});
+    if (!kind) r.fail("kind", "required, missing: expected one of plane | sphere | cylinder | bezier");
+    s.kind = *kind;
+    const std::string notFor = "does not apply to a " + s.kind + " surface";
+    if (s.kind == "plane") {
+        s.distance = r.number("distance", "a number > 0", positive);
+    } else {
+        r.ignore("distance", notFor);
+    }
+    if (s.kind == "sphere" || s.kind == "cylinder") {
+        s.radius = r.number("radius", "a number > 0", positive);
+    } else {
+        r.ignore("radius", notFor);
+    }
+    if (s.kind == "bezier") {
+        if (const toml::node* n = r.take("depths")) {
+            const std::string what = "4 rows of 4 numbers > 0";
+            const auto* rows = n->as_array();
+            if (!rows || rows->size() != 4) r.expected("depths", *n, what);
+            std::array<std::array<double, 4>, 4> d{};
+            for (size_t i = 0; i < 4; ++i) {
+                // A bad row is reported with the whole value: it says which rule broke.
+                const toml::node& row = *rows->get(i);
+                const auto* a = row.as_array();
+                if (!a || a->size() != 4) r.expected("depths", *n, what);
+                for (size_t j = 0; j < 4; ++j) {
+                    const toml::node& e = *a->get(j);
+                    if (!isNumber(e) || !std::isfinite(toDouble(e)) || toDouble(e) <= 0.0) {
+                        r.expected("depths", *n, what);
+                    }
+                    d[i][j] = toDouble(e);
+                }
+            }
+            s.depths = d;
+        }
+    } else {
+        r.ignore("depths", notFor);
+    }
+    r.finish();
+    return s;
+}
+
+ProjectionDesc readProjection(TableReader& r, size_t index) {
+    ProjectionDesc p;
+    p.loc = r.loc();
+    p.name = "projection" + std::to_string(index);
+    if (const toml::node* n = r.take("name")) {
+        if (!n->is_string() || n->as_string()->get().empty()) {
+            r.expected("name", *n, "a non-empty string");
+        }
+        p.name = n->as_string()->get();
+    }
+    p.preset = r.choice("preset", {"perspective", "orthographic", "inverse", "accelerated",
+                                   "oblique", "spherical", "cylindrical"});
+    if (const toml::node* n = r.take("n")) {
+        const std::string what = "a number or an array of 4 numbers";
+        if (isNumber(*n)) {
+            const double v = toDouble(*n);
+            if (!std::isfinite(v)) r.expected("n", *n, what);
+            p.n = std::array<double, 4>{v, v, v, v};
+        } else {
+            p.n = r.numbersOf<4>("n", *n, what);
+        }
+    }
+    if (const toml::node* n = r.take("center")) {
+        const std::string what = "[x, y] or an array of 4 [x, y]";
+        const auto* a = n->as_array();
+        if (!a) r.expected("center", *n, what);
+        std::array<Vec2, 4> c{};
+        if (a->size() == 2 && isNumber(*a->get(0))) {
+            const auto xy = r.numbersOf<2>("center", *n, what);
+            c.fill(Vec2(xy[0], xy[1]));
+        } else {
+            if (a->size() != 4) r.expected("center", *n, what);
+            for (size_t i = 0; i < 4; ++i) {
+                const toml::node& e = *a->get(i);
+                if (!e.is_array()) r.expected("center", *n, what);
+                const auto xy = r.numbersOf<2>("center", e, what);
+                c[i] = Vec2(xy[0], xy[1]);
+            }
+        }
+        p.center = c;
+    }
+    if (const toml::node* n = r.take("skew")) {
+        const auto k = r.numbersOf<3>("skew", *n, "[Kx, Ky, Kz] with Kz > 0");
+        if (k[2] <= 0.0) r.expected("skew", *n, "[Kx, Ky, Kz] with Kz > 0");
+        p.skew = Vec3(k[0], k[1], k[2]);
+    }
+    p.skewPivot = r.number("skew_pivot");
+    if (const toml::table* t = r.table("surface")) {
+        TableReader sr(r.context(), *t, r.keyPath("surface"));
+        p.surface = readSurface(sr);
+    }
+    if (const toml::node* n = r.take("window")) {
+        const std::string what = "[xmin, xmax, ymin, ymax] with xmin < xmax and ymin < ymax";
+        const auto w = r.numbersOf<4>("window", *n, what);
+        if (!(w[0] < w[1]) || !(w[2] < w[3])) r.expected("window", *n, what);
+        p.window = w;
+    }
+    if (auto v = r.boolean("fit")) p.fit = *v;
+    if (auto v = r.integer("layer", "an integer", fitsInt)) p.layer = int(*v);
+    r.finish();
+    return p;
+}
+
+// ---------------------------------------------------------------------------------
+// [[object]]: transform, repeat, shape
+
+Transform readTransform(TableReader& r) {
+    Transform t;
+    if (auto v = r.vec3("translate")) t.translate = *v;
+    if (const toml::node* n = r.take("rotate")) {
+        const std::string what = "[axis_x, axis_y, axis_z, degrees] with a non-zero axis";
+        const auto a = r.numbersOf<4>("rotate", *n, what);
+        t.axis = Vec3(a[0], a[1], a[2]);
+        if (glm::length(t.axis) == 0.0) r.expected("rotate", *n, what);
+        t.degrees = a[3];
+    }
+    if (const toml::node* n = r.take("scale")) {
+        const std::string what = "a non-zero number or [sx, sy, sz], each non-zero";
+        auto nonZero = [](double v) { return v != 0.0; };
+        if (isNumber(*n)) {
+            const double s = toDouble(*n);
+            if (!std::isfinite(s) || s == 0.0) r.expected("scale", *n, what);
+            t.scale = Vec3(s);
+        } else {
+            const auto s = r.numbersOf<3>("scale", *n, what, nonZero);
+            t.scale = Vec3(s[0], s[1], s[2]);
+        }
+    }
+    return t;
+}
+
+void readRepeat(TableReader& r, Object& obj) {
+    const toml::table* t = r.table("repeat");
+    if (!t) return;
+    TableReader rr(r.context(), *t, r.keyPath("repeat"));
+    if (const toml::node* n = rr.take("count")) {
+        const std::string what = "[cx, cy, cz], integers >= 1";
+        const auto* a = n->as_array();
+        if (!a || a->size() != 3) rr.expected("count", *n, what);
+        for (size_t i = 0; i < 3; ++i) {
+            const auto* v = a->get(i)->as_integer();
+            if (!v || v->get() < 1 || v->get() > INT_MAX) rr.expected("count", *n, what);
+            obj.repeatCount[i] = int(v->get());
+        }
+        const double total = double(obj.repeatCount[0]) * obj.repeatCount[1] * obj.repeatCount[2];
+        if (total > double(INT_MAX)) {
+            rr.fail("count", "expected at most " + std::to_string(INT_MAX) + " copies in all");
+        }
+    }
+    if (auto v = rr.vec3("step")) obj.repeatStep = *v;
+    rr.finish();
+}
+
+int readSegments(TableReader& r) {
+    return int(r.integer("segments", "an integer in [3, 65536]",
+                         [](int64_t s) { return s >= 3 && s <= 65536; })
+                   .value_or(kDefaultSegments));
+}
+
+double readPositive(TableReader& r, std::string_view key, double fallback) {
+    return r.number(key, "a number > 0", positive).value_or(fallback);
+}
+
+Geometry readGeometry(TableReader& r, const std::string& shape, const Transform& t) {
+    const Mat4 m = t.matrix();
+    auto finishMesh = [&](TriangleMesh mesh) -> Geometry {
+        transformMesh(mesh, m);
+        return mesh;
+    };
+    // Only the shapes that have a center read it: on a box or mesh it is unknown.
+    const bool hasCenter = shape != "box" && shape != "mesh";
+    const Vec3 center = hasCenter ? r.vec3("center").value_or(Vec3(0.0)) : Vec3(0.0);
+
+    if (shape == "sphere") {
+        const Sphere s{center, readPositive(r, "radius", 1.0)};
+        const int segments = readSegments(r);  // only used when it becomes an ellipsoid
+        if (t.isSimilarity()) return transformSphere(s, t);
+        return finishMesh(makeUvSphere(s.center, s.radius, segments));
+    }
+    if (shape == "box") {
+        const Vec3 lo = r.vec3("min").value_or(Vec3(-1.0));
+        const Vec3 hi = r.vec3("max").value_or(Vec3(1.0));
+        if (!(lo.x < hi.x && lo.y < hi.y && lo.z < hi.z)) {
+            const std::string key = r.has("max") ? "max" : "min";
+            r.fail(key, "expected min < max in every axis, got min = [" + formatNumber(lo.x) +
+                            ", " + formatNumber(lo.y) + ", " + formatNumber(lo.z) +
+                            "], max = [" + formatNumber(hi.x) + ", " + formatNumber(hi.y) +
+                            ", " + formatNumber(hi.z) + "]");
+        }
+        return finishMesh(makeBox(lo, hi));
+    }
+    if (shape == "plane") {
+        const auto size = r.numbers<2>("size", "[sx, sz], 2 numbers > 0", positive);
+        const Vec2 sz = size ? Vec2((*size)[0], (*size)[1]) : Vec2(2.0, 2.0);
+        return finishMesh(makePlane(center, sz));
+    }
+    if (shape == "disk") {
+        const double radius = readPositive(r, "radius", 1.0);
+        return finishMesh(makeDisk(center, radius, readSegments(r)));
+    }
+    if (shape == "cylinder" || shape == "cone") {
+        const double radius = readPositive(r, "radius", 1.0);
+        const double height = readPositive(r, "height", 2.0);
+        const int segments = readSegments(r);
+        return finishMesh(shape == "cylinder" ? makeCylinder(center, radius, height, segments)
+                                              : makeCone(center, radius, height, segments));
+    }
+    // mesh
+    const toml::node* file = r.take("file");
+    if (!file) r.fail("file", "required for shape \"mesh\", missing");
+    if (!file->is_string() || file->as_string()->get().empty()) {
+        r.expected("file", *file, "a path (string)");
+    }
+    std::filesystem::path path(file->as_string()->get());
+    if (path.is_relative()) path = r.context().baseDir / path;
+    return finishMesh(loadMeshFile(path, r.locOf(*file), r.keyPath("file")));
+}
+
+template <class T>
+int findByName(const std::vector<T>& items, const std::string& name) {
+    for (size_t i = 0; i < items.size(); ++i) {
+        if (items[i].name == name) return int(i);
+    }
+    return -1;
+}
+
+std::string namesOf(const auto& items) {
+    std::string out;
+    for (const auto& it : items) out += (out.empty() ? "\"" : ", \"") + it.name + "\"";
+    return out.empty() ? "none defined" : out;
+}
+
+Object readObject(TableReader& r, size_t index, const Scene& scene) {
+    Object obj;
+    obj.loc = r.loc();
+    obj.name = "object" + std::to_string(index);
+    if (const toml::node* n = r.take("name")) {
+        if (!n->is_string() || n->as_string()->get().empty()) {
+            r.expected("name", *n, "a non-empty string");
+        }
+        obj.name = n->as_string()->get();
+    }
+    auto shape = r.choice("shape", {"sphere", "box", "plane", "cylinder", "cone", "disk", "mesh"});
+    if (!shape) r.fail("shape", "required, missing: expected one of sphere | box | plane | "
+                                "cylinder | cone | disk | mesh");
+    obj.shape = *shape;
+    if (auto name = r.string("material")) {
+        obj.material = findByName(scene.materials, *name);
+        if (obj.material < 0) {
+            r.fail("material", "no [[material]] named \"" + *name + "\" (defined: " +
+                                   namesOf(scene.materials) + ")");
+        }
+    }
+    if (auto name = r.string("projection")) {
+        obj.projection = findByName(scene.projections, *name);
+        if (obj.projection < 0) {
+            r.fail("projection", "no [[projection]] named \"" + *name + "\" (defined: " +
+                                     namesOf(scene.projections) + ")");
+        }
+    }
+    const Transform t = readTransform(r);
+    readRepeat(r, obj);
+    obj.geometry = readGeometry(r, obj.shape, t);
+    r.finish();
+    return obj;
+}
+
+// ---------------------------------------------------------------------------------
+// The file
+
+// [[name]]: each entry read by `read`, with its path "name[i]".
+template <class F>
+void forEachEntry(Context& ctx, const toml::table& root, const char* name, F&& read) {
+    const toml::node* n = root.get(name);
+    if (!n) return;
+    const auto* a = n->as_array();
+    bool ok = a != nullptr;
+    for (size_t i = 0; ok && i < a->size(); ++i) ok = a->get(i)->is_table();
+    if (!ok) {
+        throw InputError(SourceLoc{ctx.file, int(n->source().begin.line)}, name,
+                         std::string("expected an array of tables ([[") + name + "]]), got " +
+                             describe(*n));
+    }
+    for (size_t i = 0; i < a->size(); ++i) {
+        TableReader r(ctx, *a->get(i)->as_table(), std::string(name) + "[" + std::to_string(i) + "]");
+        read(r, i);
+    }
+}
+
+const toml::table* rootTable(const toml::table& root, Context& ctx, const char* name) {
+    const toml::node* n = root.get(name);
+    if (!n) return nullptr;
+    if (!n->is_table()) {
+        throw InputError(SourceLoc{ctx.file, int(n->source().begin.line)}, name,
+                         std::string("expected a table ([") + name + "]), got " + describe(*n));
+    }
+    return n->as_table();
+}
+
+Scene readScene(const toml::table& root, Context& ctx) {
+    Scene scene;
+    if (const toml::table* t = rootTable(root, ctx, "image")) {
+        TableReader r(ctx, *t, "image");
+        scene.image = readImage(r);
+    }
+    const toml::table* cam = rootTable(root, ctx, "camera");
+    if (!cam) {
+        throw InputError(SourceLoc{ctx.file, 0}, "camera", "required table [camera] is missing");
+    }
+    {
+        TableReader r(ctx, *cam, "camera");
+        scene.camera = readCamera(r);
+    }
+
+    // Materials and projections first: objects refer to them by name wherever
+    // they stand in the file.
+    forEachEntry(ctx, root, "material", [&](TableReader& r, size_t) {
+        Material m = readMaterial(r);
+        if (findByName(scene.materials, m.name) >= 0) {
+            r.fail("name", "duplicate material name \"" + m.name + "\": expected a unique name");
+        }
+        scene.materials.push_back(std::move(m));
+    });
+    forEachEntry(ctx, root, "projection", [&](TableReader& r, size_t i) {
+        ProjectionDesc p = readProjection(r, i);
+        if (findByName(scene.projections, p.name) >= 0) {
+            r.fail("name", "duplicate projection name \"" + p.name + "\": expected a unique name");
+        }
+        scene.projections.push_back(std::move(p));
+    });
+    if (scene.projections.empty()) {
+        ProjectionDesc p;
+        p.name = "default";
+        p.preset = "perspective";
+        p.loc = SourceLoc{ctx.file, 0};
+        scene.projections.push_back(std::move(p));
+    }
+    forEachEntry(ctx, root, "light", [&](TableReader& r, size_t) {
+        scene.lights.push_back(readLight(r));
+    });
+    forEachEntry(ctx, root, "object", [&](TableReader& r, size_t i) {
+        Object obj = readObject(r, i, scene);
+        if (findByName(scene.objects, obj.name) >= 0) {
+            r.warn("name", "duplicate object name \"" + obj.name + "\"");
+        }
+        scene.objects.push_back(std::move(obj));
+    });
+
+    static const std::set<std::string> known = {"image", "camera", "material", "light",
+                                                "object", "projection"};
+    for (auto&& [k, v] : root) {
+        if (known.count(std::string(k.str()))) continue;
+        ctx.warnings.push_back(formatLocation(SourceLoc{ctx.file, int(v.source().begin.line)}, "") +
+                               "unknown key '" + std::string(k.str()) + "' (ignored)");
+    }
+
+    if (scene.projections.size() > 1) {
+        std::vector<bool> used(scene.projections.size(), false);
+        for (const Object& o : scene.objects) used[o.projection] = true;
+        for (size_t i = 0; i < used.size(); ++i) {
+            if (used[i]) continue;
+            const ProjectionDesc& p = scene.projections[i];
+            ctx.warnings.push_back(formatLocation(p.loc, "") + "projection \"" + p.name +
+                                   "\" is not used by any object");
+        }
+    }
+    return scene;
+}
+
+}  // namespace
+
+Scene parseScene(const std::string& text, const std::string& displayName,
+                 const std::filesystem::path& baseDir) {
+    toml::table root;
+    try {
+        root = toml::parse(text, displayName);
+    } catch (const toml::parse_error& e) {
+        throw InputError(SourceLoc{displayName, int(e.source().begin.line)}, "",
+                         "TOML syntax error: " + std::string(e.description()));
+    }
+    std::vector<std::string> warnings;
+    Context ctx{displayName, baseDir.empty() ? std::filesystem::path(".") : baseDir, warnings};
+    Scene scene = readScene(root, ctx);
+    scene.warnings = std::move(warnings);
+    scene.file = displayName;
+    return scene;
+}
+
+Scene loadScene(const std::filesystem::path& file) {
+    const std::string name = file.string();
+    std::error_code ec;
+    if (!std::filesystem::exists(file, ec)) {
+        throw InputError(SourceLoc{name, 0}, "", "scene file not found");
+    }
+    std::ifstream in(file, std::ios::binary);
+    if (!in || std::filesystem::is_directory(file, ec)) {
+        throw InputError(SourceLoc{name, 0}, "", "scene file cannot be read");
+    }
+    std::ostringstream text;
+    text << in.rdbuf();
+    Scene scene = parseScene(text.str(), name, file.parent_path());
+    scene.file = file;
+    return scene;
+}
+
+}  // namespace cz
