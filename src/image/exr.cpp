@@ -33,8 +33,13 @@ bool isFormatAttribute(const std::string& name) {
 // process and call so concurrent writers never share one.
 fs::path temporaryFor(const fs::path& final) {
     static std::atomic<unsigned> counter{0};
-    const std::string name = "." + final.filename().string() + ".tmp-" +
-                             std::to_string(::getpid()) + "-" + std::to_string(counter++);
+    // Appended piece by piece: GCC 12 warns falsely (-Wrestrict) on "." + string.
+    std::string name(1, '.');
+    name += final.filename().string();
+    name += ".tmp-";
+    name += std::to_string(::getpid());
+    name += '-';
+    name += std::to_string(counter++);
     return final.parent_path() / name;
 }
 
