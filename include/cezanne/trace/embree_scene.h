@@ -1,0 +1,80 @@
+// The Embree side of the tracer: one prototype scene per object (its geometry, in
+// eye space, built once), instanced into one top-level scene per projection
+// subset and into a world scene of everything (for shadow and mirror rays).
+// Everything is built and committed before any ray is traced.
+#pragma once
+
+#include "cezanne/scene/resolve.h"
+
+#include <embree3/rtcore.h>
+
+#include <atomic>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cz {
+
+// What a top-level instance is: which object, which copy.
+struct InstanceInfo {
+    int objectId = -1;
+    int instanceId = -1;
+};
+
+// A straight-segment hit: t along org + t * dir, plus what was hit.
+struct SegmentHit {
+    float t = 0.0f;
+    int objectId = -1, instanceId = -1;
+    Vec3 normal{0.0};  // unit shading normal in eye space (not yet faced)
+    Vec3 geometricNormal{0.0};
+};
+
+class EmbreeScene {
+public:
+    // Builds the scenes for `rs` (geometry from rs.scene). Eye-space coordinates
+    // keep float precision near the camera even for worlds far from the origin.
+    explicit EmbreeScene(const ResolvedScene& rs);
+    ~EmbreeScene();
+    EmbreeScene(const EmbreeScene&) = delete;
+    EmbreeScene& operator=(const EmbreeScene&) = delete;
+
+    int subsetCount() const { return int(subsets_.size()); }
+    // Eye-depth range of subset `p`'s geometry ([inf, -inf] when empty).
+    std::array<double, 2> subsetDepthRange(int p) const { return subsets_[size_t(p)].depth; }
+    bool subsetEmpty(int p) const { return subsets_[size_t(p)].instances.empty(); }
+
+    // First hit of the segment org + t dir, t in [tnear, tfar], in subset `p`'s
+    // scene (p = -1: the world scene).
+    bool intersect(int p, const Vec3& org, const Vec3& dir, float tnear, float tfar,
+                   SegmentHit& hit) const;
+    // Whether anything blocks org + t dir for t in [tnear, tfar] (world scene).
+    bool occluded(const Vec3& org, const Vec3& dir, float tnear, float tfar) const;
+
+    // Memory held by Embree (bytes), for the reports.
+    size_t memoryBytes() const { return memory_->load(); }
+
+private:
+    struct Prototype {
+        RTCScene scene = nullptr;
+        bool sphere = false;
+        std::vector<Vec3> normals;                    // eye space, per vertex (smooth)
+        std::vector<std::array<uint32_t, 3>> triangles;
+    };
+    struct Subset {
+        RTCScene scene = nullptr;
+        std::vector<InstanceInfo> instances;  // by instance geomID
+        std::array<double, 2> depth{kInf, -kInf};
+    };
+    RTCScene buildTop(const std::vector<int>& objects, std::vector<InstanceInfo>& infos);
+    bool finishHit(const RTCRayHit& rh, const Subset& s, SegmentHit& hit) const;
+
+    const ResolvedScene& rs_;
+    RTCDevice device_ = nullptr;
+    std::vector<Prototype> prototypes_;  // by objectId
+    std::vector<Subset> subsets_;        // by projection index
+    Subset world_;
+    std::unique_ptr<std::atomic<size_t>> memory_;
+    std::string error_;  // first Embree error, reported after building
+};
+
+}  // namespace cz

@@ -1,0 +1,42 @@
+// The ray-traced render: for every pixel sample, the warped ray of each projection
+// subset (through the subset's placement), composited by depth and layer, then
+// shaded; TBB over tiles, each pixel a pure function of immutable scene data.
+#pragma once
+
+#include "cezanne/image/pixel.h"
+#include "cezanne/scene/resolve.h"
+#include "cezanne/trace/embree_scene.h"
+#include "cezanne/trace/warped_ray.h"
+
+#include <cstdint>
+
+namespace cz {
+
+struct RenderSettings {
+    WarpedRaySettings ray;   // tol and limits
+    uint64_t seed = 0;       // sample jitter
+    bool quiet = false;      // no progress bar
+    bool shade = true;       // false: visibility only (benchmarks)
+    int tileSize = 16;
+};
+
+struct RenderStats {
+    double seconds = 0.0;
+    long pixels = 0;
+    long samples = 0;
+    long subsetRays = 0;     // warped rays traced (samples x non-empty subsets)
+    long tracedRays = 0;     // of which had a non-empty curve
+    long chords = 0;         // slab chords (refinement excluded)
+    long segments = 0;       // all primary segments, refinement included
+    long hits = 0;           // pixels with a visible point
+    double residualMax = 0.0, residualMean = 0.0;  // over hit pixels
+    long foldPixels = 0, unrefinedPixels = 0, noInversePixels = 0;
+
+    double chordsPerRay() const { return tracedRays ? double(chords) / tracedRays : 0.0; }
+    double segmentsPerPixel() const { return pixels ? double(segments) / pixels : 0.0; }
+};
+
+Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const RenderSettings& settings,
+                  RenderStats* stats);
+
+}  // namespace cz

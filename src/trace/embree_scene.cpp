@@ -1,0 +1,187 @@
+// Building the prototype, subset and world scenes, and the two ray queries.
+#include "cezanne/trace/embree_scene.h"
+
+#include "cezanne/common/error.h"
+
+#include <atomic>
+#include <cstring>
+
+namespace cz {
+namespace {
+
+bool memoryMonitor(void* ptr, ssize_t bytes, bool /*post*/) {
+    auto* counter = static_cast<std::atomic<size_t>*>(ptr);
+    if (bytes >= 0) counter->fetch_add(size_t(bytes));
+    else counter->fetch_sub(size_t(-bytes));
+    return true;
+}
+
+// Embree calls this from C code: record the message, never throw through it.
+void errorHandler(void* user, RTCError code, const char* str) {
+    auto* message = static_cast<std::string*>(user);
+    if (code != RTC_ERROR_NONE && message->empty()) message->assign(str ? str : "error");
+}
+
+}  // namespace
+
+EmbreeScene::EmbreeScene(const ResolvedScene& rs)
+    : rs_(rs), memory_(std::make_unique<std::atomic<size_t>>(0)) {
+    device_ = rtcNewDevice(nullptr);
+    if (!device_) throw RenderError("Embree: cannot create a device");
+    rtcSetDeviceErrorFunction(device_, errorHandler, &error_);
+    rtcSetDeviceMemoryMonitorFunction(device_, memoryMonitor, memory_.get());
+
+    const Scene& scene = *rs.scene;
+    const CameraFrame& cam = rs.camera;
+    prototypes_.resize(scene.objects.size());
+    for (size_t id = 0; id < scene.objects.size(); ++id) {
+        const Object& obj = scene.objects[id];
+        Prototype& proto = prototypes_[id];
+        proto.scene = rtcNewScene(device_);
+        rtcSetSceneFlags(proto.scene, RTC_SCENE_FLAG_ROBUST);
+        RTCGeometry geom;
+        if (const auto* s = std::get_if<Sphere>(&obj.geometry)) {
+            // Exact spheres: Embree sphere points (x, y, z, r).
+            proto.sphere = true;
+            geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_SPHERE_POINT);
+            auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+                geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), 1));
+            const Vec3 c = cam.toEye(s->center);
+            v[0] = float(c.x), v[1] = float(c.y), v[2] = float(c.z), v[3] = float(s->radius);
+        } else {
+            const TriangleMesh& mesh = std::get<TriangleMesh>(obj.geometry);
+            geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
+            auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+                geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                mesh.positions.size()));
+            for (size_t k = 0; k < mesh.positions.size(); ++k) {
+                const Vec3 p = cam.toEye(mesh.positions[k]);
+                v[3 * k] = float(p.x), v[3 * k + 1] = float(p.y), v[3 * k + 2] = float(p.z);
+            }
+            auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(
+                geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t),
+                mesh.triangles.size()));
+            std::memcpy(idx, mesh.triangles.data(), mesh.triangles.size() * 3 * sizeof(uint32_t));
+            if (mesh.normals.size() == mesh.positions.size()) {
+                proto.normals.reserve(mesh.normals.size());
+                for (const Vec3& n : mesh.normals) proto.normals.push_back(cam.directionToEye(n));
+                proto.triangles = mesh.triangles;
+            }
+        }
+        rtcCommitGeometry(geom);
+        rtcAttachGeometry(proto.scene, geom);
+        rtcReleaseGeometry(geom);
+        rtcCommitScene(proto.scene);
+    }
+
+    // One top-level scene per subset, instancing the prototypes: geometry is
+    // shared between subsets, never copied.
+    subsets_.resize(rs.projections.size());
+    std::vector<std::vector<int>> members(rs.projections.size());
+    std::vector<int> all;
+    for (size_t id = 0; id < scene.objects.size(); ++id) {
+        members[size_t(scene.objects[id].projection)].push_back(int(id));
+        all.push_back(int(id));
+    }
+    for (size_t p = 0; p < subsets_.size(); ++p) {
+        subsets_[p].scene = buildTop(members[p], subsets_[p].instances);
+        for (int id : members[p]) {
+            const auto r = objectDepthRange(scene.objects[size_t(id)], cam);
+            subsets_[p].depth[0] = std::min(subsets_[p].depth[0], r[0]);
+            subsets_[p].depth[1] = std::max(subsets_[p].depth[1], r[1]);
+        }
+    }
+    world_.scene = buildTop(all, world_.instances);
+    if (!error_.empty()) throw RenderError("Embree: " + error_);
+}
+
+RTCScene EmbreeScene::buildTop(const std::vector<int>& objects, std::vector<InstanceInfo>& infos) {
+    RTCScene top = rtcNewScene(device_);
+    const Scene& scene = *rs_.scene;
+    for (int id : objects) {
+        const Object& obj = scene.objects[size_t(id)];
+        for (int copy = 0; copy < obj.instances(); ++copy) {
+            const Vec3 offset = rs_.camera.directionToEye(obj.instanceOffset(copy));
+            RTCGeometry inst = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_INSTANCE);
+            rtcSetGeometryInstancedScene(inst, prototypes_[size_t(id)].scene);
+            // Column-major 3x4: identity rotation, translation by the copy's offset.
+            const float xfm[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1,
+                                   float(offset.x), float(offset.y), float(offset.z)};
+            rtcSetGeometryTransform(inst, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+            rtcCommitGeometry(inst);
+            const unsigned gid = rtcAttachGeometry(top, inst);
+            rtcReleaseGeometry(inst);
+            if (infos.size() <= gid) infos.resize(gid + 1);
+            infos[gid] = {id, copy};
+        }
+    }
+    rtcCommitScene(top);
+    return top;
+}
+
+EmbreeScene::~EmbreeScene() {
+    for (auto& s : subsets_)
+        if (s.scene) rtcReleaseScene(s.scene);
+    if (world_.scene) rtcReleaseScene(world_.scene);
+    for (auto& p : prototypes_)
+        if (p.scene) rtcReleaseScene(p.scene);
+    if (device_) rtcReleaseDevice(device_);
+}
+
+bool EmbreeScene::finishHit(const RTCRayHit& rh, const Subset& s, SegmentHit& hit) const {
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+    const InstanceInfo& info = s.instances[rh.hit.instID[0]];
+    hit.t = rh.ray.tfar;
+    hit.objectId = info.objectId;
+    hit.instanceId = info.instanceId;
+    hit.geometricNormal = glm::normalize(Vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z));
+    hit.normal = hit.geometricNormal;
+    const Prototype& proto = prototypes_[size_t(info.objectId)];
+    if (!proto.normals.empty()) {
+        const auto& tri = proto.triangles[rh.hit.primID];
+        const double u = rh.hit.u, v = rh.hit.v;
+        const Vec3 n = (1.0 - u - v) * proto.normals[tri[0]] + u * proto.normals[tri[1]] +
+                       v * proto.normals[tri[2]];
+        const double len = glm::length(n);
+        if (len > 0.0) hit.normal = n / len;
+    }
+    return true;
+}
+
+bool EmbreeScene::intersect(int p, const Vec3& org, const Vec3& dir, float tnear, float tfar,
+                            SegmentHit& hit) const {
+    const Subset& s = p < 0 ? world_ : subsets_[size_t(p)];
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRayHit rh;
+    rh.ray.org_x = float(org.x), rh.ray.org_y = float(org.y), rh.ray.org_z = float(org.z);
+    rh.ray.dir_x = float(dir.x), rh.ray.dir_y = float(dir.y), rh.ray.dir_z = float(dir.z);
+    rh.ray.tnear = tnear;
+    rh.ray.tfar = tfar;  // overwritten on a hit: set for every segment
+    rh.ray.time = 0.0f;
+    rh.ray.mask = 0xFFFFFFFFu;  // masks are compiled in: all bits, or rays miss
+    rh.ray.id = 0;
+    rh.ray.flags = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(s.scene, &ctx, &rh);
+    return finishHit(rh, s, hit);
+}
+
+bool EmbreeScene::occluded(const Vec3& org, const Vec3& dir, float tnear, float tfar) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRay ray;
+    ray.org_x = float(org.x), ray.org_y = float(org.y), ray.org_z = float(org.z);
+    ray.dir_x = float(dir.x), ray.dir_y = float(dir.y), ray.dir_z = float(dir.z);
+    ray.tnear = tnear;
+    ray.tfar = tfar;
+    ray.time = 0.0f;
+    ray.mask = 0xFFFFFFFFu;
+    ray.id = 0;
+    ray.flags = 0;
+    rtcOccluded1(world_.scene, &ctx, &ray);
+    return ray.tfar < 0.0f;  // Embree sets tfar = -inf when occluded
+}
+
+}  // namespace cz
