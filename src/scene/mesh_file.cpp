@@ -43,13 +43,13 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
     const std::string name = file.string();
     std::error_code ec;
     if (!std::filesystem::exists(file, ec)) {
-        throw InputError(loc, key, "mesh file '" + name + "' not found");
+        throw InputError(loc, key, "expected an existing mesh file, '" + name + "' not found");
     }
     if (std::filesystem::is_directory(file, ec)) {
-        throw InputError(loc, key, "mesh file '" + name + "' is a directory");
+        throw InputError(loc, key, "expected a mesh file, '" + name + "' is a directory");
     }
     if (!std::ifstream(file, std::ios::binary).good()) {
-        throw InputError(loc, key, "mesh file '" + name + "' cannot be read");
+        throw InputError(loc, key, "expected a readable mesh file, '" + name + "' cannot be read");
     }
 
     Assimp::Importer importer;
@@ -60,8 +60,8 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
                            aiProcess_SortByPType;
     const aiScene* scene = importer.ReadFile(name, flags);
     if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0) {
-        throw InputError(loc, key, "mesh file '" + name + "' could not be loaded: " +
-                                       importer.GetErrorString());
+        throw InputError(loc, key, "expected a mesh file assimp can load (OBJ, PLY, glTF), '" +
+                                       name + "' failed: " + importer.GetErrorString());
     }
 
     TriangleMesh mesh;
@@ -73,8 +73,8 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
             const aiVector3D& p = am->mVertices[v];
             const Vec3 pos(p.x, p.y, p.z);
             if (!isFinite(pos)) {
-                throw InputError(loc, key, "mesh file '" + name + "' has a vertex that is not a "
-                                           "finite number (mesh " + std::to_string(m) +
+                throw InputError(loc, key, "expected finite vertex coordinates, '" + name +
+                                           "' has NaN or inf (mesh " + std::to_string(m) +
                                            ", vertex " + std::to_string(v) + ")");
             }
             mesh.positions.push_back(pos);
@@ -93,7 +93,7 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
         }
     }
     if (mesh.triangles.empty()) {
-        throw InputError(loc, key, "mesh file '" + name + "' has no triangles");
+        throw InputError(loc, key, "expected at least one triangle, '" + name + "' has none");
     }
     repairNormals(mesh);
     return mesh;

@@ -295,7 +295,7 @@ CameraDesc readCamera(TableReader& r) {
 Material readMaterial(TableReader& r) {
     Material m;
     const toml::node* nameNode = r.take("name");
-    if (!nameNode) r.fail("name", "required, missing (every [[material]] needs a name)");
+    if (!nameNode) r.fail("name", "required, missing: expected a name (a string)");
     if (!nameNode->is_string() || nameNode->as_string()->get().empty()) {
         r.expected("name", *nameNode, "a non-empty string");
     }
@@ -325,7 +325,7 @@ Light readLight(TableReader& r) {
     }
     if (l.type == LightType::Directional) {
         if (auto v = r.vec3("direction")) {
-            if (glm::length(*v) == 0.0) r.fail("direction", "expected a non-zero vector");
+            if (glm::length(*v) == 0.0) r.fail("direction", "expected a non-zero vector, got [0, 0, 0]");
             l.direction = glm::normalize(*v);
         }
     } else {
@@ -558,7 +558,7 @@ Geometry readGeometry(TableReader& r, const std::string& shape, const Transform&
     }
     // mesh
     const toml::node* file = r.take("file");
-    if (!file) r.fail("file", "required for shape \"mesh\", missing");
+    if (!file) r.fail("file", "required for shape \"mesh\", missing: expected a path (string)");
     if (!file->is_string() || file->as_string()->get().empty()) {
         r.expected("file", *file, "a path (string)");
     }
@@ -598,15 +598,15 @@ Object readObject(TableReader& r, size_t index, const Scene& scene) {
     if (auto name = r.string("material")) {
         obj.material = findByName(scene.materials, *name);
         if (obj.material < 0) {
-            r.fail("material", "no [[material]] named \"" + *name + "\" (defined: " +
-                                   namesOf(scene.materials) + ")");
+            r.fail("material", "expected the name of a [[material]] (" +
+                                   namesOf(scene.materials) + "), got \"" + *name + "\"");
         }
     }
     if (auto name = r.string("projection")) {
         obj.projection = findByName(scene.projections, *name);
         if (obj.projection < 0) {
-            r.fail("projection", "no [[projection]] named \"" + *name + "\" (defined: " +
-                                     namesOf(scene.projections) + ")");
+            r.fail("projection", "expected the name of a [[projection]] (" +
+                                     namesOf(scene.projections) + "), got \"" + *name + "\"");
         }
     }
     const Transform t = readTransform(r);
@@ -656,7 +656,8 @@ Scene readScene(const toml::table& root, Context& ctx) {
     }
     const toml::table* cam = rootTable(root, ctx, "camera");
     if (!cam) {
-        throw InputError(SourceLoc{ctx.file, 0}, "camera", "required table [camera] is missing");
+        throw InputError(SourceLoc{ctx.file, 0}, "camera",
+                         "required, missing: expected a [camera] table");
     }
     {
         TableReader r(ctx, *cam, "camera");
