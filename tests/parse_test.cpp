@@ -421,6 +421,30 @@ TEST(ParseScene, ShapeKeysOfOtherShapesWarn) {
                      "scenes/t.toml:5: unknown key 'object[0].center' (ignored)"}));
 }
 
+TEST(ParseScene, KeysThatDoNotApplyWarn) {
+    const Scene s = parse(R"([camera]
+[[light]]
+type = "directional"
+position = [1, 2, 3]
+[[light]]
+type = "ambient"
+shadows = true
+[[object]]
+shape = "box"
+[[object]]
+shape = "box"
+name = "object0"
+)");
+    ASSERT_EQ(s.warnings.size(), 3u);
+    EXPECT_EQ(s.warnings[0].rfind("scenes/t.toml:4: key 'light[0].position' applies to point", 0),
+              0u) << s.warnings[0];
+    EXPECT_EQ(s.warnings[1].rfind("scenes/t.toml:7: key 'light[1].shadows'", 0), 0u)
+        << s.warnings[1];
+    EXPECT_EQ(s.warnings[2].rfind("scenes/t.toml:12: duplicate object name", 0), 0u)
+        << s.warnings[2];
+    EXPECT_EQ(s.lights[0].position, Vec3(0.0));  // ignored, not taken
+}
+
 TEST(ParseScene, UnusedProjectionWarns) {
     const Scene s = parse(R"([camera]
 [[projection]]
@@ -621,6 +645,35 @@ scale = 2
     EXPECT_DOUBLE_EQ(maxCoord, 2.0);
     ASSERT_EQ(tet.normals.size(), tet.positions.size());
     for (const Vec3& n : tet.normals) EXPECT_NEAR(glm::length(n), 1.0, 1e-6);
+}
+
+TEST(ParseSceneMesh, GltfNodeTransformsAreApplied) {
+    TempDir dir;
+    // One triangle (0,0,0) (1,0,0) (0,1,0) under a node moved by (0, 3, 0) and scaled 2.
+    dir.write("tri.gltf", R"({
+  "asset": {"version": "2.0"},
+  "scene": 0,
+  "scenes": [{"nodes": [0]}],
+  "nodes": [{"mesh": 0, "translation": [0, 3, 0], "scale": [2, 2, 2]}],
+  "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+  "buffers": [{"byteLength": 44, "uri":
+    "data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAABAAIAAAA="}],
+  "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36},
+                  {"buffer": 0, "byteOffset": 36, "byteLength": 6}],
+  "accessors": [
+    {"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+     "min": [0, 0, 0], "max": [1, 1, 0]},
+    {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}]
+})");
+    const Scene s = parse("[camera]\n[[object]]\nshape = \"mesh\"\nfile = \"tri.gltf\"\n", dir.path);
+    const TriangleMesh& m = meshOf(s.objects[0]);
+    ASSERT_EQ(m.triangles.size(), 1u);
+    ASSERT_EQ(m.positions.size(), 3u);
+    std::set<std::tuple<double, double, double>> got;
+    for (const Vec3& p : m.positions) got.insert({p.x, p.y, p.z});
+    EXPECT_EQ(got, (std::set<std::tuple<double, double, double>>{
+                       {0, 3, 0}, {2, 3, 0}, {0, 5, 0}}));
+    for (const Vec3& n : m.normals) EXPECT_NEAR(std::abs(n.z), 1.0, 1e-6);
 }
 
 TEST(ParseSceneMesh, BadMeshFilesAreInputErrors) {
