@@ -1,12 +1,69 @@
-// cezanne render: placeholder until its stage lands (prints an error, exit 1).
+// cezanne render: ray-trace a scene into an EXR (all channels) and a PNG.
 #include "cezanne/cli/command.h"
-#include "cezanne/common/error.h"
+#include "cezanne/cli/scene_setup.h"
+#include "cezanne/image/exr.h"
+#include "cezanne/trace/embree_scene.h"
+#include "cezanne/trace/render.h"
+
+#include <cstdio>
 
 namespace cz {
 
 Command addRenderCommand(CLI::App& app) {
-    Command cmd = makeCommand(app.add_subcommand("render", "render (not built yet)"));
-    cmd.run = [] () -> int { throw RenderError("'render' is not built yet"); };
+    struct Options {
+        std::string scene;
+        std::string output;
+        double tol = 0.05;
+        uint64_t seed = 0;
+        bool seedGiven = false;
+        SceneOverrides overrides;
+    };
+    auto opt = std::make_shared<Options>();
+    Command cmd = makeCommand(app.add_subcommand("render", "ray-trace a scene (warped rays)"));
+    CLI::App* sub = cmd.app;
+    sub->add_option("scene", opt->scene, "scene file (TOML)")->required();
+    sub->add_option("-o,--output", opt->output, "output EXR (default results/<scene>.exr); a PNG goes beside it");
+    sub->add_option("--tol", opt->tol, "chord and residual tolerance in pixels (default 0.05)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--seed", opt->seed, "sample jitter seed (default: the scene's [image] seed)");
+    addSceneOverrides(sub, opt->overrides);
+
+    cmd.run = [opt, common = cmd.common, sub]() -> int {
+        auto loaded = loadAndResolve(opt->scene, opt->overrides);
+        const ResolvedScene& rs = loaded->resolved;
+        printWarnings(rs.warnings, common->quiet);
+        const std::filesystem::path out =
+            opt->output.empty() ? defaultOutput(opt->scene, "") : std::filesystem::path(opt->output);
+
+        RenderSettings settings;
+        settings.ray.tol = opt->tol;
+        settings.seed = sub->count("--seed") ? opt->seed : loaded->scene.image.seed;
+        settings.quiet = common->quiet;
+        const EmbreeScene scene(rs);
+        RenderStats stats;
+        const Image image = renderImage(rs, scene, settings, &stats);
+
+        RenderMetadata meta;
+        meta.scene = opt->scene;
+        meta.window = {float(rs.window.xmin), float(rs.window.xmax), float(rs.window.ymin),
+                       float(rs.window.ymax)};
+        meta.depthRange = {float(rs.zNear), float(rs.zFar)};
+        meta.extra.push_back({"cezanne:tol", std::to_string(opt->tol)});
+        writeRender(out, image, meta);
+
+        if (!common->quiet) {
+            std::printf("%s: %dx%d, %d spp, %.3f s\n", out.string().c_str(), rs.width, rs.height,
+                        rs.spp, stats.seconds);
+            std::printf("  chords per ray %.4f, segments per pixel %.4f\n", stats.chordsPerRay(),
+                        stats.segmentsPerPixel());
+            std::printf("  residual max %.4g px, mean %.4g px (tol %.4g) over %ld hit pixels\n",
+                        stats.residualMax, stats.residualMean, opt->tol, stats.hits);
+            if (stats.foldPixels || stats.unrefinedPixels || stats.noInversePixels)
+                std::printf("  flags: %ld fold, %ld not refined to tol, %ld without inverse\n",
+                            stats.foldPixels, stats.unrefinedPixels, stats.noInversePixels);
+        }
+        return 0;
+    };
     return cmd;
 }
 

@@ -85,6 +85,14 @@ EmbreeScene::EmbreeScene(const ResolvedScene& rs)
     }
     for (size_t p = 0; p < subsets_.size(); ++p) {
         subsets_[p].scene = buildTop(members[p], subsets_[p].instances);
+        if (!members[p].empty()) {
+            RTCBounds b;
+            rtcGetSceneBounds(subsets_[p].scene, &b);
+            // Padded by a float ulp or so: Embree's boxes are in floats.
+            const Vec3 lo(b.lower_x, b.lower_y, b.lower_z), hi(b.upper_x, b.upper_y, b.upper_z);
+            const Vec3 pad = 1e-6 * (glm::abs(lo) + glm::abs(hi)) + 1e-30;
+            subsets_[p].bounds = {lo - pad, hi + pad};
+        }
         for (int id : members[p]) {
             const auto r = objectDepthRange(scene.objects[size_t(id)], cam);
             subsets_[p].depth[0] = std::min(subsets_[p].depth[0], r[0]);

@@ -39,9 +39,12 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     // near_clip.
     const int P = int(rs.projections.size());
     std::vector<std::array<double, 2>> ranges(static_cast<size_t>(P));
+    std::vector<EyeBox> bounds(static_cast<size_t>(P));
     for (int p = 0; p < P; ++p) {
         const auto r = scene.subsetDepthRange(p);
         ranges[size_t(p)] = {std::max(r[0], rs.nearClip), r[1]};
+        const auto b = scene.subsetBounds(p);
+        bounds[size_t(p)] = {b[0], b[1]};
     }
 
     const int T = settings.tileSize;
@@ -61,7 +64,8 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 return scene.intersect(p, org, dir, 0.0f, tfar, hit);
             };
             const WarpedRayHit h = traceWarpedRay(rp.model, Xi, ranges[size_t(p)][0],
-                                                  ranges[size_t(p)][1], metric, settings.ray, intersect);
+                                                  ranges[size_t(p)][1], bounds[size_t(p)], metric,
+                                                  settings.ray, intersect);
             ++ts.subsetRays;
             if (!(h.flags & kFlagNoInverse)) ++ts.tracedRays;
             ts.chords += h.chords;

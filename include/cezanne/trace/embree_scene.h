@@ -42,6 +42,8 @@ public:
     // Eye-depth range of subset `p`'s geometry ([inf, -inf] when empty).
     std::array<double, 2> subsetDepthRange(int p) const { return subsets_[size_t(p)].depth; }
     bool subsetEmpty(int p) const { return subsets_[size_t(p)].instances.empty(); }
+    // Eye-space bounding box of subset `p`'s geometry.
+    std::array<Vec3, 2> subsetBounds(int p) const { return subsets_[size_t(p)].bounds; }
 
     // First hit of the segment org + t dir, t in [tnear, tfar], in subset `p`'s
     // scene (p = -1: the world scene).
@@ -64,6 +66,7 @@ private:
         RTCScene scene = nullptr;
         std::vector<InstanceInfo> instances;  // by instance geomID
         std::array<double, 2> depth{kInf, -kInf};
+        std::array<Vec3, 2> bounds{Vec3(kInf), Vec3(-kInf)};
     };
     RTCScene buildTop(const std::vector<int>& objects, std::vector<InstanceInfo>& infos);
     bool finishHit(const RTCRayHit& rh, const Subset& s, SegmentHit& hit) const;

@@ -9,6 +9,7 @@
 // (the Embree scene of one subset, or a test's analytic scene).
 #pragma once
 
+#include "cezanne/image/pixel.h"
 #include "cezanne/projection/projection.h"
 #include "cezanne/scene/resolve.h"
 #include "cezanne/trace/embree_scene.h"
@@ -40,6 +41,11 @@ struct PixelMetric {
     double pixels(const Vec2& dX) const { return window.pixels(dX, width, height); }
 };
 
+// Axis-aligned box in eye space (a subset's geometry).
+struct EyeBox {
+    Vec3 lo{-kInf}, hi{kInf};
+};
+
 namespace detail {
 
 struct CurvePoint {
@@ -50,11 +56,12 @@ struct CurvePoint {
 
 }  // namespace detail
 
-// Traces the warped ray of X under `proj` over eye depths [z0, z1].
+// Traces the warped ray of X under `proj` over eye depths [z0, z1], skipping the
+// parts of the curve that stay clear of `bounds`.
 template <class Intersect>
 WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, double z0, double z1,
-                            const PixelMetric& metric, const WarpedRaySettings& set,
-                            Intersect&& intersect) {
+                            const EyeBox& bounds, const PixelMetric& metric,
+                            const WarpedRaySettings& set, Intersect&& intersect) {
     using detail::CurvePoint;
     WarpedRayHit out;
     if (!(z1 > z0)) {
@@ -69,11 +76,9 @@ WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, double z0, do
         return CurvePoint{z, inv.p, inv.ok()};
     };
     const bool straight = proj.raysAreStraight();
-    // Largest distance of T(chord) from X at its quarter points, in pixels.
+    // The error of a chord (SPEC 4): where its midpoint lands, in pixels from X.
     auto chordError = [&](const Vec3& a, const Vec3& b) {
-        double e = 0.0;
-        for (double t : {0.25, 0.5, 0.75}) e = std::max(e, metric.pixels(proj.forward(a + t * (b - a)) - X));
-        return e;
+        return metric.pixels(proj.forward(0.5 * (a + b)) - X);
     };
     auto residual = [&](const Vec3& h) { return metric.pixels(proj.forward(h) - X); };
 
@@ -115,6 +120,19 @@ WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, double z0, do
         }
     };
 
+    // Where to split a slab: in the middle of log z when it spans more than a
+    // factor 2 (the curves are power laws in z near the eye), else in the middle.
+    auto splitDepth = [](double za, double zb) {
+        return zb > 2.0 * za && za > 0.0 ? std::sqrt(za * zb) : 0.5 * (za + zb);
+    };
+    // Whether the curve through a, m, b surely misses the geometry: the box of the
+    // three points, padded by the curve's bulge off the chord at m, is clear of it.
+    auto clearOf = [&](const Vec3& a, const Vec3& b, const Vec3& m) {
+        const double pad = 2.0 * glm::length(m - 0.5 * (a + b));
+        const Vec3 lo = glm::min(glm::min(a, b), m) - pad, hi = glm::max(glm::max(a, b), m) + pad;
+        return lo.x > bounds.hi.x || hi.x < bounds.lo.x || lo.y > bounds.hi.y || hi.y < bounds.lo.y;
+    };
+
     // Slabs still to visit, nearest on top.
     struct Slab {
         CurvePoint a, b;
@@ -146,13 +164,14 @@ WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, double z0, do
                     continue;
                 }
             }
-            const CurvePoint m = curve(0.5 * (s.a.z + s.b.z));
+            const CurvePoint m = curve(splitDepth(s.a.z, s.b.z));
             stack[top++] = {m, s.b, s.depth + 1};
             stack[top++] = {s.a, m, s.depth + 1};
             continue;
         }
         if (!straight && canSplit && chordError(s.a.p, s.b.p) > set.tol) {
-            const CurvePoint m = curve(0.5 * (s.a.z + s.b.z));
+            const CurvePoint m = curve(splitDepth(s.a.z, s.b.z));
+            if (m.ok && clearOf(s.a.p, s.b.p, m.p)) continue;
             stack[top++] = {m, s.b, s.depth + 1};
             stack[top++] = {s.a, m, s.depth + 1};
             continue;

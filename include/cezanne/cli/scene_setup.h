@@ -1,0 +1,39 @@
+// What `render`, `raster` and `check` share: loading a scene with the command
+// line's overrides, resolving it, printing its warnings, and output paths.
+#pragma once
+
+#include "cezanne/cli/command.h"
+#include "cezanne/scene/resolve.h"
+#include "cezanne/scene/scene.h"
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace cz {
+
+struct SceneOverrides {
+    std::optional<int> width, height, spp;
+};
+
+// Adds --width, --height, --spp.
+void addSceneOverrides(CLI::App* sub, SceneOverrides& o);
+
+// A scene and its resolution, kept together (ResolvedScene points into Scene).
+struct LoadedScene {
+    Scene scene;
+    ResolvedScene resolved;
+};
+
+// Loads, applies the overrides, resolves, fits the projections; throws InputError.
+std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
+                                            const SceneOverrides& overrides);
+
+// Prints warnings to stderr ("cezanne: warning: ...") unless quiet.
+void printWarnings(const std::vector<std::string>& warnings, bool quiet);
+
+// results/<scene stem><suffix>.exr, relative to the working directory.
+std::filesystem::path defaultOutput(const std::filesystem::path& sceneFile, const std::string& suffix);
+
+}  // namespace cz

@@ -1,0 +1,42 @@
+// Loading and resolving a scene for a subcommand.
+#include "cezanne/cli/scene_setup.h"
+
+#include "cezanne/composite/fit.h"
+#include "cezanne/scene/parse.h"
+
+#include <cstdio>
+
+namespace cz {
+
+void addSceneOverrides(CLI::App* sub, SceneOverrides& o) {
+    sub->add_option("--width", o.width, "image width in pixels (overrides [image])")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--height", o.height, "image height in pixels (overrides [image])")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--spp", o.spp, "samples per pixel (overrides [image])")
+        ->check(CLI::PositiveNumber);
+}
+
+std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
+                                            const SceneOverrides& overrides) {
+    auto loaded = std::make_unique<LoadedScene>();
+    loaded->scene = loadScene(file);
+    ImageDesc& img = loaded->scene.image;
+    if (overrides.width) img.width = *overrides.width;
+    if (overrides.height) img.height = *overrides.height;
+    if (overrides.spp) img.spp = *overrides.spp;
+    loaded->resolved = resolveScene(loaded->scene);
+    fitProjections(loaded->resolved);
+    return loaded;
+}
+
+void printWarnings(const std::vector<std::string>& warnings, bool quiet) {
+    if (quiet) return;
+    for (const std::string& w : warnings) std::fprintf(stderr, "cezanne: warning: %s\n", w.c_str());
+}
+
+std::filesystem::path defaultOutput(const std::filesystem::path& sceneFile, const std::string& suffix) {
+    return std::filesystem::path("results") / (sceneFile.stem().string() + suffix + ".exr");
+}
+
+}  // namespace cz

@@ -1,0 +1,191 @@
+// End-to-end tests of the warped-ray tracer on tiny scenes: analytic silhouettes,
+// one chord for straight rays, residuals within tol, scale invariance,
+// determinism across thread counts, and every shipped scene free of NaN.
+#include "cezanne/scene/parse.h"
+#include "cezanne/scene/resolve.h"
+#include "cezanne/trace/embree_scene.h"
+#include "cezanne/trace/render.h"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <filesystem>
+#include <cstring>
+
+using namespace cz;
+
+namespace {
+
+struct Rendered {
+    Scene scene;
+    ResolvedScene rs;
+    Image image;
+    RenderStats stats;
+};
+
+std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05) {
+    auto r = std::make_unique<Rendered>();
+    r->scene = parseScene(toml, "test.toml", ".");
+    r->rs = resolveScene(r->scene);
+    const EmbreeScene scene(r->rs);
+    RenderSettings settings;
+    settings.ray.tol = tol;
+    settings.quiet = true;
+    r->image = renderImage(r->rs, scene, settings, &r->stats);
+    return r;
+}
+
+std::string sphereScene(const std::string& projection, int w = 64, int h = 48) {
+    return "[image]\nwidth = " + std::to_string(w) + "\nheight = " + std::to_string(h) +
+           "\n[camera]\neye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 40\n"
+           "[[object]]\nshape = \"sphere\"\ncenter = [0.6, 0.3, -5]\nradius = 1.1\n"
+           "[[object]]\nshape = \"box\"\nmin = [-3, -2, -9]\nmax = [-1, 0, -7]\n"
+           "[[projection]]\n" + projection + "\n";
+}
+
+bool anyNaN(const Image& img) {
+    for (const Pixel& p : img.pixels) {
+        const float* f = &p.r;
+        for (int c = 0; c < kPixelChannels; ++c)
+            if (std::isnan(f[c])) return true;
+    }
+    return false;
+}
+
+}  // namespace
+
+// The perspective preset shows a sphere's pinhole silhouette: every pixel whose
+// id disagrees with the analytic ray-sphere test lies within one pixel of the
+// analytic silhouette, and the residual is within tol.
+TEST(Trace, PerspectiveSphereHasAnalyticSilhouette) {
+    const int W = 96, H = 72;
+    auto r = render(sphereScene("preset = \"perspective\"", W, H));
+    const Window& win = r->rs.window;
+    const double d = r->rs.camera.lookAtDepth;
+    const Vec3 c(0.6, 0.3, 5.0);  // eye space: z = depth
+    auto analytic = [&](int i, int j) {
+        const Vec2 X = win.screenPoint(i + 0.5, j + 0.5, W, H);
+        const Vec3 dir = glm::normalize(Vec3(X.x, X.y, d));
+        const double along = glm::dot(c, dir);
+        return glm::length(c - along * dir) < 1.1;
+    };
+    int sphereHits = 0, mismatches = 0;
+    for (int j = 0; j < H; ++j) {
+        for (int i = 0; i < W; ++i) {
+            const bool traced = r->image.at(i, j).objectId == 0.0f;
+            const bool exact = analytic(i, j);
+            sphereHits += exact;
+            if (traced == exact) continue;
+            ++mismatches;
+            bool nearEdge = false;
+            for (int dj = -1; dj <= 1; ++dj)
+                for (int di = -1; di <= 1; ++di)
+                    nearEdge |= analytic(std::clamp(i + di, 0, W - 1), std::clamp(j + dj, 0, H - 1)) != exact;
+            EXPECT_TRUE(nearEdge) << "pixel " << i << "," << j;
+        }
+    }
+    EXPECT_GT(sphereHits, 500);
+    EXPECT_LT(mismatches, 20);
+    EXPECT_LE(r->stats.residualMax, 0.05);
+    EXPECT_DOUBLE_EQ(r->stats.chordsPerRay(), 1.0);
+    // Depth of the sphere's center pixel matches the analytic front point.
+    const Vec2 Xc = win.imagePoint(Vec2(0.6 * d / 5.0, 0.3 * d / 5.0), W, H);
+    const Pixel& pc = r->image.at(int(Xc.x), int(Xc.y));
+    EXPECT_NEAR(pc.z, 5.0 - 1.1, 0.02);
+}
+
+// Straight warped rays cost exactly one chord per ray (SPEC 4).
+TEST(Trace, StraightRaysCostOneChord) {
+    for (const std::string proj :
+         {"preset = \"perspective\"", "preset = \"orthographic\"", "preset = \"oblique\"",
+          "preset = \"spherical\"", "preset = \"cylindrical\"",
+          "n = -1\nsurface = { kind = \"bezier\", depths = [[5,5,5,5],[5,4,4,5],[5,4,4,5],[5,5,5,5]] }",
+          "n = -1\ncenter = [0.3, -0.2]", "n = 0\ncenter = [[0,0],[0.2,0],[0.4,0.1],[0.5,0.2]]"}) {
+        auto r = render(sphereScene(proj));
+        EXPECT_DOUBLE_EQ(r->stats.chordsPerRay(), 1.0) << proj;
+        EXPECT_LE(r->stats.residualMax, 0.05) << proj;
+        EXPECT_GT(r->stats.hits, 100) << proj;
+        EXPECT_FALSE(anyNaN(r->image)) << proj;
+    }
+}
+
+// Bent warped rays: more than one chord, and every hit refined to tol.
+TEST(Trace, BentRaysAreRefinedToTol) {
+    for (const std::string proj :
+         {"preset = \"inverse\"", "preset = \"accelerated\"", "n = [1, 0, -1, -1]",
+          "center = [[0,0],[0.2,0],[0.5,0.2],[0.9,0.3]]",
+          "preset = \"spherical\"\nn = [1, 0, -1, -1]",
+          "n = -1\ncenter = [0.3, 0.1]\nsurface = { kind = \"sphere\" }"}) {
+        auto r = render(sphereScene(proj));
+        EXPECT_GT(r->stats.chordsPerRay(), 1.0) << proj;
+        EXPECT_LE(r->stats.residualMax, 0.05) << proj;
+        EXPECT_EQ(r->stats.unrefinedPixels, 0) << proj;
+        EXPECT_GT(r->stats.hits, 100) << proj;
+        EXPECT_FALSE(anyNaN(r->image)) << proj;
+    }
+}
+
+// Scaling the whole scene (camera, geometry, surface, window) by 1e-4 or 1e4
+// leaves the picture's ids unchanged.
+TEST(Trace, ScaleInvariance) {
+    auto scaled = [](double k) {
+        auto num = [&](double v) { return std::to_string(v * k); };
+        return "[image]\nwidth = 64\nheight = 48\n[camera]\neye = [0, " + num(1) + ", " + num(6) +
+               "]\nlook_at = [0, " + num(0.5) + ", 0]\nfov = 50\n"
+               "[[object]]\nshape = \"sphere\"\ncenter = [" + num(0.5) + ", " + num(0.6) + ", 0]\nradius = " + num(0.6) +
+               "\n[[object]]\nshape = \"plane\"\ncenter = [0, 0, 0]\nsize = [" + num(10) + ", " + num(10) + "]\n"
+               "[[object]]\nshape = \"box\"\nmin = [" + num(-2) + ", 0, " + num(-2) + "]\nmax = [" + num(-1) + ", " + num(1) + ", " + num(-1) + "]\n"
+               "[[projection]]\npreset = \"spherical\"\nn = [1, 0, -1, -1]\ncenter = [[0, 0], [0, 0], [" + num(0.1) + ", 0], [" + num(0.2) + ", 0]]\n";
+    };
+    auto ref = render(scaled(1.0));
+    for (double k : {1e-4, 1e4}) {
+        auto r = render(scaled(k));
+        int differ = 0;
+        for (size_t i = 0; i < ref->image.pixels.size(); ++i)
+            differ += ref->image.pixels[i].objectId != r->image.pixels[i].objectId;
+        EXPECT_LE(differ, 2) << "scale " << k;  // at most a rounding at a silhouette
+        EXPECT_LE(r->stats.residualMax, 0.05);
+    }
+}
+
+// The same scene gives the same image at 1 and 2 threads.
+TEST(Trace, DeterministicAcrossThreads) {
+    const std::string toml = sphereScene("n = [1, 0, -1, -1]\npreset = \"spherical\"") + "";
+    std::unique_ptr<Rendered> a, b;
+    {
+        tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+        a = render(toml);
+    }
+    {
+        tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+        b = render(toml);
+    }
+    ASSERT_EQ(a->image.pixels.size(), b->image.pixels.size());
+    EXPECT_EQ(0, std::memcmp(a->image.pixels.data(), b->image.pixels.data(),
+                             a->image.pixels.size() * sizeof(Pixel)));
+}
+
+// Every scene in scenes/ renders (small) with no NaN, and within tol where no
+// fold is flagged.
+TEST(Trace, ShippedScenesRenderClean) {
+    const std::filesystem::path dir = std::filesystem::path(CZ_SOURCE_DIR) / "scenes";
+    int count = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+        if (entry.path().extension() != ".toml") continue;
+        Scene scene = loadScene(entry.path());
+        scene.image.width = 48;
+        scene.image.height = 36;
+        scene.image.spp = 1;
+        ResolvedScene rs = resolveScene(scene);
+        const EmbreeScene es(rs);
+        RenderSettings settings;
+        settings.quiet = true;
+        RenderStats stats;
+        const Image img = renderImage(rs, es, settings, &stats);
+        EXPECT_FALSE(anyNaN(img)) << entry.path();
+        EXPECT_GT(stats.hits, 0) << entry.path();
+        if (stats.foldPixels == 0) EXPECT_LE(stats.residualMax, 0.05) << entry.path();
+        ++count;
+    }
+    EXPECT_GE(count, 8);
+}
