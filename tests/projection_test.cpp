@@ -211,3 +211,22 @@ TEST(Projection, StraightRayClassification) {
     EXPECT_FALSE(makeProjection(PlaneSurface{1}, {1, 1, 1, 1}, {}).raysAreStraight());
     EXPECT_FALSE(makeProjection(PlaneSurface{1}, {-1, -1, -0.5, 0}, {}).raysAreStraight());
 }
+
+// The ray tangent is the direction of the warped ray: T is constant along it.
+TEST(Projection, RayTangentFollowsTheWarpedRay) {
+    for (const Surface& surf : allSurfaces()) {
+        const Projection P = makeProjection(surf, {1, 0.5, -1, -1.5}, {Vec2(0), Vec2(0.1, 0), Vec2(0.2, 0.1), Vec2(0.3, 0)},
+                                            {0.1, 0.05, 1.0}, 2.0);
+        const Vec3 p(0.5, -0.3, 4.0);
+        const Vec2 X = P.forward(p);
+        const Inverse a = P.inverse(X, 4.0 - 1e-3), b = P.inverse(X, 4.0 + 1e-3);
+        ASSERT_TRUE(a.ok() && b.ok());
+        const Vec3 fd = glm::normalize(b.p - a.p);
+        EXPECT_GT(glm::dot(fd, P.rayTangent(p)), 1.0 - 1e-6) << surfaceKind(surf);
+        EXPECT_TRUE(P.onPrincipalSheet(p)) << surfaceKind(surf);
+    }
+    // Beyond a cylinder's n = -2 fold, points are off the principal sheet.
+    const Projection F = makeProjection(CylinderSurface{1.0}, {-2, -2, -2, -2}, {});
+    EXPECT_TRUE(F.onPrincipalSheet({0.5, 0.2, 1.0}));
+    EXPECT_FALSE(F.onPrincipalSheet({1.5, 0.2, 1.0}));
+}

@@ -115,7 +115,7 @@ TEST(Trace, BentRaysAreRefinedToTol) {
          {"preset = \"inverse\"", "preset = \"accelerated\"", "n = [1, 0, -1, -1]",
           "center = [[0,0],[0.2,0],[0.5,0.2],[0.9,0.3]]",
           "preset = \"spherical\"\nn = [1, 0, -1, -1]",
-          "n = -1\ncenter = [0.3, 0.1]\nsurface = { kind = \"sphere\" }"}) {
+          "n = -1\ncenter = [1.5, 0.8]\nsurface = { kind = \"sphere\" }"}) {
         auto r = render(sphereScene(proj));
         EXPECT_GT(r->stats.chordsPerRay(), 1.0) << proj;
         EXPECT_LE(r->stats.residualMax, 0.05) << proj;

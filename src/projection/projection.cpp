@@ -190,6 +190,36 @@ Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
     return finish(c + std::exp(u) * e, z);
 }
 
+bool Projection::onPrincipalSheet(const Vec3& p) const {
+    const Vec2 s = skew(p);
+    const Vec2 c = centerAt(p.z);
+    // Cheap cases: no scaling, or g independent of s (plane): a single sheet.
+    if (nAt(p.z) == 0.0 || std::holds_alternative<PlaneSurface>(surface)) return true;
+    if (foldFactor(s, p.z) <= 0.0) return false;
+    const Inverse inv = inverse(forward(p), p.z);
+    if (!inv.ok()) return false;
+    const double scale = std::max(glm::length(s - c), 1e-300);
+    return glm::length(inv.s - s) <= 1e-6 * scale;
+}
+
+Vec3 Projection::rayTangent(const Vec3& p) const {
+    // T(gamma(z)) = X: with v = d(x, y)/dz along the ray and k the skew slope,
+    // J (v - k) + dT/dz|_s = 0, so v = k - J^-1 dT/dz|_s.
+    const Vec2 s = skew(p);
+    const double h = 1e-6 * std::max(p.z, 1e-300);
+    auto screenAt = [&](double z) {
+        const Vec2 c = centerAt(z);
+        return c + std::exp(logG(s, z)) * (s - c);
+    };
+    const Vec2 dTdz = (screenAt(p.z + h) - screenAt(p.z - h)) / (2.0 * h);
+    const Mat2 J = jacobian(s, p.z);
+    const double det = glm::determinant(J);
+    Vec2 v(K.x / K.z, K.y / K.z);
+    if (std::abs(det) > 0.0 && std::isfinite(det)) v -= glm::inverse(J) * dTdz;
+    const Vec3 t(v.x, v.y, 1.0);
+    return isFinite(t) ? glm::normalize(t) : glm::normalize(Vec3(p.x, p.y, p.z));
+}
+
 bool Projection::nConstant() const { return n[0] == n[1] && n[1] == n[2] && n[2] == n[3]; }
 
 bool Projection::centerConstant() const {

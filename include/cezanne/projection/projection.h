@@ -77,6 +77,15 @@ struct Projection {
     // T_z^-1(X): the eye point at depth z that lands on X, on the principal sheet.
     Inverse inverse(const Vec2& X, double z) const;
 
+    // Whether eye point p lies on the principal sheet (SPEC 4): the principal
+    // inverse of its own image gives it back. Points off it are clipped, by the
+    // rasterizer as by the tracer.
+    bool onPrincipalSheet(const Vec3& p) const;
+
+    // Unit tangent (with dz > 0) of the warped ray through eye point p: the
+    // direction in which the ray arrives there, for shading.
+    Vec3 rayTangent(const Vec3& p) const;
+
     // Whether n(z), C(z) are constant, and the warped rays are straight lines
     // (SPEC 4): n = 0 on any surface; n = -1 with C = 0 on any surface; a plane
     // with n = -1 and constant C. Skew keeps straight rays straight.
