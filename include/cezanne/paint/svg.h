@@ -1,0 +1,16 @@
+// The strokes of a painting as SVG vector paths (cubic Beziers swept by a round pen).
+#pragma once
+
+#include <filesystem>
+
+#include "cezanne/paint/painter.h"
+
+namespace cz {
+
+// Writes the strokes in drawing order, one group per layer. Written to a
+// temporary file in the same folder and renamed; throws RenderError on failure.
+// Clipping at object ids is not expressed: the paths are the whole strokes.
+void writeStrokesSvg(const std::filesystem::path& path, const PaintResult& result, int width,
+                     int height);
+
+}  // namespace cz
