@@ -39,9 +39,8 @@ Command addRenderCommand(CLI::App& app) {
         settings.ray.tol = opt->tol;
         settings.seed = sub->count("--seed") ? opt->seed : loaded->scene.image.seed;
         settings.quiet = common->quiet;
-        const EmbreeScene scene(rs);
         RenderStats stats;
-        const Image image = renderImage(rs, scene, settings, &stats);
+        const Image image = renderImage(rs, *loaded->embree, settings, &stats);
 
         RenderMetadata meta;
         meta.scene = opt->scene;

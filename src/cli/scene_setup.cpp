@@ -26,7 +26,8 @@ std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
     if (overrides.height) img.height = *overrides.height;
     if (overrides.spp) img.spp = *overrides.spp;
     loaded->resolved = resolveScene(loaded->scene);
-    fitProjections(loaded->resolved);
+    loaded->embree = std::make_unique<EmbreeScene>(loaded->resolved);
+    fitProjections(loaded->resolved, *loaded->embree);
     return loaded;
 }
 

@@ -1,14 +1,202 @@
-// Inertial fitting of projection subsets. Not built yet (issue 4): every subset
-// keeps the identity placement and a scene that asks for fitting is told so.
+// Inertial fitting of projection subsets: imaging, moments, Welzl's circle, and
+// the similarity (SPEC 7).
 #include "cezanne/composite/fit.h"
 
-namespace cz {
+#include "cezanne/trace/warped_ray.h"
 
-void fitProjections(ResolvedScene& rs) {
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cstdint>
+
+namespace cz {
+namespace {
+
+// Coverage of `subset` under `proj` on a canvas window, `nx` by `ny` cells.
+std::vector<uint8_t> coverage(const ResolvedScene& rs, const EmbreeScene& scene, int subset,
+                              const Projection& proj, const Window& canvas, int nx, int ny) {
+    std::vector<uint8_t> mask(size_t(nx) * ny, 0);
+    const auto range = scene.subsetDepthRange(subset);
+    const double z0 = std::max(range[0], rs.nearClip), z1 = range[1];
+    const auto b = scene.subsetBounds(subset);
+    const EyeBox box{b[0], b[1]};
+    // Chord tolerance in canvas cells: fitting needs the region, not sub-pixel hits.
+    const PixelMetric metric{canvas, nx, ny};
+    WarpedRaySettings set;
+    set.tol = 0.25;
+    tbb::parallel_for(0, ny, [&](int j) {
+        for (int i = 0; i < nx; ++i) {
+            const Vec2 X = canvas.screenPoint(i + 0.5, j + 0.5, nx, ny);
+            auto intersect = [&](const Vec3& org, const Vec3& dir, SegmentHit& hit) {
+                return scene.intersect(subset, org, dir, 0.0f, 1.0f + set.chordOverlap, hit);
+            };
+            mask[size_t(j) * nx + i] = traceWarpedRay(proj, X, z0, z1, box, metric, set, intersect).hit;
+        }
+    });
+    return mask;
+}
+
+Window scaled(const Window& w, const Vec2& center, double halfW, double halfH) {
+    (void)w;
+    return {center.x - halfW, center.x + halfW, center.y - halfH, center.y + halfH};
+}
+
+}  // namespace
+
+Region imageSubset(const ResolvedScene& rs, const EmbreeScene& scene, int subset,
+                   const Projection& proj, int resolution) {
+    Region region;
+    const Window& win = rs.window;
+    const Vec2 mid(0.5 * (win.xmin + win.xmax), 0.5 * (win.ymin + win.ymax));
+    const double aspect = (win.xmax - win.xmin) / (win.ymax - win.ymin);
+    double halfW = 1.5 * (win.xmax - win.xmin), halfH = 1.5 * (win.ymax - win.ymin);
+    const int nx0 = 160, ny0 = std::max(8, int(160 / aspect));
+
+    // Pass 1: grow the canvas until the region stops touching its border.
+    int iLo = 0, iHi = -1, jLo = 0, jHi = -1;
+    Window canvas;
+    for (int attempt = 0; attempt < 5; ++attempt) {
+        canvas = scaled(win, mid, halfW, halfH);
+        const auto mask = coverage(rs, scene, subset, proj, canvas, nx0, ny0);
+        iLo = nx0, iHi = -1, jLo = ny0, jHi = -1;
+        for (int j = 0; j < ny0; ++j)
+            for (int i = 0; i < nx0; ++i)
+                if (mask[size_t(j) * nx0 + i])
+                    iLo = std::min(iLo, i), iHi = std::max(iHi, i), jLo = std::min(jLo, j), jHi = std::max(jHi, j);
+        if (iHi < 0) return region;  // nothing visible at all
+        region.cropped = iLo == 0 || jLo == 0 || iHi == nx0 - 1 || jHi == ny0 - 1;
+        if (!region.cropped) break;
+        halfW *= 3.0, halfH *= 3.0;
+    }
+
+    // Pass 2: the region's box (padded by a cell) at full resolution, square cells.
+    const Vec2 lo = canvas.screenPoint(iLo - 1.0, jHi + 2.0, nx0, ny0);
+    const Vec2 hi = canvas.screenPoint(iHi + 2.0, jLo - 1.0, nx0, ny0);
+    const double w = hi.x - lo.x, h = hi.y - lo.y;
+    const double cellSize = std::max(w, h) / resolution;
+    const int nx = std::max(1, int(std::ceil(w / cellSize))), ny = std::max(1, int(std::ceil(h / cellSize)));
+    const Window fine{lo.x, lo.x + nx * cellSize, lo.y, lo.y + ny * cellSize};
+    const auto mask = coverage(rs, scene, subset, proj, fine, nx, ny);
+    region.cell = {cellSize, cellSize};
+    for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i)
+            if (mask[size_t(j) * nx + i]) region.points.push_back(fine.screenPoint(i + 0.5, j + 0.5, nx, ny));
+    return region;
+}
+
+Circle smallestEnclosingCircle(std::vector<Vec2> pts) {
+    // Deterministic shuffle (a fixed LCG), then Welzl's incremental form.
+    uint64_t state = 0x9e3779b97f4a7c15ull;
+    for (size_t i = pts.size(); i > 1; --i) {
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        std::swap(pts[i - 1], pts[size_t((state >> 33) % i)]);
+    }
+    auto contains = [](const Circle& c, const Vec2& p) {
+        return glm::length(p - c.center) <= c.radius * (1.0 + 1e-12) + 1e-300;
+    };
+    auto fromTwo = [](const Vec2& a, const Vec2& b) {
+        return Circle{0.5 * (a + b), 0.5 * glm::length(a - b)};
+    };
+    auto fromThree = [&](const Vec2& a, const Vec2& b, const Vec2& c) {
+        const Vec2 ab = b - a, ac = c - a;
+        const double d = 2.0 * (ab.x * ac.y - ab.y * ac.x);
+        if (std::abs(d) < 1e-300) {  // collinear: the widest pair
+            Circle best = fromTwo(a, b);
+            for (const Circle& o : {fromTwo(a, c), fromTwo(b, c)})
+                if (o.radius > best.radius) best = o;
+            return best;
+        }
+        const double b2 = glm::dot(ab, ab), c2 = glm::dot(ac, ac);
+        const Vec2 center = a + Vec2(ac.y * b2 - ab.y * c2, ab.x * c2 - ac.x * b2) / d;
+        return Circle{center, glm::length(center - a)};
+    };
+    Circle c{pts.empty() ? Vec2(0.0) : pts[0], 0.0};
+    for (size_t i = 1; i < pts.size(); ++i) {
+        if (contains(c, pts[i])) continue;
+        c = {pts[i], 0.0};
+        for (size_t j = 0; j < i; ++j) {
+            if (contains(c, pts[j])) continue;
+            c = fromTwo(pts[i], pts[j]);
+            for (size_t k = 0; k < j; ++k)
+                if (!contains(c, pts[k])) c = fromThree(pts[i], pts[j], pts[k]);
+        }
+    }
+    return c;
+}
+
+RegionMoments regionMoments(const Region& region) {
+    RegionMoments m;
+    const size_t n = region.points.size();
+    if (n == 0) return m;
+    const double cellArea = region.cell.x * region.cell.y;
+    Vec2 sum(0.0);
+    for (const Vec2& p : region.points) sum += p;
+    m.area = double(n) * cellArea;
+    m.centroid = sum / double(n);
+    double sxx = 0.0, sxy = 0.0, syy = 0.0;
+    for (const Vec2& p : region.points) {
+        const Vec2 d = p - m.centroid;
+        sxx += d.x * d.x, sxy += d.x * d.y, syy += d.y * d.y;
+    }
+    // Each cell's own inertia (a w x h box: w^2 / 12 per unit area).
+    sxx = (sxx + n * region.cell.x * region.cell.x / 12.0) * cellArea;
+    syy = (syy + n * region.cell.y * region.cell.y / 12.0) * cellArea;
+    sxy *= cellArea;
+    m.second = Mat2(sxx, sxy, sxy, syy);
+    // Eigen-decomposition of the symmetric 2x2.
+    const double tr = sxx + syy, diff = sxx - syy;
+    const double root = std::sqrt(diff * diff + 4.0 * sxy * sxy);
+    m.l1 = 0.5 * (tr + root), m.l2 = 0.5 * (tr - root);
+    const double angle = 0.5 * std::atan2(2.0 * sxy, diff);  // major axis
+    const Vec2 major(std::cos(angle), std::sin(angle)), minor(-major.y, major.x);
+    m.axes = Mat2(major, minor);  // columns; det +1
+    // The enclosing circle of every cell's corners.
+    std::vector<Vec2> corners;
+    corners.reserve(4 * n);
+    const Vec2 h = 0.5 * region.cell;
+    for (const Vec2& p : region.points)
+        for (const Vec2 o : {Vec2(-h.x, -h.y), Vec2(h.x, -h.y), Vec2(-h.x, h.y), Vec2(h.x, h.y)})
+            corners.push_back(p + o);
+    const Circle c = smallestEnclosingCircle(std::move(corners));
+    m.radius = c.radius;
+    m.circleCenter = c.center;
+    return m;
+}
+
+Similarity fitRegions(const RegionMoments& src, const RegionMoments& dst) {
+    Similarity f;
+    f.ci = src.centroid;
+    f.cd = dst.centroid;
+    f.k = src.radius > 0.0 ? dst.radius / src.radius : 1.0;
+    auto isotropic = [](const RegionMoments& m) {
+        return !(m.l1 + m.l2 > 0.0) || (m.l1 - m.l2) / (m.l1 + m.l2) < 0.05;
+    };
+    if (isotropic(src) || isotropic(dst)) {
+        f.degenerate = true;
+        return f;
+    }
+    Mat2 R = dst.axes * glm::transpose(src.axes);  // T S^-1, S orthonormal
+    if (R[0][0] + R[1][1] < 0.0) R = -R;            // the smaller of the two angles
+    f.R = R;
+    return f;
+}
+
+void fitProjections(ResolvedScene& rs, const EmbreeScene& scene) {
     for (size_t p = 1; p < rs.projections.size(); ++p) {
-        if (rs.projections[p].fit && rs.projections[p].objectCount > 0)
-            rs.warnings.push_back("projection '" + rs.projections[p].model.name +
-                                  "': inertial fitting is not implemented yet; drawn unfitted");
+        ResolvedProjection& rp = rs.projections[p];
+        if (!rp.fit || scene.subsetEmpty(int(p))) continue;
+        const Region own = imageSubset(rs, scene, int(p), rp.model);
+        const Region target = imageSubset(rs, scene, int(p), rs.projections[0].model);
+        const std::string name = "projection '" + rp.model.name + "': ";
+        if (own.points.empty() || target.points.empty()) {
+            rs.warnings.push_back(name + "its subset is not visible; drawn unfitted");
+            continue;
+        }
+        if (own.cropped || target.cropped)
+            rs.warnings.push_back(name + "its region is unbounded on the screen; fitted to a cropped region");
+        rp.placement = fitRegions(regionMoments(own), regionMoments(target));
+        if (rp.placement.degenerate)
+            rs.warnings.push_back(name + "its region is nearly isotropic: no unique inertia axes, R = identity");
     }
 }
 

@@ -5,6 +5,7 @@
 #include "cezanne/cli/command.h"
 #include "cezanne/scene/resolve.h"
 #include "cezanne/scene/scene.h"
+#include "cezanne/trace/embree_scene.h"
 
 #include <filesystem>
 #include <memory>
@@ -20,13 +21,16 @@ struct SceneOverrides {
 // Adds --width, --height, --spp.
 void addSceneOverrides(CLI::App* sub, SceneOverrides& o);
 
-// A scene and its resolution, kept together (ResolvedScene points into Scene).
+// A scene, its resolution and its Embree scenes, kept together (each refers to
+// the one before).
 struct LoadedScene {
     Scene scene;
     ResolvedScene resolved;
+    std::unique_ptr<EmbreeScene> embree;
 };
 
-// Loads, applies the overrides, resolves, fits the projections; throws InputError.
+// Loads, applies the overrides, resolves, builds the Embree scenes and fits the
+// projections (SPEC 7); throws InputError.
 std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
                                             const SceneOverrides& overrides);
 
