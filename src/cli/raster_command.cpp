@@ -1,12 +1,75 @@
-// cezanne raster: placeholder until its stage lands (prints an error, exit 1).
+// cezanne raster: the forward mapping (SPEC 6) into an EXR (the render's channels,
+// residual aside) and a PNG.
 #include "cezanne/cli/command.h"
-#include "cezanne/common/error.h"
+#include "cezanne/cli/scene_setup.h"
+#include "cezanne/image/exr.h"
+#include "cezanne/raster/raster.h"
+#include "cezanne/trace/embree_scene.h"
+
+#include <cstdio>
 
 namespace cz {
 
 Command addRasterCommand(CLI::App& app) {
-    Command cmd = makeCommand(app.add_subcommand("raster", "raster (not built yet)"));
-    cmd.run = [] () -> int { throw RenderError("'raster' is not built yet"); };
+    struct Options {
+        std::string scene;
+        std::string output;
+        double tol = 0.05;
+        bool gouraud = false;
+        uint64_t seed = 0;
+        SceneOverrides overrides;
+    };
+    auto opt = std::make_shared<Options>();
+    Command cmd = makeCommand(app.add_subcommand("raster", "forward-warp rasterizer (the thesis's mapping)"));
+    CLI::App* sub = cmd.app;
+    sub->add_option("scene", opt->scene, "scene file (TOML)")->required();
+    sub->add_option("-o,--output", opt->output,
+                    "output EXR (default results/<scene>-raster.exr); a PNG goes beside it");
+    sub->add_option("--tol", opt->tol, "tessellation tolerance in pixels (default 0.05)")
+        ->check(CLI::PositiveNumber);
+    sub->add_flag("--gouraud", opt->gouraud, "light the vertices and interpolate colour");
+    sub->add_option("--seed", opt->seed, "sample position seed (default: the scene's [image] seed)");
+    addSceneOverrides(sub, opt->overrides);
+
+    cmd.run = [opt, common = cmd.common, sub]() -> int {
+        auto loaded = loadAndResolve(opt->scene, opt->overrides);
+        const ResolvedScene& rs = loaded->resolved;
+        printWarnings(rs.warnings, common->quiet);
+        const std::filesystem::path out = opt->output.empty() ? defaultOutput(opt->scene, "-raster")
+                                                              : std::filesystem::path(opt->output);
+
+        RasterSettings settings;
+        settings.tol = opt->tol;
+        settings.gouraud = opt->gouraud;
+        settings.seed = sub->count("--seed") ? opt->seed : loaded->scene.image.seed;
+        settings.quiet = common->quiet;
+        const EmbreeScene scene(rs);  // shadow and mirror rays of the shading
+        RasterStats stats;
+        const Image image = rasterImage(rs, scene, settings, &stats);
+
+        RenderMetadata meta;
+        meta.scene = opt->scene;
+        meta.window = {float(rs.window.xmin), float(rs.window.xmax), float(rs.window.ymin),
+                       float(rs.window.ymax)};
+        meta.depthRange = {float(rs.zNear), float(rs.zFar)};
+        meta.hasResidual = false;
+        meta.extra.push_back({"cezanne:tol", std::to_string(opt->tol)});
+        meta.extra.push_back({"cezanne:renderer", opt->gouraud ? "raster-gouraud" : "raster"});
+        writeRender(out, image, meta);
+
+        if (!common->quiet) {
+            std::printf("%s: %dx%d, %d spp, %.3f s (tessellation %.3f s)\n", out.string().c_str(),
+                        rs.width, rs.height, rs.spp, stats.seconds, stats.tessellateSeconds);
+            std::printf("  %ld triangles after tessellation (tol %.4g px), %ld vertices\n",
+                        stats.triangles, opt->tol, stats.vertices);
+            if (stats.culledTriangles)
+                std::printf("  %ld triangles left out off the image\n", stats.culledTriangles);
+            if (stats.offSheetTriangles)
+                std::printf("  %ld triangles dropped beyond a fold, %ld pixels flagged\n",
+                            stats.offSheetTriangles, stats.foldPixels);
+        }
+        return 0;
+    };
     return cmd;
 }
 

@@ -1,0 +1,310 @@
+// Near-clipping and adaptive, crack-free splitting of one object copy (SPEC 6).
+#include "cezanne/raster/tessellate.h"
+
+#include "cezanne/common/error.h"
+
+#include <algorithm>
+#include <string>
+#include <unordered_map>
+
+namespace cz {
+namespace {
+
+constexpr uint32_t kNone = ~0u;
+
+uint64_t edgeKey(uint32_t a, uint32_t b) {
+    const uint32_t lo = std::min(a, b), hi = std::max(a, b);
+    return (uint64_t(lo) << 32) | hi;
+}
+
+class Tessellator {
+public:
+    Tessellator(const BaseMesh& base, const ScreenMap& map, const TessellationSettings& set)
+        : base_(base), map_(map), set_(set),
+          zClip_(std::max(set.nearClip, 1e-300)), baseIndex_(base.positions.size(), kNone) {
+        out_.flat = base.normals.size() != base.positions.size();
+        if (out_.flat) {
+            out_.faceNormals.reserve(base.triangles.size());
+            for (const auto& t : base.triangles) {
+                const Vec3 n = glm::cross(base.positions[t[1]] - base.positions[t[0]],
+                                          base.positions[t[2]] - base.positions[t[0]]);
+                const double len = glm::length(n);
+                out_.faceNormals.push_back(len > 0.0 ? n / len : Vec3(0.0, 0.0, -1.0));
+            }
+        }
+    }
+
+    Tessellation run() {
+        for (uint32_t t = 0; t < base_.triangles.size(); ++t) clipAndSplit(t);
+        return std::move(out_);
+    }
+
+private:
+    // What an edge does, decided once from its two end points.
+    struct Edge {
+        uint32_t mid = kNone;  // the midpoint vertex when split
+        double err = 0.0;      // pixels between T(midpoint) and the screen chord's midpoint
+    };
+
+    RasterVertex makeVertex(const Vec3& p, const Vec3& n, int level, bool chord) const {
+        RasterVertex v;
+        v.p = p;
+        v.n = n;
+        v.x = map_.pixel(p);
+        v.level = uint8_t(std::min(level, 255));
+        v.chord = chord;
+        v.onSheet = isFinite(v.x) && map_.projection->onPrincipalSheet(p);
+        return v;
+    }
+
+    uint32_t push(const RasterVertex& v) {
+        out_.vertices.push_back(v);
+        return uint32_t(out_.vertices.size() - 1);
+    }
+
+    Vec3 baseNormal(uint32_t i) const { return out_.flat ? Vec3(0.0) : base_.normals[i]; }
+
+    uint32_t baseVertex(uint32_t i) {
+        if (baseIndex_[i] == kNone)
+            baseIndex_[i] = push(makeVertex(base_.positions[i], baseNormal(i), 0, false));
+        return baseIndex_[i];
+    }
+
+    // Where base edge (a, b) crosses z = near_clip; computed from the edge's lower
+    // id so that both triangles beside it get the same point.
+    uint32_t clipVertex(uint32_t a, uint32_t b) {
+        const uint64_t key = edgeKey(a, b);
+        if (auto it = clips_.find(key); it != clips_.end()) return it->second;
+        const uint32_t lo = std::min(a, b), hi = std::max(a, b);
+        const Vec3 &p0 = base_.positions[lo], &p1 = base_.positions[hi];
+        const double t = (zClip_ - p0.z) / (p1.z - p0.z);
+        Vec3 p = p0 + t * (p1 - p0);
+        p.z = zClip_;
+        const Vec3 n = baseNormal(lo) + t * (baseNormal(hi) - baseNormal(lo));
+        const uint32_t id = push(makeVertex(p, n, 0, true));
+        clips_.emplace(key, id);
+        return id;
+    }
+
+    void clipAndSplit(uint32_t t) {
+        const auto& tri = base_.triangles[t];
+        bool front[3];
+        int inFront = 0;
+        for (int k = 0; k < 3; ++k) inFront += front[k] = base_.positions[tri[k]].z > zClip_;
+        if (inFront == 0) return;
+        uint32_t poly[4];
+        int count = 0;
+        for (int k = 0; k < 3; ++k) {
+            const int l = (k + 1) % 3;
+            if (front[k]) poly[count++] = baseVertex(tri[k]);
+            if (front[k] != front[l]) poly[count++] = clipVertex(tri[k], tri[l]);
+        }
+        split({poly[0], poly[1], poly[2]}, t);
+        if (count == 4) split({poly[0], poly[2], poly[3]}, t);
+    }
+
+    // The midpoint of edge (a, b) and whether to split there.
+    const Edge& decide(uint32_t a, uint32_t b) {
+        const uint64_t key = edgeKey(a, b);
+        if (auto it = edges_.find(key); it != edges_.end()) return it->second;
+        const RasterVertex A = out_.vertices[std::min(a, b)], B = out_.vertices[std::max(a, b)];
+        const int level = std::max(A.level, B.level);
+
+        Vec3 m = 0.5 * (A.p + B.p), n = 0.5 * (A.n + B.n);
+        if (base_.sphere && !A.chord && !B.chord) {
+            // The midpoint of the surface, not of the chord.
+            const Vec3 d = m - base_.sphere->center;
+            const double len = glm::length(d);
+            const Vec3 ms = base_.sphere->center + base_.sphere->radius * (d / len);
+            if (len > 0.0 && ms.z > zClip_) m = ms, n = d / len;
+        }
+        const RasterVertex M = makeVertex(m, n, level + 1, A.chord && B.chord);
+
+        Edge e;
+        const bool finite = isFinite(A.x) && isFinite(B.x) && isFinite(M.x);
+        e.err = finite ? glm::length(M.x - 0.5 * (A.x + B.x)) : kInf;
+        const double length = finite ? glm::length(A.x - B.x) : kInf;
+        bool split;
+        if (A.onSheet && B.onSheet && M.onSheet) {
+            split = e.err > set_.tol && level < set_.maxLevel;
+        } else if (!A.onSheet && !B.onSheet && !M.onSheet) {
+            // Wholly beyond the fold: only roughly, for the fold flags.
+            split = e.err > 1.0 && level < set_.maxLevelOffSheet;
+        } else {
+            // The edge leaves the principal sheet: split it down to the limit so
+            // that what is dropped with the off-sheet part is small.
+            split = (length > set_.sheetLimit || e.err > set_.sheetLimit) &&
+                    level < (finite ? set_.maxLevel : set_.maxLevelOffSheet);
+        }
+        if (split) e.mid = push(M);
+        return edges_.emplace(key, e).first->second;
+    }
+
+    // Whether a triangle surely lands outside the image: its vertices and edge
+    // midpoints, padded by the curvature the midpoints show and by a quarter of
+    // its size (a curved image can stray from its samples), miss the image.
+    bool offImage(const std::array<uint32_t, 3>& v, const Edge* e[3]) const {
+        Vec2 lo(kInf), hi(-kInf);
+        double err = 0.0;
+        for (int k = 0; k < 3; ++k) {
+            const Vec2& x = out_.vertices[v[size_t(k)]].x;
+            if (!isFinite(x) || !std::isfinite(e[k]->err)) return false;
+            lo = glm::min(lo, x), hi = glm::max(hi, x);
+            err = std::max(err, e[k]->err);
+        }
+        const Vec2 size = hi - lo;
+        const double pad = std::max(2.0 * err, 0.25 * std::max(size.x, size.y)) + 1.0;
+        return hi.x + pad < 0.0 || lo.x - pad > map_.width || hi.y + pad < 0.0 ||
+               lo.y - pad > map_.height;
+    }
+
+    double pixelDistance(uint32_t a, uint32_t b) const {
+        const RasterVertex &A = out_.vertices[a], &B = out_.vertices[b];
+        const double d = glm::length(A.x - B.x);
+        return std::isfinite(d) ? d : glm::length(A.p - B.p);
+    }
+
+    void split(std::array<uint32_t, 3> root, uint32_t base) {
+        std::vector<std::array<uint32_t, 3>>& stack = stack_;
+        stack.clear();
+        stack.push_back(root);
+        while (!stack.empty()) {
+            const std::array<uint32_t, 3> v = stack.back();
+            stack.pop_back();
+            const Edge* e[3] = {&decide(v[0], v[1]), &decide(v[1], v[2]), &decide(v[2], v[0])};
+            if (offImage(v, e)) {
+                ++out_.culled;
+                continue;
+            }
+            const int splits = (e[0]->mid != kNone) + (e[1]->mid != kNone) + (e[2]->mid != kNone);
+            if (splits == 0) {
+                const bool on = out_.vertices[v[0]].onSheet && out_.vertices[v[1]].onSheet &&
+                                out_.vertices[v[2]].onSheet;
+                (on ? out_.triangles : out_.offSheet).push_back({v, base});
+                if (out_.triangles.size() + out_.offSheet.size() > set_.maxTriangles)
+                    throw RenderError("raster: tessellation exceeds " +
+                                      std::to_string(set_.maxTriangles) +
+                                      " triangles for one object; raise --tol");
+                continue;
+            }
+            // Children are pushed in reverse so that they are emitted in order.
+            auto emit = [&](std::initializer_list<std::array<uint32_t, 3>> children) {
+                for (auto it = std::rbegin(children); it != std::rend(children); ++it)
+                    stack.push_back(*it);
+            };
+            if (splits == 3) {
+                const uint32_t m01 = e[0]->mid, m12 = e[1]->mid, m20 = e[2]->mid;
+                emit({{v[0], m01, m20}, {m01, v[1], m12}, {m20, m12, v[2]}, {m01, m12, m20}});
+                continue;
+            }
+            // Rotate (keeping the winding) so that the pattern starts at edge 0.
+            int r = 0;
+            if (splits == 1) {
+                while (e[r]->mid == kNone) ++r;  // the split edge
+            } else {
+                while (e[(r + 2) % 3]->mid != kNone) ++r;  // edge r + 2 is the unsplit one
+            }
+            const uint32_t a = v[size_t(r)], b = v[size_t((r + 1) % 3)], c = v[size_t((r + 2) % 3)];
+            const uint32_t mab = e[r]->mid;
+            if (splits == 1) {
+                emit({{a, mab, c}, {mab, b, c}});
+                continue;
+            }
+            const uint32_t mbc = e[(r + 1) % 3]->mid;
+            // Corner triangle at b, and the quad a, mab, mbc, c cut along its shorter
+            // diagonal (it is inside the triangle: no neighbour sees it).
+            if (pixelDistance(a, mbc) <= pixelDistance(mab, c))
+                emit({{mab, b, mbc}, {a, mab, mbc}, {a, mbc, c}});
+            else
+                emit({{mab, b, mbc}, {a, mab, c}, {mab, mbc, c}});
+        }
+    }
+
+    const BaseMesh& base_;
+    const ScreenMap& map_;
+    const TessellationSettings& set_;
+    const double zClip_;
+    std::vector<uint32_t> baseIndex_;  // base vertex -> tessellation vertex, when used
+    std::unordered_map<uint64_t, Edge> edges_;
+    std::unordered_map<uint64_t, uint32_t> clips_;
+    std::vector<std::array<uint32_t, 3>> stack_;
+    Tessellation out_;
+};
+
+}  // namespace
+
+TriangleMesh makeIcosphere(const Vec3& center, double radius, int levels) {
+    const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+    std::vector<Vec3> unit = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                              {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                              {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+    for (Vec3& u : unit) u = glm::normalize(u);
+    std::vector<std::array<uint32_t, 3>> faces = {
+        {0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
+        {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
+        {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+    for (int level = 0; level < levels; ++level) {
+        std::unordered_map<uint64_t, uint32_t> mids;
+        auto mid = [&](uint32_t a, uint32_t b) {
+            const uint64_t key = edgeKey(a, b);
+            if (auto it = mids.find(key); it != mids.end()) return it->second;
+            unit.push_back(glm::normalize(unit[a] + unit[b]));
+            const uint32_t id = uint32_t(unit.size() - 1);
+            mids.emplace(key, id);
+            return id;
+        };
+        std::vector<std::array<uint32_t, 3>> next;
+        next.reserve(faces.size() * 4);
+        for (const auto& f : faces) {
+            const uint32_t a = mid(f[0], f[1]), b = mid(f[1], f[2]), c = mid(f[2], f[0]);
+            next.push_back({f[0], a, c});
+            next.push_back({f[1], b, a});
+            next.push_back({f[2], c, b});
+            next.push_back({a, b, c});
+        }
+        faces = std::move(next);
+    }
+    TriangleMesh mesh;
+    for (const Vec3& u : unit) {
+        mesh.positions.push_back(center + radius * u);
+        mesh.normals.push_back(u);
+    }
+    // Outward and counter-clockwise, whatever order the table above has.
+    for (auto& f : faces) {
+        const Vec3 n = glm::cross(unit[f[1]] - unit[f[0]], unit[f[2]] - unit[f[0]]);
+        if (glm::dot(n, unit[f[0]] + unit[f[1]] + unit[f[2]]) < 0.0) std::swap(f[1], f[2]);
+    }
+    mesh.triangles = std::move(faces);
+    return mesh;
+}
+
+BaseMesh eyeSpaceMesh(const Object& object, int instanceId, const CameraFrame& camera) {
+    BaseMesh base;
+    const Vec3 offset = object.instanceOffset(instanceId);
+    if (const auto* s = std::get_if<Sphere>(&object.geometry)) {
+        const Vec3 c = camera.toEye(s->center + offset);
+        // Level 2 (320 faces): coarse enough for any tol, fine enough that the
+        // midpoint test sees the curvature of every edge.
+        TriangleMesh ico = makeIcosphere(c, s->radius, 2);
+        base.positions = std::move(ico.positions);
+        base.normals = std::move(ico.normals);
+        base.triangles = std::move(ico.triangles);
+        base.sphere = Sphere{c, s->radius};
+        return base;
+    }
+    const TriangleMesh& mesh = std::get<TriangleMesh>(object.geometry);
+    base.positions.reserve(mesh.positions.size());
+    for (const Vec3& p : mesh.positions) base.positions.push_back(camera.toEye(p + offset));
+    if (mesh.normals.size() == mesh.positions.size()) {
+        base.normals.reserve(mesh.normals.size());
+        for (const Vec3& n : mesh.normals) base.normals.push_back(camera.directionToEye(n));
+    }
+    base.triangles = mesh.triangles;
+    return base;
+}
+
+Tessellation tessellate(const BaseMesh& base, const ScreenMap& map, const TessellationSettings& settings) {
+    return Tessellator(base, map, settings).run();
+}
+
+}  // namespace cz
