@@ -56,7 +56,7 @@ double rmse(const std::vector<float>& a, const std::vector<float>& b) {
 // the rasterizer's own sampling step).
 double distanceToStroke(const Stroke& s, glm::vec2 q) {
     double best = 1e30;
-    const auto poly = strokePolyline(s, 0.25f);
+    const auto poly = strokePolyline(s, 0.01f);
     for (size_t k = 0; k < poly.size(); ++k) {
         const glm::vec2 a = poly[k], b = poly[std::min(k + 1, poly.size() - 1)];
         const glm::vec2 ab = b - a;
@@ -82,9 +82,8 @@ void expectCovered(const LoadedRender& in, const PaintParams& p) {
             }
             const Stroke& s = r.strokes.at(size_t(o));
             // Coverage >= 1/2 means the centre is within the radius of the curve, up
-            // to the chords the rasterizer draws the curve with (a half-radius chord
-            // strays r/32 from a curve that bends with radius r).
-            if (distanceToStroke(s, {i + 0.5f, j + 0.5f}) > s.radius * (1 + 1 / 32.0) + 0.05) ++far;
+            // to the 0.2 pixel the rasterizer's chords may stray from it.
+            if (distanceToStroke(s, {i + 0.5f, j + 0.5f}) > s.radius + 0.25) ++far;
             if (p.clipIds && s.objectId != int(img.at(i, j).objectId)) ++wrongId;
             const Pixel& px = r.painting.at(i, j);
             EXPECT_EQ(px.a, 1.0f);

@@ -26,6 +26,9 @@ void Canvas::color(size_t i, float out[3]) const {
 namespace {
 
 constexpr int kTile = 64;
+constexpr float kBig = std::numeric_limits<float>::max();
+// How far the drawn chords may stray from the spline, in pixels.
+constexpr float kCurveTolerance = 0.2f;
 
 struct Footprint {
     std::vector<glm::vec2> poly;
@@ -34,10 +37,8 @@ struct Footprint {
 
 Footprint footprint(const Stroke& s, int width, int height) {
     Footprint f;
-    // Segments of half a radius keep the chord within a fraction of a pixel of
-    // the spline for the curvature strokes can have.
-    f.poly = strokePolyline(s, std::max(1.0f, 0.5f * s.radius));
-    glm::vec2 lo(std::numeric_limits<float>::max()), hi(-std::numeric_limits<float>::max());
+    f.poly = strokePolyline(s, kCurveTolerance);
+    glm::vec2 lo(kBig), hi(-kBig);
     for (const auto& q : f.poly) {
         lo = glm::min(lo, q);
         hi = glm::max(hi, q);
@@ -51,32 +52,108 @@ Footprint footprint(const Stroke& s, int width, int height) {
     return f;
 }
 
-// Squared distance from pixel centres in [x0, x1) x [y0, y1) to the polyline,
-// kept as a minimum in `d2` (row stride x1 - x0).
-void distanceField(const std::vector<glm::vec2>& poly, float reach, int x0, int y0, int x1, int y1,
-                   std::vector<float>& d2) {
-    const int w = x1 - x0;
-    std::fill(d2.begin(), d2.begin() + size_t(w) * (y1 - y0),
-              std::numeric_limits<float>::infinity());
+// The x-interval [lo, hi] of the row y within distance rho of the segment a-b: the
+// capsule is convex and the union of two discs and a rectangle, so the interval
+// is the hull of theirs.
+bool capsuleRow(glm::vec2 a, glm::vec2 b, float rho, float y, float& lo, float& hi) {
+    lo = kBig;
+    hi = -kBig;
+    for (const glm::vec2& c : {a, b}) {
+        const float dy = y - c.y, h2 = rho * rho - dy * dy;
+        if (h2 >= 0) {
+            const float h = std::sqrt(h2);
+            lo = std::min(lo, c.x - h);
+            hi = std::max(hi, c.x + h);
+        }
+    }
+    const glm::vec2 ab = b - a;
+    const float len = glm::length(ab);
+    if (len > 1e-6f) {
+        const glm::vec2 u = ab / len, n(-u.y, u.x);
+        const float dy = y - a.y;
+        float tlo = -kBig, thi = kBig;  // in t = x - a.x
+        // mn <= coef * t + c0 <= mx
+        auto clip = [&](float coef, float c0, float mn, float mx) {
+            if (std::fabs(coef) < 1e-9f) return c0 >= mn && c0 <= mx;
+            float t1 = (mn - c0) / coef, t2 = (mx - c0) / coef;
+            if (t1 > t2) std::swap(t1, t2);
+            tlo = std::max(tlo, t1);
+            thi = std::min(thi, t2);
+            return true;
+        };
+        if (clip(n.x, n.y * dy, -rho, rho) && clip(u.x, u.y * dy, 0, len) && tlo <= thi) {
+            lo = std::min(lo, a.x + tlo);
+            hi = std::max(hi, a.x + thi);
+        }
+    }
+    return lo <= hi;
+}
+
+float segmentDistance(glm::vec2 a, glm::vec2 ab, float inv, glm::vec2 q) {
+    const glm::vec2 aq = q - a;
+    const float t = std::clamp(glm::dot(aq, ab) * inv, 0.0f, 1.0f);
+    return glm::length(aq - t * ab);
+}
+
+// Per-tile scratch: the stroke's coverage over the tile and the span of each row
+// it touched, so compositing and clearing visit only those pixels.
+struct Scratch {
+    std::vector<float> cov = std::vector<float>(size_t(kTile) * kTile, 0.0f);
+    int rowLo[kTile], rowHi[kTile];
+};
+
+// Coverage of the stroke (polyline, radius r) over [x0, x1) x [y0, y1) of a tile
+// whose corner is (ox, oy). Inside r - 1/2 of some segment coverage is 1 and
+// needs no distance; only the rim does.
+void coverage(const std::vector<glm::vec2>& poly, float r, int ox, int oy, int x0, int y0, int x1,
+              int y1, Scratch& sc) {
+    const float outer = r + 0.5f, inner = r - 0.5f;
+    for (int y = y0; y < y1; ++y) {
+        sc.rowLo[y - oy] = x1;
+        sc.rowHi[y - oy] = x0 - 1;
+    }
     const size_t segments = poly.size() == 1 ? 1 : poly.size() - 1;
     for (size_t k = 0; k < segments; ++k) {
         const glm::vec2 a = poly[k], b = poly[std::min(k + 1, poly.size() - 1)];
+        if (std::max(a.x, b.x) + outer < float(x0) || std::min(a.x, b.x) - outer > float(x1) ||
+            std::max(a.y, b.y) + outer < float(y0) || std::min(a.y, b.y) - outer > float(y1))
+            continue;
         const glm::vec2 ab = b - a;
-        const float l2 = glm::dot(ab, ab);
-        const float inv = l2 > 0 ? 1.0f / l2 : 0.0f;
-        const int sx0 = std::max(x0, int(std::floor(std::min(a.x, b.x) - reach)));
-        const int sx1 = std::min(x1, int(std::ceil(std::max(a.x, b.x) + reach)) + 1);
-        const int sy0 = std::max(y0, int(std::floor(std::min(a.y, b.y) - reach)));
-        const int sy1 = std::min(y1, int(std::ceil(std::max(a.y, b.y) + reach)) + 1);
+        const float l2 = glm::dot(ab, ab), inv = l2 > 0 ? 1 / l2 : 0.0f;
+        const int sy0 = std::max(y0, int(std::floor(std::min(a.y, b.y) - outer)));
+        const int sy1 = std::min(y1, int(std::ceil(std::max(a.y, b.y) + outer)) + 1);
         for (int y = sy0; y < sy1; ++y) {
-            const float apy = float(y) + 0.5f - a.y;
-            float* row = d2.data() + size_t(y - y0) * w - x0;
-            for (int x = sx0; x < sx1; ++x) {
-                const float apx = float(x) + 0.5f - a.x;
-                const float t = std::clamp((apx * ab.x + apy * ab.y) * inv, 0.0f, 1.0f);
-                const float ex = apx - t * ab.x, ey = apy - t * ab.y;
-                row[x] = std::min(row[x], ex * ex + ey * ey);
+            const float yc = float(y) + 0.5f;
+            float lo, hi;
+            if (!capsuleRow(a, b, outer, yc, lo, hi)) continue;
+            // Pixel x is in when its centre x + 1/2 lies in [lo, hi].
+            const int xo0 = std::max(x0, int(std::ceil(lo - 0.5f)));
+            const int xo1 = std::min(x1 - 1, int(std::floor(hi - 0.5f)));
+            if (xo0 > xo1) continue;
+            int& rlo = sc.rowLo[y - oy];
+            int& rhi = sc.rowHi[y - oy];
+            rlo = std::min(rlo, xo0);
+            rhi = std::max(rhi, xo1);
+            float* row = sc.cov.data() + size_t(y - oy) * kTile - ox;
+            int xi0 = xo1 + 1, xi1 = xo1;
+            if (inner > 0 && capsuleRow(a, b, inner, yc, lo, hi)) {
+                xi0 = std::max(xo0, int(std::ceil(lo - 0.5f)));
+                xi1 = std::min(xo1, int(std::floor(hi - 0.5f)));
+                if (xi0 > xi1) {
+                    xi0 = xo1 + 1;
+                    xi1 = xo1;
+                }
+                for (int x = xi0; x <= xi1; ++x) row[x] = 1.0f;
             }
+            auto rim = [&](int from, int to) {
+                for (int x = from; x <= to; ++x) {
+                    if (row[x] >= 1.0f) continue;
+                    const float d = segmentDistance(a, ab, inv, {float(x) + 0.5f, yc});
+                    row[x] = std::max(row[x], std::clamp(outer - d, 0.0f, 1.0f));
+                }
+            };
+            rim(xo0, xi0 - 1);
+            rim(xi1 + 1, xo1);
         }
     }
 }
@@ -104,9 +181,10 @@ DrawCounts drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_
 
     std::vector<DrawCounts> counts(bins.size());
     tbb::parallel_for(size_t(0), bins.size(), [&](size_t t) {
+        if (bins[t].empty()) return;
         const int ox = int(t % tx) * kTile, oy = int(t / tx) * kTile;
         const int ex = std::min(W, ox + kTile), ey = std::min(H, oy + kTile);
-        std::vector<float> d2(size_t(kTile) * kTile);
+        Scratch sc;
         DrawCounts c;
         for (std::uint32_t k : bins[t]) {
             const Stroke& s = strokes[first + k];
@@ -114,16 +192,15 @@ DrawCounts drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_
             const int x0 = std::max(ox, f.x0), x1 = std::min(ex, f.x1);
             const int y0 = std::max(oy, f.y0), y1 = std::min(ey, f.y1);
             if (x1 <= x0 || y1 <= y0) continue;
-            const float rim = s.radius + 0.5f;
-            distanceField(f.poly, rim, x0, y0, x1, y1, d2);
-            const float r2 = rim * rim;
+            coverage(f.poly, s.radius, ox, oy, x0, y0, x1, y1, sc);
             const float col[3] = {s.color[0] * 255.0f, s.color[1] * 255.0f, s.color[2] * 255.0f};
-            const int w = x1 - x0;
+            const std::int32_t id = std::int32_t(first + k);
             for (int y = y0; y < y1; ++y) {
-                for (int x = x0; x < x1; ++x) {
-                    const float dd = d2[size_t(y - y0) * w + (x - x0)];
-                    if (!(dd < r2)) continue;
-                    const float cov = std::min(1.0f, rim - std::sqrt(dd));
+                float* row = sc.cov.data() + size_t(y - oy) * kTile - ox;
+                for (int x = sc.rowLo[y - oy]; x <= sc.rowHi[y - oy]; ++x) {
+                    const float cov = row[x];
+                    row[x] = 0.0f;  // cleared for the next stroke
+                    if (cov <= 0) continue;
                     const size_t i = size_t(y) * W + x;
                     if (clipIds && ids[i] != s.objectId) continue;
                     const float kk = cov * s.opacity;
@@ -131,7 +208,7 @@ DrawCounts drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_
                     for (int ch = 0; ch < 3; ++ch) pm[ch] = col[ch] * kk + pm[ch] * (1 - kk);
                     canvas.alpha[i] = kk + canvas.alpha[i] * (1 - kk);
                     if (cov >= 0.5f) {
-                        canvas.owner[i] = std::int32_t(first + k);
+                        canvas.owner[i] = id;
                         ++c.strokePixels;
                         if (ids[i] != s.objectId) ++c.crossingPixels;
                     }

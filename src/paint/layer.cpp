@@ -65,17 +65,24 @@ double effectiveSigma(const LayerContext& ctx, float zn) {
     return ctx.coarserSigma > ctx.sigma ? std::min(s, ctx.coarserSigma) : ctx.sigma;
 }
 
-void blendReferenceByDepth(LayerReference& ref, const LayerReference& coarser,
-                           const LayerContext& ctx) {
-    if (!ctx.guide.hasDepth || ctx.coarserSigma <= ctx.sigma) return;
-    tbb::parallel_for(size_t(0), ref.gx.size(), [&](size_t k) {
+LayerReference blendReferenceByDepth(const LayerReference& fine, const LayerReference& coarser,
+                                     const LayerContext& ctx) {
+    if (!ctx.guide.hasDepth || ctx.coarserSigma <= ctx.sigma) return fine;
+    LayerReference out;
+    out.width = fine.width;
+    out.height = fine.height;
+    out.rgb.resize(fine.rgb.size());
+    out.gx.resize(fine.gx.size());
+    out.gy.resize(fine.gy.size());
+    tbb::parallel_for(size_t(0), fine.gx.size(), [&](size_t k) {
         const float w = coarserWeight(ctx, ctx.guide.depth[k]);
-        if (w <= 0) return;
         for (int c = 0; c < 3; ++c)
-            ref.rgb[3 * k + c] += w * (coarser.rgb[3 * k + c] - ref.rgb[3 * k + c]);
-        ref.gx[k] += w * (coarser.gx[k] - ref.gx[k]);
-        ref.gy[k] += w * (coarser.gy[k] - ref.gy[k]);
+            out.rgb[3 * k + c] =
+                fine.rgb[3 * k + c] + w * (coarser.rgb[3 * k + c] - fine.rgb[3 * k + c]);
+        out.gx[k] = fine.gx[k] + w * (coarser.gx[k] - fine.gx[k]);
+        out.gy[k] = fine.gy[k] + w * (coarser.gy[k] - fine.gy[k]);
     });
+    return out;
 }
 
 Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index) {

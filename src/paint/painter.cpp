@@ -4,7 +4,9 @@
 
 #include <tbb/parallel_for.h>
 
+#include <chrono>
 #include <cmath>
+#include <memory>
 
 #include "cezanne/common/progress.h"
 #include "cezanne/paint/canvas.h"
@@ -60,25 +62,35 @@ PaintResult paintRender(const LoadedRender& in, const PaintParams& p, Progress* 
     });
 
     Canvas canvas(W, H);
-    LayerReference coarser;  // the previous layer's reference, unblended
+    std::shared_ptr<const LayerReference> coarser;  // the previous layer's, unblended
+    std::vector<float> shown;                       // the canvas as seen after a layer
     PaintStats& stats = result.stats;
+    using Clock = std::chrono::steady_clock;
+    auto seconds = [](Clock::time_point a, Clock::time_point b) {
+        return std::chrono::duration<double>(b - a).count();
+    };
     for (size_t layer = 0; layer < p.radii.size(); ++layer) {
+        const auto t0 = Clock::now();
         const double R = p.radii[layer];
         const double sigma = p.blurFactor * R;
-        LayerReference raw = makeReference(source, W, H, sigma);
-        LayerReference ref = raw;
-        std::vector<float> before;
-        if (layer > 0) before = displayedColors(canvas);
         const double coarserSigma = layer > 0 ? p.blurFactor * p.radii[layer - 1] : 0.0;
-        const LayerContext ctx{ref,          guide,   p,
+        auto raw = std::make_shared<const LayerReference>(makeReference(source, W, H, sigma));
+        std::shared_ptr<const LayerReference> ref = raw;
+        if (layer > 0) {
+            const LayerContext blend{*raw, guide, p, int(layer), R, sigma, coarserSigma};
+            ref = std::make_shared<const LayerReference>(
+                blendReferenceByDepth(*raw, *coarser, blend));
+        }
+        coarser = raw;
+        const LayerContext ctx{*ref,         guide,   p,
                                int(layer),   R,       sigma,
-                               coarserSigma, &source, layer > 0 ? &before : nullptr};
-        if (layer > 0) blendReferenceByDepth(ref, coarser, ctx);
-        coarser = std::move(raw);
+                               coarserSigma, &source, layer > 0 ? &shown : nullptr};
+        const auto t1 = Clock::now();
 
         std::vector<Stroke> strokes = planLayer(ctx);
         const size_t first = result.strokes.size();
         for (auto& s : strokes) result.strokes.push_back(std::move(s));
+        const auto t2 = Clock::now();
         DrawCounts counts =
             drawStrokes(canvas, result.strokes, first, result.strokes.size(), guide.ids, p.clipIds);
 
@@ -99,11 +111,15 @@ PaintResult paintRender(const LoadedRender& in, const PaintParams& p, Progress* 
                     ++gaps;
                 }
         }
+        shown = displayedColors(canvas);
+        const auto t3 = Clock::now();
+        stats.filterSeconds += seconds(t0, t1);
+        stats.planSeconds += seconds(t1, t2);
+        stats.drawSeconds += seconds(t2, t3);
         stats.strokesPerLayer.push_back(int(result.strokes.size() - first));
         stats.gapFillStrokes.push_back(gaps);
         stats.strokePixels += counts.strokePixels;
         stats.crossingPixels += counts.crossingPixels;
-        const std::vector<float> shown = displayedColors(canvas);
         stats.layerError.push_back(rmse(shown, source));
         if (p.blurredLayerError) {
             // Blurring is linear: the blurred difference is the difference blurred.

@@ -54,8 +54,11 @@ void writeStrokesSvg(const std::filesystem::path& path, const PaintResult& resul
                      int height) {
     namespace fs = std::filesystem;
     const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-    const fs::path tmp =
-        dir / ("." + path.filename().string() + ".tmp" + std::to_string(::getpid()));
+    // Built by appending: GCC 12 warns falsely (-Wrestrict) on "." + string.
+    std::string name = path.filename().string();
+    name.insert(0, 1, '.');
+    name.append(".tmp").append(std::to_string(::getpid()));
+    const fs::path tmp = dir / name;
     {
         std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
         if (!out) throw RenderError("cannot write " + tmp.string());

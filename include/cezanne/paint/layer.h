@@ -37,10 +37,11 @@ struct LayerContext {
 // at most the previous layer's blur.
 double effectiveSigma(const LayerContext& ctx, float zn);
 
-// Blends `ref` towards `coarser` by depth, so each pixel's reference is blurred by
-// about effectiveSigma (linear in sigma between the two).
-void blendReferenceByDepth(LayerReference& ref, const LayerReference& coarser,
-                           const LayerContext& ctx);
+// `fine` blended towards `coarser` by depth, so each pixel's reference is blurred
+// by about effectiveSigma (linear in sigma between the two). Reads only the
+// guide, the parameters and the two sigmas of `ctx`.
+LayerReference blendReferenceByDepth(const LayerReference& fine, const LayerReference& coarser,
+                                     const LayerContext& ctx);
 
 // Hertzmann's makeSplineStroke from pixel (x0, y0), with the colour jittered.
 Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index);

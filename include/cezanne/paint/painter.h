@@ -23,6 +23,10 @@ struct PaintStats {
     std::uint64_t strokePixels = 0;         // pixels painted by a stroke with coverage >= 1/2
     std::uint64_t crossingPixels = 0;       // of those, of another objectId than the seed's
     int unpaintedPixels = 0;                // after the last layer; 0 by construction
+    // Wall-clock seconds in the three phases (for benchmarks; never asserted).
+    double filterSeconds = 0;  // blurs and gradients (OpenImageIO)
+    double planSeconds = 0;    // area error and stroke growth
+    double drawSeconds = 0;    // rasterizing and compositing
 };
 
 struct PaintResult {

@@ -29,7 +29,8 @@ using Bezier = std::array<glm::vec2, 4>;
 // tripled so the curve starts and ends on them; a dab gives one degenerate segment.
 std::vector<Bezier> strokeBeziers(const Stroke& s);
 
-// The curve sampled as a polyline, segments about `step` pixels long.
-std::vector<glm::vec2> strokePolyline(const Stroke& s, float step);
+// The curve as a polyline within `tolerance` pixels of it: each Bezier cut into as
+// many chords as Wang's bound asks, then runs of nearly collinear chords merged.
+std::vector<glm::vec2> strokePolyline(const Stroke& s, float tolerance);
 
 }  // namespace cz
