@@ -117,7 +117,7 @@ TEST(Trace, BentRaysAreRefinedToTol) {
           "preset = \"spherical\"\nn = [1, 0, -1, -1]",
           "n = -1\ncenter = [1.5, 0.8]\nsurface = { kind = \"sphere\" }"}) {
         auto r = render(sphereScene(proj));
-        EXPECT_GT(r->stats.chordsPerRay(), 1.0) << proj;
+        EXPECT_FALSE(r->rs.projections[0].model.raysAreStraight()) << proj;
         EXPECT_LE(r->stats.residualMax, 0.05) << proj;
         EXPECT_EQ(r->stats.unrefinedPixels, 0) << proj;
         EXPECT_GT(r->stats.hits, 100) << proj;
@@ -188,4 +188,43 @@ TEST(Trace, ShippedScenesRenderClean) {
         ++count;
     }
     EXPECT_GE(count, 8);
+}
+
+// Skipping slabs with no geometry nearby (Embree point queries) changes nothing
+// but the work: every pixel hits the same object copy at the same depth.
+TEST(Trace, ProximitySkippingChangesNoHit) {
+    Scene scene = loadScene(std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "default.toml");
+    scene.image.width = 64;
+    scene.image.height = 48;
+    const ResolvedScene rs = resolveScene(scene);
+    const EmbreeScene es(rs);
+    const PixelMetric metric{rs.window, rs.width, rs.height};
+    const WarpedRaySettings set;
+    const auto range = es.subsetDepthRange(0);
+    const auto b = es.subsetBounds(0);
+    const EyeBox box{b[0], b[1]};
+    long chordsWith = 0, chordsWithout = 0;
+    int hits = 0;
+    for (int j = 0; j < rs.height; ++j) {
+        for (int i = 0; i < rs.width; ++i) {
+            const Vec2 X = rs.window.screenPoint(i + 0.5, j + 0.5, rs.width, rs.height);
+            auto intersect = [&](const Vec3& o, const Vec3& d, SegmentHit& h) {
+                return es.intersect(0, o, d, 0.0f, 1.0f + set.chordOverlap, h);
+            };
+            auto near = [&](const Vec3& c, double r) { return es.anyWithin(0, c, r); };
+            auto always = [](const Vec3&, double) { return true; };
+            const double z0 = std::max(range[0], rs.nearClip);
+            const WarpedRayHit a = traceWarpedRay(rs.projections[0].model, X, z0, range[1], box, metric, set, intersect, near);
+            const WarpedRayHit c = traceWarpedRay(rs.projections[0].model, X, z0, range[1], box, metric, set, intersect, always);
+            ASSERT_EQ(a.hit, c.hit) << i << "," << j;
+            chordsWith += a.chords, chordsWithout += c.chords;
+            if (!a.hit) continue;
+            ++hits;
+            EXPECT_EQ(a.segment.objectId, c.segment.objectId) << i << "," << j;
+            EXPECT_EQ(a.segment.instanceId, c.segment.instanceId) << i << "," << j;
+            EXPECT_NEAR(a.p.z, c.p.z, 1e-4 * c.p.z) << i << "," << j;
+        }
+    }
+    EXPECT_GT(hits, 500);
+    EXPECT_LT(chordsWith, chordsWithout);  // and it does skip work
 }

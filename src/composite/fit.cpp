@@ -30,7 +30,9 @@ std::vector<uint8_t> coverage(const ResolvedScene& rs, const EmbreeScene& scene,
             auto intersect = [&](const Vec3& org, const Vec3& dir, SegmentHit& hit) {
                 return scene.intersect(subset, org, dir, 0.0f, 1.0f + set.chordOverlap, hit);
             };
-            mask[size_t(j) * nx + i] = traceWarpedRay(proj, X, z0, z1, box, metric, set, intersect).hit;
+            auto near = [&](const Vec3& c, double r) { return scene.anyWithin(subset, c, r); };
+            mask[size_t(j) * nx + i] =
+                traceWarpedRay(proj, X, z0, z1, box, metric, set, intersect, near).hit;
         }
     });
     return mask;

@@ -48,6 +48,7 @@ EmbreeScene::EmbreeScene(const ResolvedScene& rs)
                 geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), 1));
             const Vec3 c = cam.toEye(s->center);
             v[0] = float(c.x), v[1] = float(c.y), v[2] = float(c.z), v[3] = float(s->radius);
+            proto.vertices = v;
         } else {
             const TriangleMesh& mesh = std::get<TriangleMesh>(obj.geometry);
             geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -62,6 +63,8 @@ EmbreeScene::EmbreeScene(const ResolvedScene& rs)
                 geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t),
                 mesh.triangles.size()));
             std::memcpy(idx, mesh.triangles.data(), mesh.triangles.size() * 3 * sizeof(uint32_t));
+            proto.vertices = v;
+            proto.indices = idx;
             if (mesh.normals.size() == mesh.positions.size()) {
                 proto.normals.reserve(mesh.normals.size());
                 for (const Vec3& n : mesh.normals) proto.normals.push_back(cam.directionToEye(n));
@@ -99,6 +102,7 @@ EmbreeScene::EmbreeScene(const ResolvedScene& rs)
             subsets_[p].depth[1] = std::max(subsets_[p].depth[1], r[1]);
         }
     }
+    for (Subset& sub : subsets_) buildSphereProxy(sub);
     world_.scene = buildTop(all, world_.instances);
     if (!error_.empty()) throw RenderError("Embree: " + error_);
 }
@@ -120,16 +124,52 @@ RTCScene EmbreeScene::buildTop(const std::vector<int>& objects, std::vector<Inst
             const unsigned gid = rtcAttachGeometry(top, inst);
             rtcReleaseGeometry(inst);
             if (infos.size() <= gid) infos.resize(gid + 1);
-            infos[gid] = {id, copy};
+            infos[gid] = {id, copy, offset};
         }
     }
     rtcCommitScene(top);
     return top;
 }
 
+// Embree's point queries do not visit sphere points: a user geometry of the
+// subset's sphere copies, bounds only, answers them instead.
+void EmbreeScene::buildSphereProxy(Subset& sub) {
+    for (const InstanceInfo& info : sub.instances) {
+        const Prototype& proto = prototypes_[size_t(info.objectId)];
+        if (!proto.sphere) continue;
+        const float* v = proto.vertices;
+        sub.spheres.push_back({Vec3(v[0], v[1], v[2]) + info.offset, double(v[3])});
+    }
+    if (sub.spheres.empty()) return;
+    sub.sphereProxy = rtcNewScene(device_);
+    RTCGeometry geom = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_USER);
+    rtcSetGeometryUserPrimitiveCount(geom, unsigned(sub.spheres.size()));
+    rtcSetGeometryUserData(geom, &sub);
+    rtcSetGeometryBoundsFunction(
+        geom,
+        [](const RTCBoundsFunctionArguments* args) {
+            const auto* s = static_cast<const Subset*>(args->geometryUserPtr);
+            const auto& sp = s->spheres[args->primID];
+            const double pad = sp.radius * (1.0 + 1e-6) + 1e-6 * glm::length(sp.center);
+            args->bounds_o->lower_x = float(sp.center.x - pad);
+            args->bounds_o->lower_y = float(sp.center.y - pad);
+            args->bounds_o->lower_z = float(sp.center.z - pad);
+            args->bounds_o->upper_x = float(sp.center.x + pad);
+            args->bounds_o->upper_y = float(sp.center.y + pad);
+            args->bounds_o->upper_z = float(sp.center.z + pad);
+        },
+        nullptr);
+    rtcCommitGeometry(geom);
+    rtcAttachGeometry(sub.sphereProxy, geom);
+    rtcReleaseGeometry(geom);
+    rtcCommitScene(sub.sphereProxy);
+}
+
 EmbreeScene::~EmbreeScene() {
-    for (auto& s : subsets_)
+    for (auto& s : subsets_) {
         if (s.scene) rtcReleaseScene(s.scene);
+        if (s.sphereProxy) rtcReleaseScene(s.sphereProxy);
+    }
     if (world_.scene) rtcReleaseScene(world_.scene);
     for (auto& p : prototypes_)
         if (p.scene) rtcReleaseScene(p.scene);
@@ -174,6 +214,85 @@ bool EmbreeScene::intersect(int p, const Vec3& org, const Vec3& dir, float tnear
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcIntersect1(s.scene, &ctx, &rh);
     return finishHit(rh, s, hit);
+}
+
+namespace {
+
+// Squared distance from p to triangle abc (Ericson, Real-Time Collision Detection 5.1.5).
+double triangleDistance2(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+    const Vec3 ab = b - a, ac = c - a, ap = p - a;
+    const double d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
+    auto d2of = [&](const Vec3& q) { return glm::dot(p - q, p - q); };
+    if (d1 <= 0.0 && d2 <= 0.0) return d2of(a);
+    const Vec3 bp = p - b;
+    const double d3 = glm::dot(ab, bp), d4 = glm::dot(ac, bp);
+    if (d3 >= 0.0 && d4 <= d3) return d2of(b);
+    const double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return d2of(a + d1 / (d1 - d3) * ab);
+    const Vec3 cp = p - c;
+    const double d5 = glm::dot(ab, cp), d6 = glm::dot(ac, cp);
+    if (d6 >= 0.0 && d5 <= d6) return d2of(c);
+    const double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return d2of(a + d2 / (d2 - d6) * ac);
+    const double va = d3 * d6 - d5 * d4;
+    if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0)
+        return d2of(b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b));
+    const double denom = 1.0 / (va + vb + vc);
+    return d2of(a + ab * (vb * denom) + ac * (vc * denom));
+}
+
+}  // namespace
+
+struct PointQueryAccess {
+    const EmbreeScene* scene;
+    const EmbreeScene::Subset* subset;
+    Vec3 center;
+    double radius2;
+    bool found = false;
+
+    static bool callback(RTCPointQueryFunctionArguments* args) {
+        auto* self = static_cast<PointQueryAccess*>(args->userPtr);
+        if (self->found) return false;
+        double d2;
+        if (args->context->instStackSize == 0) {
+            // A sphere of the subset's proxy scene: distance to its surface (objects
+            // are surfaces, so a ball wholly inside a sphere is empty too).
+            const auto& sp = self->subset->spheres[args->primID];
+            const double d = std::abs(glm::length(self->center - sp.center) - sp.radius);
+            d2 = d * d;
+        } else {
+            const InstanceInfo& info = self->subset->instances[args->context->instID[0]];
+            const auto& proto = self->scene->prototypes_[size_t(info.objectId)];
+            if (proto.sphere) return false;  // answered by the proxy scene
+            const Vec3 p = self->center - info.offset;  // copies are translations
+            const float* v = proto.vertices;
+            const uint32_t* t = proto.indices + 3 * size_t(args->primID);
+            auto vert = [&](uint32_t k) { return Vec3(v[3 * k], v[3 * k + 1], v[3 * k + 2]); };
+            d2 = triangleDistance2(p, vert(t[0]), vert(t[1]), vert(t[2]));
+        }
+        if (d2 > self->radius2) return false;
+        self->found = true;
+        args->query->radius = 0.0f;  // shrink the search: nothing more to learn
+        return true;
+    }
+};
+
+bool EmbreeScene::anyWithin(int p, const Vec3& center, double radius) const {
+    const Subset& s = subsets_[size_t(p)];
+    PointQueryAccess access{this, &s, center, radius * radius};
+    RTCPointQuery q;
+    q.x = float(center.x), q.y = float(center.y), q.z = float(center.z);
+    q.time = 0.0f;
+    // Embree's float boxes: pad so that the exact test above decides.
+    q.radius = float(radius * (1.0 + 1e-5) + 1e-6 * glm::length(center));
+    RTCPointQueryContext ctx;
+    rtcInitPointQueryContext(&ctx);
+    rtcPointQuery(s.scene, &q, &ctx, &PointQueryAccess::callback, &access);
+    if (!access.found && s.sphereProxy) {
+        rtcInitPointQueryContext(&ctx);
+        rtcPointQuery(s.sphereProxy, &q, &ctx, &PointQueryAccess::callback, &access);
+    }
+    return access.found;
 }
 
 bool EmbreeScene::occluded(const Vec3& org, const Vec3& dir, float tnear, float tfar) const {

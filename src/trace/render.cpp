@@ -63,9 +63,12 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             auto intersect = [&](const Vec3& org, const Vec3& dir, SegmentHit& hit) {
                 return scene.intersect(p, org, dir, 0.0f, tfar, hit);
             };
+            auto near = [&](const Vec3& center, double radius) {
+                return scene.anyWithin(p, center, radius);
+            };
             const WarpedRayHit h = traceWarpedRay(rp.model, Xi, ranges[size_t(p)][0],
                                                   ranges[size_t(p)][1], bounds[size_t(p)], metric,
-                                                  settings.ray, intersect);
+                                                  settings.ray, intersect, near);
             ++ts.subsetRays;
             if (!(h.flags & kFlagNoInverse)) ++ts.tracedRays;
             ts.chords += h.chords;

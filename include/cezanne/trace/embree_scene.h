@@ -19,6 +19,7 @@ namespace cz {
 struct InstanceInfo {
     int objectId = -1;
     int instanceId = -1;
+    Vec3 offset{0.0};  // eye-space translation of this copy
 };
 
 // A straight-segment hit: t along org + t * dir, plus what was hit.
@@ -49,6 +50,10 @@ public:
     // scene (p = -1: the world scene).
     bool intersect(int p, const Vec3& org, const Vec3& dir, float tnear, float tfar,
                    SegmentHit& hit) const;
+    // Whether any geometry of subset `p` comes within `radius` of `center`
+    // (an Embree point query with exact triangle and sphere distances).
+    bool anyWithin(int p, const Vec3& center, double radius) const;
+
     // Whether anything blocks org + t dir for t in [tnear, tfar] (world scene).
     bool occluded(const Vec3& org, const Vec3& dir, float tnear, float tfar) const;
 
@@ -61,13 +66,19 @@ private:
         bool sphere = false;
         std::vector<Vec3> normals;                    // eye space, per vertex (smooth)
         std::vector<std::array<uint32_t, 3>> triangles;
+        const float* vertices = nullptr;  // Embree's buffer: float3 (mesh) or float4 (sphere)
+        const uint32_t* indices = nullptr;
     };
+    friend struct PointQueryAccess;
     struct Subset {
         RTCScene scene = nullptr;
         std::vector<InstanceInfo> instances;  // by instance geomID
         std::array<double, 2> depth{kInf, -kInf};
         std::array<Vec3, 2> bounds{Vec3(kInf), Vec3(-kInf)};
+        std::vector<Sphere> spheres;      // eye space, every sphere copy
+        RTCScene sphereProxy = nullptr;   // user geometry over `spheres`, point queries only
     };
+    void buildSphereProxy(Subset& sub);
     RTCScene buildTop(const std::vector<int>& objects, std::vector<InstanceInfo>& infos);
     bool finishHit(const RTCRayHit& rh, const Subset& s, SegmentHit& hit) const;
 

@@ -6,7 +6,10 @@
 //
 // The intersector is any callable bool(const Vec3& org, const Vec3& dir,
 // SegmentHit& hit) that finds the first hit on org + t dir, t in [0, 1 + eps]
-// (the Embree scene of one subset, or a test's analytic scene).
+// (the Embree scene of one subset, or a test's analytic scene). The proximity
+// query bool(const Vec3& center, double radius) says whether any geometry lies
+// within the ball; a slab whose curve surely stays inside a ball with nothing in
+// it is skipped instead of subdivided ("model only what the scene needs").
 #pragma once
 
 #include "cezanne/image/pixel.h"
@@ -58,10 +61,10 @@ struct CurvePoint {
 
 // Traces the warped ray of X under `proj` over eye depths [z0, z1], skipping the
 // parts of the curve that stay clear of `bounds`.
-template <class Intersect>
+template <class Intersect, class Near>
 WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, double z0, double z1,
                             const EyeBox& bounds, const PixelMetric& metric,
-                            const WarpedRaySettings& set, Intersect&& intersect) {
+                            const WarpedRaySettings& set, Intersect&& intersect, Near&& near) {
     using detail::CurvePoint;
     WarpedRayHit out;
     if (!(z1 > z0)) {
@@ -127,10 +130,17 @@ WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, double z0, do
     };
     // Whether the curve through a, m, b surely misses the geometry: the box of the
     // three points, padded by the curve's bulge off the chord at m, is clear of it.
+    // Then, for slabs small against the scene, whether the ball around them holds
+    // no geometry (one point query instead of a subtree of chords).
+    const double sceneRadius = 0.5 * glm::length(bounds.hi - bounds.lo);
     auto clearOf = [&](const Vec3& a, const Vec3& b, const Vec3& m) {
         const double pad = 2.0 * glm::length(m - 0.5 * (a + b));
         const Vec3 lo = glm::min(glm::min(a, b), m) - pad, hi = glm::max(glm::max(a, b), m) + pad;
-        return lo.x > bounds.hi.x || hi.x < bounds.lo.x || lo.y > bounds.hi.y || hi.y < bounds.lo.y;
+        if (lo.x > bounds.hi.x || hi.x < bounds.lo.x || lo.y > bounds.hi.y || hi.y < bounds.lo.y)
+            return true;
+        const Vec3 mid = 0.5 * (a + b);
+        const double radius = std::max(glm::length(b - mid), glm::length(m - mid)) + pad;
+        return radius < 0.25 * sceneRadius && !near(mid, radius);
     };
 
     // Slabs still to visit, nearest on top.
