@@ -55,6 +55,9 @@ Command addRenderCommand(CLI::App& app) {
                         rs.spp, stats.seconds);
             std::printf("  chords per ray %.4f, segments per pixel %.4f\n", stats.chordsPerRay(),
                         stats.segmentsPerPixel());
+            std::printf("  scene build %.3f s, fitting %.3f s, Embree memory %.2f MB, %zu subsets\n",
+                        loaded->buildSeconds, loaded->fitSeconds,
+                        double(loaded->embree->memoryBytes()) / (1024.0 * 1024.0), rs.projections.size());
             std::printf("  residual max %.4g px, mean %.4g px (tol %.4g) over %ld hit pixels\n",
                         stats.residualMax, stats.residualMean, opt->tol, stats.hits);
             if (stats.foldPixels || stats.unrefinedPixels || stats.noInversePixels)

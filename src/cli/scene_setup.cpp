@@ -4,6 +4,7 @@
 #include "cezanne/composite/fit.h"
 #include "cezanne/scene/parse.h"
 
+#include <chrono>
 #include <cstdio>
 
 namespace cz {
@@ -26,8 +27,13 @@ std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
     if (overrides.height) img.height = *overrides.height;
     if (overrides.spp) img.spp = *overrides.spp;
     loaded->resolved = resolveScene(loaded->scene);
+    using Clock = std::chrono::steady_clock;
+    const auto t0 = Clock::now();
     loaded->embree = std::make_unique<EmbreeScene>(loaded->resolved);
+    const auto t1 = Clock::now();
     fitProjections(loaded->resolved, *loaded->embree);
+    loaded->buildSeconds = std::chrono::duration<double>(t1 - t0).count();
+    loaded->fitSeconds = std::chrono::duration<double>(Clock::now() - t1).count();
     return loaded;
 }
 

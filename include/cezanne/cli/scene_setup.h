@@ -27,6 +27,8 @@ struct LoadedScene {
     Scene scene;
     ResolvedScene resolved;
     std::unique_ptr<EmbreeScene> embree;
+    double buildSeconds = 0.0;  // Embree scenes
+    double fitSeconds = 0.0;    // inertial fitting
 };
 
 // Loads, applies the overrides, resolves, builds the Embree scenes and fits the
