@@ -4,7 +4,6 @@
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/image/exr.h"
 #include "cezanne/raster/raster.h"
-#include "cezanne/trace/embree_scene.h"
 
 #include <cstdio>
 
@@ -43,9 +42,8 @@ Command addRasterCommand(CLI::App& app) {
         settings.gouraud = opt->gouraud;
         settings.seed = sub->count("--seed") ? opt->seed : loaded->scene.image.seed;
         settings.quiet = common->quiet;
-        const EmbreeScene scene(rs);  // shadow and mirror rays of the shading
-        RasterStats stats;
-        const Image image = rasterImage(rs, scene, settings, &stats);
+        RasterStats stats;  // the Embree scene answers the shading's shadow and mirror rays
+        const Image image = rasterImage(rs, *loaded->embree, settings, &stats);
 
         RenderMetadata meta;
         meta.scene = opt->scene;
