@@ -1,12 +1,57 @@
-// cezanne bench: placeholder until its stage lands (prints an error, exit 1).
+// cezanne bench: the speed-against-error sweep, baseline ratios and scaling of
+// issue 6, written as CSVs into results/bench/ (results/plot.py draws them).
+#include "cezanne/bench/bench.h"
 #include "cezanne/cli/command.h"
-#include "cezanne/common/error.h"
+
+#include <cstdio>
 
 namespace cz {
 
 Command addBenchCommand(CLI::App& app) {
-    Command cmd = makeCommand(app.add_subcommand("bench", "bench (not built yet)"));
-    cmd.run = [] () -> int { throw RenderError("'bench' is not built yet"); };
+    struct Options {
+        std::string out;
+        bool quick = false;
+        bool noRaster = false;
+        std::vector<std::string> sections, scenes;
+        int width = 0, height = 0;
+        long knot = 0;
+    };
+    auto opt = std::make_shared<Options>();
+    Command cmd = makeCommand(app.add_subcommand(
+        "bench", "speed against error: ray tracer and raster on procedural scenes (CSV)"));
+    CLI::App* sub = cmd.app;
+    sub->add_option("--out", opt->out,
+                    "output folder (default results/bench, or results/bench/quick with --quick)");
+    sub->add_flag("--quick", opt->quick, "reduced sweep: 160x120, tol 1, 0.1, 0.01 (under a minute)");
+    sub->add_flag("--no-raster", opt->noRaster, "leave out the rasterizer's runs");
+    sub->add_option("--sections", opt->sections,
+                    "only these: triangles sweep baseline embree pixels subsets (default: all)")
+        ->delimiter(',');
+    sub->add_option("--scenes", opt->scenes,
+                    "only these: still-life sphere-grid workshop knot (default: all)")
+        ->delimiter(',');
+    sub->add_option("--width", opt->width, "sweep image width (default 320, quick 160)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--height", opt->height, "sweep image height (default 240, quick 120)")
+        ->check(CLI::PositiveNumber);
+    sub->add_option("--knot-triangles", opt->knot, "triangles of the knot scene (default 1000000, quick 200000)")
+        ->check(CLI::Range(1000L, 50'000'000L));
+
+    cmd.run = [opt, common = cmd.common]() -> int {
+        BenchOptions o;
+        o.quick = opt->quick;
+        o.out = opt->out.empty() ? (opt->quick ? "results/bench/quick" : "results/bench") : opt->out;
+        o.raster = !opt->noRaster;
+        o.quiet = common->quiet;
+        o.sections = opt->sections;
+        o.scenes = opt->scenes;
+        o.width = opt->width;
+        o.height = opt->height;
+        o.knotTriangles = opt->knot;
+        const int rc = runBench(o);
+        if (!o.quiet) std::printf("bench: CSVs in %s\n", o.out.string().c_str());
+        return rc;
+    };
     return cmd;
 }
 
