@@ -202,6 +202,8 @@ TEST(PaintClipIds, FewerStrokePixelsCrossObjectEdges) {
     };
     EXPECT_LE(visible(a) * 5, visible(b));
     EXPECT_GT(visible(b), 0.0);
+    EXPECT_DOUBLE_EQ(visible(a), shareOn);
+    EXPECT_DOUBLE_EQ(visible(b), shareOff);
 }
 
 // A wall of even image-space detail whose depth runs from 2 (top) to 20 (bottom):

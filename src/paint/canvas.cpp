@@ -160,10 +160,9 @@ void coverage(const std::vector<glm::vec2>& poly, float r, int ox, int oy, int x
 
 }  // namespace
 
-DrawCounts drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_t first,
-                       size_t last, const std::vector<int>& ids, bool clipIds) {
-    DrawCounts total;
-    if (last <= first) return total;
+void drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_t first, size_t last,
+                 const std::vector<int>& ids, bool clipIds) {
+    if (last <= first) return;
     const int W = canvas.width, H = canvas.height;
     std::vector<Footprint> feet(last - first);
     tbb::parallel_for(size_t(0), feet.size(),
@@ -179,14 +178,21 @@ DrawCounts drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_
                 bins[size_t(b) * tx + a].push_back(std::uint32_t(k));
     }
 
-    std::vector<DrawCounts> counts(bins.size());
     tbb::parallel_for(size_t(0), bins.size(), [&](size_t t) {
         if (bins[t].empty()) return;
         const int ox = int(t % tx) * kTile, oy = int(t / tx) * kTile;
         const int ex = std::min(W, ox + kTile), ey = std::min(H, oy + kTile);
         Scratch sc;
-        DrawCounts c;
-        for (std::uint32_t k : bins[t]) {
+        // The batch is composited front to back ("under") into a tile-local layer,
+        // then that layer over the canvas: the same as drawing back to front, but a
+        // pixel is done once it is opaque and owned, and so is a whole tile, so the
+        // heavy overdraw of long strokes costs little.
+        std::vector<float> color(size_t(kTile) * kTile * 3, 0.0f),
+            alpha(size_t(kTile) * kTile, 0.0f);
+        std::vector<std::int32_t> owner(size_t(kTile) * kTile, -1);
+        int pending = (ex - ox) * (ey - oy);
+        for (auto it = bins[t].rbegin(); it != bins[t].rend() && pending > 0; ++it) {
+            const std::uint32_t k = *it;
             const Stroke& s = strokes[first + k];
             const Footprint& f = feet[k];
             const int x0 = std::max(ox, f.x0), x1 = std::min(ex, f.x1);
@@ -201,27 +207,27 @@ DrawCounts drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_
                     const float cov = row[x];
                     row[x] = 0.0f;  // cleared for the next stroke
                     if (cov <= 0) continue;
-                    const size_t i = size_t(y) * W + x;
-                    if (clipIds && ids[i] != s.objectId) continue;
-                    const float kk = cov * s.opacity;
-                    float* pm = &canvas.premult[3 * i];
-                    for (int ch = 0; ch < 3; ++ch) pm[ch] = col[ch] * kk + pm[ch] * (1 - kk);
-                    canvas.alpha[i] = kk + canvas.alpha[i] * (1 - kk);
-                    if (cov >= 0.5f) {
-                        canvas.owner[i] = id;
-                        ++c.strokePixels;
-                        if (ids[i] != s.objectId) ++c.crossingPixels;
-                    }
+                    if (clipIds && ids[size_t(y) * W + x] != s.objectId) continue;
+                    const size_t li = size_t(y - oy) * kTile + (x - ox);
+                    if (alpha[li] >= 1.0f && owner[li] >= 0) continue;
+                    const float w = (1.0f - alpha[li]) * cov * s.opacity;
+                    for (int ch = 0; ch < 3; ++ch) color[3 * li + ch] += w * col[ch];
+                    alpha[li] = std::min(1.0f, alpha[li] + w);
+                    if (cov >= 0.5f && owner[li] < 0) owner[li] = id;
+                    if (alpha[li] >= 1.0f && owner[li] >= 0) --pending;
                 }
             }
         }
-        counts[t] = c;
+        for (int y = oy; y < ey; ++y)
+            for (int x = ox; x < ex; ++x) {
+                const size_t li = size_t(y - oy) * kTile + (x - ox), i = size_t(y) * W + x;
+                const float keep = 1.0f - alpha[li];
+                float* pm = &canvas.premult[3 * i];
+                for (int ch = 0; ch < 3; ++ch) pm[ch] = color[3 * li + ch] + keep * pm[ch];
+                canvas.alpha[i] = alpha[li] + keep * canvas.alpha[i];
+                if (owner[li] >= 0) canvas.owner[i] = owner[li];
+            }
     });
-    for (const DrawCounts& c : counts) {
-        total.strokePixels += c.strokePixels;
-        total.crossingPixels += c.crossingPixels;
-    }
-    return total;
 }
 
 }  // namespace cz

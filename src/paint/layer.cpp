@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <optional>
 
 #include "cezanne/paint/color.h"
 #include "cezanne/paint/hash.h"
@@ -65,24 +64,22 @@ double effectiveSigma(const LayerContext& ctx, float zn) {
     return ctx.coarserSigma > ctx.sigma ? std::min(s, ctx.coarserSigma) : ctx.sigma;
 }
 
-LayerReference blendReferenceByDepth(const LayerReference& fine, const LayerReference& coarser,
-                                     const LayerContext& ctx) {
-    if (!ctx.guide.hasDepth || ctx.coarserSigma <= ctx.sigma) return fine;
-    LayerReference out;
+void blendReferenceByDepth(const LayerReference& fine, const LayerReference& coarser,
+                           const LayerContext& ctx, LayerReference& out) {
     out.width = fine.width;
     out.height = fine.height;
     out.rgb.resize(fine.rgb.size());
     out.gx.resize(fine.gx.size());
     out.gy.resize(fine.gy.size());
+    const bool blend = ctx.guide.hasDepth && ctx.coarserSigma > ctx.sigma;
     tbb::parallel_for(size_t(0), fine.gx.size(), [&](size_t k) {
-        const float w = coarserWeight(ctx, ctx.guide.depth[k]);
+        const float w = blend ? coarserWeight(ctx, ctx.guide.depth[k]) : 0.0f;
         for (int c = 0; c < 3; ++c)
             out.rgb[3 * k + c] =
                 fine.rgb[3 * k + c] + w * (coarser.rgb[3 * k + c] - fine.rgb[3 * k + c]);
         out.gx[k] = fine.gx[k] + w * (coarser.gx[k] - fine.gx[k]);
         out.gy[k] = fine.gy[k] + w * (coarser.gy[k] - fine.gy[k]);
     });
-    return out;
 }
 
 Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index) {
@@ -153,13 +150,12 @@ Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index) 
     return s;
 }
 
-std::vector<Stroke> planLayer(const LayerContext& ctx) {
+std::vector<Stroke> planLayer(const LayerContext& ctx, std::vector<float>& diff) {
     const int W = ctx.ref.width, H = ctx.ref.height;
     const int grid = std::max(1, int(std::lround(ctx.params.gridFactor * ctx.radius)));
     const int nx = (W + grid - 1) / grid, ny = (H + grid - 1) / grid;
 
     // D: the colour distance between canvas and reference, for later layers.
-    std::vector<float> diff;
     if (ctx.canvas) {
         diff.resize(size_t(W) * H);
         tbb::parallel_for(0, H, [&](int j) {
@@ -170,7 +166,8 @@ std::vector<Stroke> planLayer(const LayerContext& ctx) {
         });
     }
 
-    std::vector<std::optional<Stroke>> cells(size_t(nx) * ny);
+    // One list a row of cells, each in cell order: concatenated, cell index order.
+    std::vector<std::vector<Stroke>> rows(static_cast<size_t>(ny));
     tbb::parallel_for(0, ny, [&](int cy) {
         for (int cx = 0; cx < nx; ++cx) {
             const int x0 = cx * grid, y0 = cy * grid;
@@ -193,13 +190,16 @@ std::vector<Stroke> planLayer(const LayerContext& ctx) {
                 if (sum / double(grid * grid) <= ctx.params.threshold) continue;
             }
             const std::uint32_t index = std::uint32_t(cy * nx + cx);
-            cells[index] = growStroke(ctx, sx, sy, index);
+            rows[size_t(cy)].push_back(growStroke(ctx, sx, sy, index));
         }
     });
 
     std::vector<Stroke> strokes;
-    for (auto& c : cells)
-        if (c) strokes.push_back(std::move(*c));
+    size_t total = 0;
+    for (const auto& r : rows) total += r.size();
+    strokes.reserve(total);
+    for (auto& r : rows)
+        for (auto& s : r) strokes.push_back(std::move(s));
 
     // Back to front: larger normalized depth first, jittered by the seed.
     std::vector<std::pair<double, std::uint32_t>> keys(strokes.size());

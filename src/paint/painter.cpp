@@ -19,11 +19,10 @@ namespace cz {
 
 namespace {
 
-std::vector<float> displayedColors(const Canvas& canvas) {
-    std::vector<float> out(canvas.premult.size());
+void displayedColors(const Canvas& canvas, std::vector<float>& out) {
+    out.resize(canvas.premult.size());
     tbb::parallel_for(size_t(0), canvas.alpha.size(),
                       [&](size_t i) { canvas.color(i, &out[3 * i]); });
-    return out;
 }
 
 double rmse(const std::vector<float>& a, const std::vector<float>& b) {
@@ -62,8 +61,11 @@ PaintResult paintRender(const LoadedRender& in, const PaintParams& p, Progress* 
     });
 
     Canvas canvas(W, H);
-    std::shared_ptr<const LayerReference> coarser;  // the previous layer's, unblended
-    std::vector<float> shown;                       // the canvas as seen after a layer
+    // Full-frame buffers, allocated once and reused by every layer: at 1080p each
+    // is tens of megabytes, and fresh pages cost more than the work on them.
+    LayerReference raw[2], blended;  // raw[layer % 2]: this layer's; the other: the coarser
+    std::vector<float> shown;        // the canvas as seen after a layer
+    std::vector<float> scratch;
     PaintStats& stats = result.stats;
     using Clock = std::chrono::steady_clock;
     auto seconds = [](Clock::time_point a, Clock::time_point b) {
@@ -74,25 +76,21 @@ PaintResult paintRender(const LoadedRender& in, const PaintParams& p, Progress* 
         const double R = p.radii[layer];
         const double sigma = p.blurFactor * R;
         const double coarserSigma = layer > 0 ? p.blurFactor * p.radii[layer - 1] : 0.0;
-        auto raw = std::make_shared<const LayerReference>(makeReference(source, W, H, sigma));
-        std::shared_ptr<const LayerReference> ref = raw;
-        if (layer > 0) {
-            const LayerContext blend{*raw, guide, p, int(layer), R, sigma, coarserSigma};
-            ref = std::make_shared<const LayerReference>(
-                blendReferenceByDepth(*raw, *coarser, blend));
-        }
-        coarser = raw;
-        const LayerContext ctx{*ref,         guide,   p,
-                               int(layer),   R,       sigma,
-                               coarserSigma, &source, layer > 0 ? &shown : nullptr};
+        LayerReference& fine = raw[layer % 2];
+        makeReference(source, W, H, sigma, fine, scratch);
+        const LayerContext blend{fine, guide, p, int(layer), R, sigma, coarserSigma};
+        const bool blendByDepth = layer > 0 && guide.hasDepth && coarserSigma > sigma;
+        if (blendByDepth) blendReferenceByDepth(fine, raw[(layer + 1) % 2], blend, blended);
+        const LayerContext ctx{
+            blendByDepth ? blended : fine, guide, p, int(layer), R, sigma, coarserSigma, &source,
+            layer > 0 ? &shown : nullptr};
         const auto t1 = Clock::now();
 
-        std::vector<Stroke> strokes = planLayer(ctx);
+        std::vector<Stroke> strokes = planLayer(ctx, scratch);
         const size_t first = result.strokes.size();
         for (auto& s : strokes) result.strokes.push_back(std::move(s));
         const auto t2 = Clock::now();
-        DrawCounts counts =
-            drawStrokes(canvas, result.strokes, first, result.strokes.size(), guide.ids, p.clipIds);
+        drawStrokes(canvas, result.strokes, first, result.strokes.size(), guide.ids, p.clipIds);
 
         int gaps = 0;
         if (layer == 0) {
@@ -103,23 +101,18 @@ PaintResult paintRender(const LoadedRender& in, const PaintParams& p, Progress* 
                     if (canvas.painted(size_t(j) * W + i)) continue;
                     result.strokes.push_back(
                         growStroke(ctx, i, j, (1u << 31) | std::uint32_t(gaps)));
-                    const DrawCounts c =
-                        drawStrokes(canvas, result.strokes, result.strokes.size() - 1,
-                                    result.strokes.size(), guide.ids, p.clipIds);
-                    counts.strokePixels += c.strokePixels;
-                    counts.crossingPixels += c.crossingPixels;
+                    drawStrokes(canvas, result.strokes, result.strokes.size() - 1,
+                                result.strokes.size(), guide.ids, p.clipIds);
                     ++gaps;
                 }
         }
-        shown = displayedColors(canvas);
+        displayedColors(canvas, shown);
         const auto t3 = Clock::now();
         stats.filterSeconds += seconds(t0, t1);
         stats.planSeconds += seconds(t1, t2);
         stats.drawSeconds += seconds(t2, t3);
         stats.strokesPerLayer.push_back(int(result.strokes.size() - first));
         stats.gapFillStrokes.push_back(gaps);
-        stats.strokePixels += counts.strokePixels;
-        stats.crossingPixels += counts.crossingPixels;
         stats.layerError.push_back(rmse(shown, source));
         if (p.blurredLayerError) {
             // Blurring is linear: the blurred difference is the difference blurred.
@@ -133,7 +126,15 @@ PaintResult paintRender(const LoadedRender& in, const PaintParams& p, Progress* 
     }
 
     int unpainted = 0;
-    for (size_t i = 0; i < canvas.owner.size(); ++i) unpainted += canvas.painted(i) ? 0 : 1;
+    for (size_t i = 0; i < canvas.owner.size(); ++i) {
+        if (!canvas.painted(i)) {
+            ++unpainted;
+            continue;
+        }
+        ++stats.strokePixels;
+        if (result.strokes[size_t(canvas.owner[i])].objectId != guide.ids[i])
+            ++stats.crossingPixels;
+    }
     stats.unpaintedPixels = unpainted;
 
     tbb::parallel_for(0, H, [&](int j) {

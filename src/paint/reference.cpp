@@ -8,6 +8,7 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <memory>
 
 #include "cezanne/common/error.h"
 
@@ -19,24 +20,15 @@ using OIIO::ImageBuf;
 using OIIO::ImageSpec;
 using OIIO::TypeDesc;
 
-ImageBuf wrap(const std::vector<float>& data, int width, int height, int channels) {
-    ImageBuf buf(ImageSpec(width, height, channels, TypeDesc::FLOAT));
-    buf.set_pixels(OIIO::ROI::All(), TypeDesc::FLOAT, data.data());
-    return buf;
-}
-
-std::vector<float> unwrap(const ImageBuf& buf) {
-    if (buf.has_error()) throw RenderError("image filter failed: " + buf.geterror());
-    const ImageSpec& s = buf.spec();
-    std::vector<float> out(size_t(s.width) * s.height * s.nchannels);
-    buf.get_pixels(OIIO::ROI::All(), TypeDesc::FLOAT, out.data());
-    return out;
-}
-
-ImageBuf convolveChecked(const ImageBuf& src, const ImageBuf& kernel, bool normalize) {
-    ImageBuf out = OIIO::ImageBufAlgo::convolve(src, kernel, normalize, {}, imageThreads());
-    if (out.has_error()) throw RenderError("convolution failed: " + out.geterror());
-    return out;
+// Convolves straight between our buffers: OIIO wraps them instead of copying, so
+// a 1080p layer does not allocate and fault in a dozen 25 MB images.
+void convolveInto(float* dst, const float* src, int width, int height, int channels,
+                  const ImageBuf& kernel, bool normalize) {
+    const ImageSpec spec(width, height, channels, TypeDesc::FLOAT);
+    const ImageBuf in(spec, const_cast<float*>(src));  // only read
+    ImageBuf out(spec, dst);
+    if (!OIIO::ImageBufAlgo::convolve(out, in, kernel, normalize, {}, imageThreads()))
+        throw RenderError("convolution failed: " + out.geterror());
 }
 
 // A 3x3 kernel centred on (0, 0), as make_kernel lays its kernels out.
@@ -48,6 +40,16 @@ ImageBuf kernel3x3(const float (&w)[9]) {
     for (int j = 0; j < 3; ++j)
         for (int i = 0; i < 3; ++i) k.setpixel(i - 1, j - 1, &w[j * 3 + i], 1);
     return k;
+}
+
+void blurInto(float* dst, const float* src, float* tmp, int width, int height, int channels,
+              double sigma) {
+    const float w = float(4 * sigma);  // OIIO's gaussian: sigma = width / 4
+    const ImageBuf across = OIIO::ImageBufAlgo::make_kernel("gaussian", w, 1);
+    const ImageBuf down = OIIO::ImageBufAlgo::make_kernel("gaussian", 1, w);
+    if (across.has_error() || down.has_error()) throw RenderError("make_kernel failed");
+    convolveInto(tmp, src, width, height, channels, across, true);
+    convolveInto(dst, tmp, width, height, channels, down, true);
 }
 
 }  // namespace
@@ -62,30 +64,41 @@ int imageThreads() {
 std::vector<float> gaussianBlur(const std::vector<float>& source, int width, int height,
                                 int channels, double sigma) {
     if (sigma <= 0.25) return source;
-    const float w = float(4 * sigma);  // OIIO's gaussian: sigma = width / 4
-    const ImageBuf across = OIIO::ImageBufAlgo::make_kernel("gaussian", w, 1);
-    const ImageBuf down = OIIO::ImageBufAlgo::make_kernel("gaussian", 1, w);
-    if (across.has_error() || down.has_error()) throw RenderError("make_kernel failed");
-    const ImageBuf src = wrap(source, width, height, channels);
-    return unwrap(convolveChecked(convolveChecked(src, across, true), down, true));
+    std::vector<float> out(source.size()), tmp(source.size());
+    blurInto(out.data(), source.data(), tmp.data(), width, height, channels, sigma);
+    return out;
 }
 
-LayerReference makeReference(const std::vector<float>& srgb, int width, int height, double sigma) {
-    LayerReference ref;
+void makeReference(const std::vector<float>& srgb, int width, int height, double sigma,
+                   LayerReference& ref, std::vector<float>& scratch) {
+    const size_t n = size_t(width) * height;
     ref.width = width;
     ref.height = height;
-    ref.rgb = gaussianBlur(srgb, width, height, 3, sigma);
-
-    std::vector<float> lum(size_t(width) * height);
-    for (size_t i = 0; i < lum.size(); ++i)
+    ref.rgb.resize(3 * n);
+    if (sigma <= 0.25) {
+        std::copy(srgb.begin(), srgb.end(), ref.rgb.begin());
+    } else {
+        scratch.resize(3 * n);
+        blurInto(ref.rgb.data(), srgb.data(), scratch.data(), width, height, 3, sigma);
+    }
+    std::vector<float>& lum = scratch;
+    lum.resize(n);
+    for (size_t i = 0; i < n; ++i)
         lum[i] =
             0.2126f * ref.rgb[3 * i] + 0.7152f * ref.rgb[3 * i + 1] + 0.0722f * ref.rgb[3 * i + 2];
     // OIIO's convolve does not flip the kernel; /8 turns Sobel into units a pixel.
     static const float sx[9] = {-1 / 8.f, 0, 1 / 8.f, -2 / 8.f, 0, 2 / 8.f, -1 / 8.f, 0, 1 / 8.f};
     static const float sy[9] = {-1 / 8.f, -2 / 8.f, -1 / 8.f, 0, 0, 0, 1 / 8.f, 2 / 8.f, 1 / 8.f};
-    const ImageBuf l = wrap(lum, width, height, 1);
-    ref.gx = unwrap(convolveChecked(l, kernel3x3(sx), false));
-    ref.gy = unwrap(convolveChecked(l, kernel3x3(sy), false));
+    ref.gx.resize(n);
+    ref.gy.resize(n);
+    convolveInto(ref.gx.data(), lum.data(), width, height, 1, kernel3x3(sx), false);
+    convolveInto(ref.gy.data(), lum.data(), width, height, 1, kernel3x3(sy), false);
+}
+
+LayerReference makeReference(const std::vector<float>& srgb, int width, int height, double sigma) {
+    LayerReference ref;
+    std::vector<float> scratch;
+    makeReference(srgb, width, height, sigma, ref, scratch);
     return ref;
 }
 

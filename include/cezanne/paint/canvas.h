@@ -22,16 +22,11 @@ struct Canvas {
     void color(std::size_t i, float out[3]) const;
 };
 
-struct DrawCounts {
-    std::uint64_t strokePixels = 0;    // pixels painted with coverage >= 1/2
-    std::uint64_t crossingPixels = 0;  // of those, with an objectId other than the seed's
-};
-
-// Draws strokes[first, last) in that order. The work is split over tiles of the
-// canvas, each drawing its strokes in the same global order, so the result is the
-// same at any thread count. With clipIds a stroke paints only pixels of its own
-// objectId (`ids`, one per pixel).
-DrawCounts drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, std::size_t first,
-                       std::size_t last, const std::vector<int>& ids, bool clipIds);
+// Draws strokes[first, last) as if one after the other in that order. The work is
+// split over tiles of the canvas, each drawing its strokes in the same global
+// order, so the result is the same at any thread count. With clipIds a stroke
+// paints only pixels of its own objectId (`ids`, one per pixel).
+void drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, std::size_t first,
+                 std::size_t last, const std::vector<int>& ids, bool clipIds);
 
 }  // namespace cz

@@ -40,8 +40,8 @@ double effectiveSigma(const LayerContext& ctx, float zn);
 // `fine` blended towards `coarser` by depth, so each pixel's reference is blurred
 // by about effectiveSigma (linear in sigma between the two). Reads only the
 // guide, the parameters and the two sigmas of `ctx`.
-LayerReference blendReferenceByDepth(const LayerReference& fine, const LayerReference& coarser,
-                                     const LayerContext& ctx);
+void blendReferenceByDepth(const LayerReference& fine, const LayerReference& coarser,
+                           const LayerContext& ctx, LayerReference& out);
 
 // Hertzmann's makeSplineStroke from pixel (x0, y0), with the colour jittered.
 Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index);
@@ -49,6 +49,7 @@ Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index);
 // The layer's strokes in drawing order: back to front by depth with seeded
 // jitter, ties broken by the cell index. Cells are worked on in parallel, but
 // each stroke is a pure function of its cell, so the list does not depend on threads.
-std::vector<Stroke> planLayer(const LayerContext& ctx);
+// `scratch` is reused for the layer's difference image.
+std::vector<Stroke> planLayer(const LayerContext& ctx, std::vector<float>& scratch);
 
 }  // namespace cz

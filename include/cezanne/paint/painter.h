@@ -20,9 +20,11 @@ struct PaintStats {
                                             // render after each layer
     std::vector<double> layerBlurredError;  // the same after a blur of sigma R_min, when
                                             // PaintParams::blurredLayerError asks for it
-    std::uint64_t strokePixels = 0;         // pixels painted by a stroke with coverage >= 1/2
-    std::uint64_t crossingPixels = 0;       // of those, of another objectId than the seed's
-    int unpaintedPixels = 0;                // after the last layer; 0 by construction
+    // Pixels whose top stroke (see PaintResult::owner) covers them by >= 1/2, and of
+    // those, the ones whose objectId is not that stroke's seed's.
+    std::uint64_t strokePixels = 0;
+    std::uint64_t crossingPixels = 0;
+    int unpaintedPixels = 0;  // after the last layer; 0 by construction
     // Wall-clock seconds in the three phases (for benchmarks; never asserted).
     double filterSeconds = 0;  // blurs and gradients (OpenImageIO)
     double planSeconds = 0;    // area error and stroke growth
