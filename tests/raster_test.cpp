@@ -258,6 +258,34 @@ TEST(Raster, GeometryBeyondAFoldIsDropped) {
     EXPECT_GE(onSheet, hits - hits / 100);
 }
 
+// Each object is drawn with its own projection; a higher layer is drawn over a
+// lower one whatever the depths (SPEC 7), as in the tracer.
+TEST(Raster, HigherLayerIsDrawnOverNearerGeometry) {
+    const int W = 64, H = 48;
+    auto d = raster(header(W, H, "eye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 40") +
+                        "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -4]\nradius = 0.8\n"
+                        "projection = \"front\"\n"
+                        "[[object]]\nshape = \"box\"\nmin = [-0.4, -0.4, -9]\nmax = [0.4, 0.4, -8]\n"
+                        "projection = \"over\"\n"
+                        "[[projection]]\nname = \"front\"\npreset = \"perspective\"\n"
+                        "[[projection]]\nname = \"over\"\npreset = \"orthographic\"\nlayer = 1\n"
+                        "fit = false\n",
+                    0.05);
+    const Pixel& center = d->image.at(W / 2, H / 2);
+    EXPECT_EQ(center.objectId, 1.0f);
+    EXPECT_EQ(center.projectionId, 1.0f);
+    EXPECT_NEAR(center.z, 8.0, 1e-4);
+    int sphere = 0;
+    for (const Pixel& p : d->image.pixels) sphere += p.objectId == 0.0f;
+    EXPECT_GT(sphere, 50);  // around the box
+    const Image traced = trace(*d);
+    int mismatch = 0;
+    for (size_t k = 0; k < traced.pixels.size(); ++k)
+        mismatch += traced.pixels[k].objectId != d->image.pixels[k].objectId ||
+                    traced.pixels[k].projectionId != d->image.pixels[k].projectionId;
+    EXPECT_LE(mismatch, int(0.02 * W * H));
+}
+
 // The same image, bit for bit, at one and two threads (and other tile sizes).
 TEST(Raster, DeterministicAcrossThreadCounts) {
     const std::string scene =

@@ -211,12 +211,15 @@ struct ClosedCase {
     const char* preset;
 };
 
+void PrintTo(const ClosedCase& c, std::ostream* os) { *os << c.mesh << " under " << c.preset; }
+
 class ClosedMesh : public ::testing::TestWithParam<ClosedCase> {};
 
 }  // namespace
 
 // No background pixel inside a closed mesh: wherever the tracer sees the mesh at
-// a pixel and at all 8 of its neighbours, the raster sees it too. For the
+// a pixel and at all 8 of its neighbours, the raster covers all 16 samples of the
+// pixel (16 per pixel, so that a crack has many more chances to show). For the
 // icosphere also without the tracer: every background pixel of the raster is
 // connected to the image border through background pixels.
 TEST_P(ClosedMesh, ShowsNoBackgroundInside) {
@@ -227,7 +230,7 @@ TEST_P(ClosedMesh, ShowsNoBackgroundInside) {
     const bool sphere = std::string(c.mesh) == "icosphere";
     writeObj(dir / "mesh.obj", sphere ? makeIcosphere(Vec3(0.0), 1.0, 2) : makeTorus(1.0, 0.4, 40, 20));
     const std::string toml =
-        "[image]\nwidth = 120\nheight = 90\n[camera]\neye = [0.4, 1.6, 3.6]\n"
+        "[image]\nwidth = 120\nheight = 90\nspp = 16\n[camera]\neye = [0.4, 1.6, 3.6]\n"
         "look_at = [0, 0, 0]\nfov = 45\n[[object]]\nshape = \"mesh\"\nfile = \"mesh.obj\"\n"
         "rotate = [1, 0, 0, 20]\n[[projection]]\npreset = \"" + std::string(c.preset) + "\"\n";
     auto b = renderBoth(parseScene(toml, "closed.toml", dir));
@@ -240,7 +243,7 @@ TEST_P(ClosedMesh, ShowsNoBackgroundInside) {
                 for (int di = -1; di <= 1; ++di) all &= b->traced.at(i + di, j + dj).objectId == 0.0f;
             if (!all) continue;
             ++inside;
-            if (b->rastered.at(i, j).objectId != 0.0f) {
+            if (b->rastered.at(i, j).objectId != 0.0f || b->rastered.at(i, j).a != 1.0f) {
                 ++holes;
                 ADD_FAILURE() << "hole at pixel " << i << "," << j;
             }
@@ -314,22 +317,29 @@ TEST(ValidationReport, DISABLED_Table) {
                     b->rasterStats.seconds, b->renderStats.seconds, res.max);
     }
 
-    // Error against tol on one scene with bent rays, against a ray-traced
-    // reference at a very fine tol.
+    // Error against tol on one scene with bent rays, at 320x240, against a
+    // ray-traced reference at a very fine tol.
     const std::string scene = "n-blend";
-    auto ref = renderBoth(loadScene(kScenes / (scene + ".toml")), 0.001);
-    std::printf("\nscene %s, reference: render at tol 0.001\n", scene.c_str());
-    std::printf("%-6s | %9s %9s %9s %8s %9s | %9s %9s %9s %8s %9s\n", "tol", "ras_idm", "ras_dmax",
-                "ras_resid", "tris", "ras_s", "ren_idm", "ren_dmax", "ren_resid", "chords", "ren_s");
+    auto sweepScene = [&] {
+        Scene sc = loadScene(kScenes / (scene + ".toml"));
+        sc.image.width = 320, sc.image.height = 240;
+        return sc;
+    };
+    auto ref = renderBoth(sweepScene(), 0.001);
+    std::printf("\nscene %s at 320x240, reference: render at tol 0.001\n", scene.c_str());
+    std::printf("%-6s | %9s %9s %9s %9s %8s %9s | %9s %9s %9s %9s %8s %9s\n", "tol", "ras_idm",
+                "ras_dmean", "ras_dmax", "ras_resid", "tris", "ras_s", "ren_idm", "ren_dmean",
+                "ren_dmax", "ren_resid", "chords", "ren_s");
     for (const double tol : {1.0, 0.3, 0.1, 0.03}) {
-        auto b = renderBoth(loadScene(kScenes / (scene + ".toml")), tol);
+        auto b = renderBoth(sweepScene(), tol);
         const auto refLoaded = loaded(ref->traced, true);
         const CompareResult ra = compareRenders(refLoaded, loaded(b->rastered, false), 1);
         const CompareResult rt = compareRenders(refLoaded, loaded(b->traced, true), 1);
         const ErrorStats res = rasterResidual(b->rs, b->rastered);
-        std::printf("%-6.2f | %9.5f %9.2e %9.4f %8ld %9.4f | %9.5f %9.2e %9.4f %8.3f %9.4f\n", tol,
-                    ra.idMismatch, ra.depthRelErr.max, res.max, b->rasterStats.triangles,
-                    b->rasterStats.seconds, rt.idMismatch, rt.depthRelErr.max,
-                    b->renderStats.residualMax, b->renderStats.chordsPerRay(), b->renderStats.seconds);
+        std::printf("%-6.2f | %9.5f %9.2e %9.2e %9.4f %8ld %9.4f | %9.5f %9.2e %9.2e %9.4f %8.3f %9.4f\n",
+                    tol, ra.idMismatch, ra.depthRelErr.mean, ra.depthRelErr.max, res.max,
+                    b->rasterStats.triangles, b->rasterStats.seconds, rt.idMismatch,
+                    rt.depthRelErr.mean, rt.depthRelErr.max, b->renderStats.residualMax,
+                    b->renderStats.chordsPerRay(), b->renderStats.seconds);
     }
 }
