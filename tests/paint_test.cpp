@@ -21,6 +21,7 @@
 #include "cezanne/paint/reference.h"
 #include "cezanne/paint/svg.h"
 #include "cezanne/paint/synthetic.h"
+#include "cezanne/paint/view_fit.h"
 
 namespace cz {
 namespace {
@@ -264,6 +265,86 @@ TEST(PaintDepth, MeanRadiusRisesWithDepthBucket) {
     }
 }
 
+// The first step of each stroke seeded on sphere 0, against the direction from the
+// sphere's centre in the image: mean |cos| (0 when strokes circle the sphere).
+double meanRadialCos(const LoadedRender& in, const PaintResult& r) {
+    double cx = 0, cy = 0, n = 0;
+    for (int j = 0; j < in.image.height; ++j)
+        for (int i = 0; i < in.image.width; ++i)
+            if (in.image.at(i, j).objectId == 0) {
+                cx += i + 0.5;
+                cy += j + 0.5;
+                n += 1;
+            }
+    cx /= n;
+    cy /= n;
+    // Only the inner part, further from the silhouette than the blur reaches (2
+    // sigma = 8 pixels at R = 8), where the colour is flat.
+    const double inner = 0.6 * std::sqrt(n / 3.14159265358979);
+    double sum = 0, count = 0;
+    for (const Stroke& s : r.strokes) {
+        if (s.objectId != 0 || s.points.size() < 2) continue;
+        const glm::dvec2 radial = glm::dvec2(s.points[0]) - glm::dvec2(cx, cy);
+        if (glm::length(radial) < 4) continue;  // facing the eye: no direction
+        if (glm::length(radial) > inner) continue;
+        const glm::dvec2 step = glm::dvec2(s.points[1] - s.points[0]);
+        sum += std::fabs(glm::dot(glm::normalize(radial), glm::normalize(step)));
+        count += 1;
+    }
+    EXPECT_GT(count, 10);
+    return sum / count;
+}
+
+TEST(PaintGuidance, NormalsOrientStrokesWhereColourIsFlat) {
+    // Sphere 0 in one flat colour: only its normals say which way its surface runs.
+    LoadedRender in = makeSyntheticRender({192, 128, true, true, 0});
+    for (Pixel& px : in.image.pixels)
+        if (px.objectId == 0) px.r = 0.6f, px.g = 0.2f, px.b = 0.1f;
+    const PaintParams p = style("impressionist");
+    const double guided = meanRadialCos(in, paintRender(in, p));
+    // Strokes run across the projected normal, so around the sphere (measured 0.09;
+    // with the view axis standing in for the view rays it was 0.41).
+    EXPECT_LT(guided, 0.2);
+
+    LoadedRender blind = in;
+    for (const char* name : {"N.X", "N.Y", "N.Z"})
+        blind.present[size_t(std::find(kChannelNames.begin(), kChannelNames.end(), name) -
+                             kChannelNames.begin())] = false;
+    // Without normals a flat region gets seeded directions: |cos| averages 2/pi.
+    const double unguided = meanRadialCos(blind, paintRender(blind, p));
+    EXPECT_GT(unguided, 0.5);
+    EXPECT_GT(unguided - guided, 0.25);
+}
+
+TEST(PaintGuidance, FitsTheViewOfPinholeAndOrthographicRenders) {
+    const LoadedRender pin = makeSyntheticRender({96, 64, true, true, 8});
+    const ViewFit a = fitView(pin.image);
+    ASSERT_TRUE(a.hasAxis);
+    ASSERT_TRUE(a.hasEye);
+    const double pitch = 8 * 3.14159265358979 / 180;
+    EXPECT_NEAR(glm::length(a.axis - glm::dvec3(0, -std::sin(pitch), -std::cos(pitch))), 0, 1e-4);
+    EXPECT_NEAR(glm::length(a.eye), 0, 1e-3);  // the camera sits at the origin
+    EXPECT_LT(a.pixelRms, 0.01);
+
+    // A hemisphere seen orthographically along -z: an axis but no eye.
+    LoadedRender ortho;
+    ortho.image = Image(64, 64);
+    for (int j = 0; j < 64; ++j)
+        for (int i = 0; i < 64; ++i) {
+            const double x = (i + 0.5) / 32 - 1, y = 1 - (j + 0.5) / 32, r2 = x * x + y * y;
+            if (r2 >= 1) continue;
+            Pixel& px = ortho.image.at(i, j);
+            px.px = float(x);
+            px.py = float(y);
+            px.pz = float(std::sqrt(1 - r2));
+            px.z = 5 - px.pz;
+        }
+    const ViewFit b = fitView(ortho.image);
+    ASSERT_TRUE(b.hasAxis);
+    EXPECT_FALSE(b.hasEye);
+    EXPECT_NEAR(glm::length(b.axis - glm::dvec3(0, 0, -1)), 0, 1e-4);
+}
+
 TEST(PaintMissingChannels, PaintsWithoutDepthOrNormalsAndWarns) {
     LoadedRender in = twoObjects();
     for (const char* name : {"Z", "N.X", "N.Y", "N.Z"}) {
@@ -338,6 +419,8 @@ TEST(PaintStyles, OptionsOverrideTheStyleInAnyOrder) {
     PaintParams p;
     addPaintOptions(&app, p);
     EXPECT_THROW(app.parse(std::vector<std::string>{"cubist", "--style"}), CLI::ParseError);
+    EXPECT_THROW(app.parse(std::vector<std::string>{"2", "--opacity"}), CLI::ParseError);
+    EXPECT_THROW(app.parse(std::vector<std::string>{"8,x", "--radii"}), CLI::ParseError);
 }
 
 TEST(PaintSvg, OnePathPerStroke) {
@@ -402,8 +485,6 @@ TEST(PaintCli, PaintsAnExrAndRefusesBadInput) {
     EXPECT_TRUE(fs::exists(dir / "o.exr"));
 
     EXPECT_EQ(run("paint " + in.string() + " --style cubist --quiet"), 2);
-    EXPECT_EQ(run("paint " + in.string() + " --opacity 2 --quiet"), 2);
-    EXPECT_EQ(run("paint " + in.string() + " --radii 8,x --quiet"), 2);
     EXPECT_EQ(run("paint " + in.string() + " -o " + in.string() + " --quiet"), 2);
     EXPECT_EQ(run("paint " + in.string() + " -o " + (dir / "in.png").string() + " --quiet"), 2);
     EXPECT_EQ(run("paint " + (dir / "missing.exr").string() + " --quiet"), 2);

@@ -42,7 +42,7 @@ void addPaintOptions(CLI::App* sub, PaintParams& p) {
     sub->add_flag("--clip-ids,!--no-clip-ids", p.clipIds,
                   "strokes stop at object boundaries (default on)")
         ->group(g);
-    sub->add_option("--threshold,-T", p.threshold, "T: area error (0..255) that calls a stroke")
+    sub->add_option("--threshold", p.threshold, "T: area error (0..255) that calls a stroke")
         ->check(CLI::NonNegativeNumber)
         ->group(g);
     sub->add_option_function<std::string>(

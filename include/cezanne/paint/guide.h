@@ -26,9 +26,9 @@ struct Guide {
     std::vector<std::string> warnings;  // what is missing and what the pass does instead
 };
 
-// The projected normal is the image direction d that best maps to N through the
-// local Jacobian of P (least squares on dP/di, dP/dj), so it holds for every
-// projection, including the non-linear ones; without P it falls back to (N.x, -N.y).
+// The projected normal comes from the local image derivatives of P and Z alone (see
+// guide.cpp), so it needs no camera and holds for the non-linear projections too;
+// without P or Z it falls back to (N.x, -N.y).
 Guide makeGuide(const LoadedRender& in, const PaintParams& p);
 
 // Whether the render file had `channel` (one of kChannelNames).
