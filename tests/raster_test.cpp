@@ -83,7 +83,8 @@ BaseMesh icosphereBase(const Vec3& c, double r, bool exactSphere) {
 }
 
 // Largest midpoint error of the drawn edges, recomputed from scratch.
-double worstEdgeError(const Tessellation& t, const ScreenMap& map, const std::optional<Sphere>& sphere) {
+double worstEdgeError(const Tessellation& t, const ScreenMap& map,
+                      const std::optional<Sphere>& sphere) {
     double worst = 0.0;
     for (const RasterTriangle& tri : t.triangles)
         for (int k = 0; k < 3; ++k) {
@@ -181,7 +182,8 @@ TEST(Raster, PerspectiveSphereHasAnalyticSilhouette) {
             bool nearEdge = false;
             for (int dj = -1; dj <= 1; ++dj)
                 for (int di = -1; di <= 1; ++di)
-                    nearEdge |= analytic(std::clamp(i + di, 0, W - 1), std::clamp(j + dj, 0, H - 1)) != exact;
+                    nearEdge |= analytic(std::clamp(i + di, 0, W - 1),
+                                         std::clamp(j + dj, 0, H - 1)) != exact;
             EXPECT_TRUE(nearEdge) << "pixel " << i << "," << j;
         }
     EXPECT_GT(hits, 500);
@@ -210,10 +212,11 @@ TEST(Raster, PerspectiveSphereHasAnalyticSilhouette) {
 // nearer than near_clip, and the tracer, which clips alike, agrees.
 TEST(Raster, NearClipCutsGeometryOpen) {
     const int W = 64, H = 48;
-    auto d = raster(header(W, H, "eye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 40\nnear_clip = 5.0") +
-                        "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -5]\nradius = 1.2\n"
-                        "[[object]]\nshape = \"box\"\nmin = [-3, -2, -8]\nmax = [-1.5, -1, -3]\n",
-                    0.05);
+    auto d =
+        raster(header(W, H, "eye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 40\nnear_clip = 5.0") +
+                   "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -5]\nradius = 1.2\n"
+                   "[[object]]\nshape = \"box\"\nmin = [-3, -2, -8]\nmax = [-1.5, -1, -3]\n",
+               0.05);
     ASSERT_DOUBLE_EQ(d->rs.nearClip, 5.0);
     float nearest = INFINITY;
     int boxHits = 0;
@@ -262,15 +265,16 @@ TEST(Raster, GeometryBeyondAFoldIsDropped) {
 // lower one whatever the depths (SPEC 7), as in the tracer.
 TEST(Raster, HigherLayerIsDrawnOverNearerGeometry) {
     const int W = 64, H = 48;
-    auto d = raster(header(W, H, "eye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 40") +
-                        "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -4]\nradius = 0.8\n"
-                        "projection = \"front\"\n"
-                        "[[object]]\nshape = \"box\"\nmin = [-0.4, -0.4, -9]\nmax = [0.4, 0.4, -8]\n"
-                        "projection = \"over\"\n"
-                        "[[projection]]\nname = \"front\"\npreset = \"perspective\"\n"
-                        "[[projection]]\nname = \"over\"\npreset = \"orthographic\"\nlayer = 1\n"
-                        "fit = false\n",
-                    0.05);
+    auto d =
+        raster(header(W, H, "eye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 40") +
+                   "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -4]\nradius = 0.8\n"
+                   "projection = \"front\"\n"
+                   "[[object]]\nshape = \"box\"\nmin = [-0.4, -0.4, -9]\nmax = [0.4, 0.4, -8]\n"
+                   "projection = \"over\"\n"
+                   "[[projection]]\nname = \"front\"\npreset = \"perspective\"\n"
+                   "[[projection]]\nname = \"over\"\npreset = \"orthographic\"\nlayer = 1\n"
+                   "fit = false\n",
+               0.05);
     const Pixel& center = d->image.at(W / 2, H / 2);
     EXPECT_EQ(center.objectId, 1.0f);
     EXPECT_EQ(center.projectionId, 1.0f);
@@ -322,9 +326,10 @@ TEST(Raster, DeterministicAcrossThreadCounts) {
 // to per-pixel shading inside the silhouette, but not identical (at the
 // silhouette, vertices beyond it are lit from their other side).
 TEST(Raster, GouraudIsCloseToPerPixelShading) {
-    const std::string scene = header(64, 48, "eye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 40") +
-                              "[[light]]\ntype = \"directional\"\ndirection = [-1, -1, -1]\nshadows = false\n"
-                              "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -5]\nradius = 1.3\n";
+    const std::string scene =
+        header(64, 48, "eye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 40") +
+        "[[light]]\ntype = \"directional\"\ndirection = [-1, -1, -1]\nshadows = false\n"
+        "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -5]\nradius = 1.3\n";
     auto d = std::make_unique<Drawn>();
     d->scene = parseScene(scene, "test.toml", ".");
     d->rs = resolveScene(d->scene);
@@ -341,7 +346,8 @@ TEST(Raster, GouraudIsCloseToPerPixelShading) {
             EXPECT_EQ(pixel.at(i, j).objectId, gouraud.at(i, j).objectId);
             bool inside = true;
             for (int dj = -1; dj <= 1; ++dj)
-                for (int di = -1; di <= 1; ++di) inside &= pixel.at(i + di, j + dj).objectId == 0.0f;
+                for (int di = -1; di <= 1; ++di)
+                    inside &= pixel.at(i + di, j + dj).objectId == 0.0f;
             if (!inside) continue;
             const double e = std::abs(pixel.at(i, j).r - gouraud.at(i, j).r);
             worst = std::max(worst, e), sum += e, ++n;
@@ -368,7 +374,8 @@ TEST(Raster, CommandWritesTheRenderChannels) {
     EXPECT_TRUE(std::filesystem::exists(dir / "out.png"));
     const LoadedRender r = readRender(out);
     EXPECT_EQ(r.image.width, 40);
-    for (const char* ch : {"R", "A", "Z", "P.X", "N.Z", "objectId", "instanceId", "projectionId", "flags"})
+    for (const char* ch :
+         {"R", "A", "Z", "P.X", "N.Z", "objectId", "instanceId", "projectionId", "flags"})
         EXPECT_TRUE(r.has(ch)) << ch;
     EXPECT_FALSE(r.has("residual"));
     std::set<float> instances;

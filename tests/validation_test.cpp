@@ -38,7 +38,8 @@ constexpr double kMaxIdMismatch = 0.005;   // fraction of all pixels
 constexpr double kMinNearSilhouette = 0.95;
 constexpr double kMaxDepthRel = 1e-3;
 
-const std::filesystem::path kScenes = std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "validation";
+const std::filesystem::path kScenes =
+    std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "validation";
 
 struct Both {
     Scene scene;
@@ -228,7 +229,8 @@ TEST_P(ClosedMesh, ShowsNoBackgroundInside) {
                      ("cz_validation_" + std::string(c.mesh) + "_" + c.preset);
     std::filesystem::create_directories(dir);
     const bool sphere = std::string(c.mesh) == "icosphere";
-    writeObj(dir / "mesh.obj", sphere ? makeIcosphere(Vec3(0.0), 1.0, 2) : makeTorus(1.0, 0.4, 40, 20));
+    writeObj(dir / "mesh.obj",
+             sphere ? makeIcosphere(Vec3(0.0), 1.0, 2) : makeTorus(1.0, 0.4, 40, 20));
     const std::string toml =
         "[image]\nwidth = 120\nheight = 90\nspp = 16\n[camera]\neye = [0.4, 1.6, 3.6]\n"
         "look_at = [0, 0, 0]\nfov = 45\n[[object]]\nshape = \"mesh\"\nfile = \"mesh.obj\"\n"
@@ -240,7 +242,8 @@ TEST_P(ClosedMesh, ShowsNoBackgroundInside) {
         for (int i = 1; i < W - 1; ++i) {
             bool all = true;
             for (int dj = -1; dj <= 1; ++dj)
-                for (int di = -1; di <= 1; ++di) all &= b->traced.at(i + di, j + dj).objectId == 0.0f;
+                for (int di = -1; di <= 1; ++di)
+                    all &= b->traced.at(i + di, j + dj).objectId == 0.0f;
             if (!all) continue;
             ++inside;
             if (b->rastered.at(i, j).objectId != 0.0f || b->rastered.at(i, j).a != 1.0f) {
@@ -302,8 +305,8 @@ TEST(ValidationFold, AgreesUnderThePrincipalSheetRule) {
 // The figures of the report: the validation table, and the error against tol for
 // one scene. Timings: run alone, on an otherwise idle machine.
 TEST(ValidationReport, DISABLED_Table) {
-    std::printf("%-15s %9s %6s %9s %9s %5s %8s %9s %9s %9s\n", "case", "id_mism", "near", "depth_max",
-                "depth_mean", "over", "tris", "raster_s", "render_s", "resid_ras");
+    std::printf("%-15s %9s %6s %9s %9s %5s %8s %9s %9s %9s\n", "case", "id_mism", "near",
+                "depth_max", "depth_mean", "over", "tris", "raster_s", "render_s", "resid_ras");
     std::vector<std::string> names(std::begin(kCases), std::end(kCases));
     names.push_back("fold");
     for (const std::string& name : names) {
@@ -329,17 +332,18 @@ TEST(ValidationReport, DISABLED_Table) {
     std::printf("\nscene %s at 320x240, reference: render at tol 0.001\n", scene.c_str());
     std::printf("%-6s | %9s %9s %9s %9s %8s %9s | %9s %9s %9s %9s %8s %9s\n", "tol", "ras_idm",
                 "ras_dmean", "ras_dmax", "ras_resid", "tris", "ras_s", "ren_idm", "ren_dmean",
-                "ren_dmax", "ren_resid", "chords", "ren_s");
+                "ren_dmax", "ren_resid", "chord/px", "ren_s");
     for (const double tol : {1.0, 0.3, 0.1, 0.03}) {
         auto b = renderBoth(sweepScene(), tol);
         const auto refLoaded = loaded(ref->traced, true);
         const CompareResult ra = compareRenders(refLoaded, loaded(b->rastered, false), 1);
         const CompareResult rt = compareRenders(refLoaded, loaded(b->traced, true), 1);
         const ErrorStats res = rasterResidual(b->rs, b->rastered);
-        std::printf("%-6.2f | %9.5f %9.2e %9.2e %9.4f %8ld %9.4f | %9.5f %9.2e %9.2e %9.4f %8.3f %9.4f\n",
-                    tol, ra.idMismatch, ra.depthRelErr.mean, ra.depthRelErr.max, res.max,
-                    b->rasterStats.triangles, b->rasterStats.seconds, rt.idMismatch,
-                    rt.depthRelErr.mean, rt.depthRelErr.max, b->renderStats.residualMax,
-                    b->renderStats.chordsPerRay(), b->renderStats.seconds);
+        std::printf(
+            "%-6.2f | %9.5f %9.2e %9.2e %9.4f %8ld %9.4f | %9.5f %9.2e %9.2e %9.4f %8.3f %9.4f\n",
+            tol, ra.idMismatch, ra.depthRelErr.mean, ra.depthRelErr.max, res.max,
+            b->rasterStats.triangles, b->rasterStats.seconds, rt.idMismatch, rt.depthRelErr.mean,
+            rt.depthRelErr.max, b->renderStats.residualMax,
+            double(b->renderStats.chords) / double(b->renderStats.pixels), b->renderStats.seconds);
     }
 }

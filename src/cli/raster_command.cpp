@@ -19,7 +19,8 @@ Command addRasterCommand(CLI::App& app) {
         SceneOverrides overrides;
     };
     auto opt = std::make_shared<Options>();
-    Command cmd = makeCommand(app.add_subcommand("raster", "forward-warp rasterizer (the thesis's mapping)"));
+    Command cmd =
+        makeCommand(app.add_subcommand("raster", "forward-warp rasterizer (the thesis's mapping)"));
     CLI::App* sub = cmd.app;
     sub->add_option("scene", opt->scene, "scene file (TOML)")->required();
     sub->add_option("-o,--output", opt->output,
@@ -27,7 +28,8 @@ Command addRasterCommand(CLI::App& app) {
     sub->add_option("--tol", opt->tol, "tessellation tolerance in pixels (default 0.05)")
         ->check(CLI::PositiveNumber);
     sub->add_flag("--gouraud", opt->gouraud, "light the vertices and interpolate colour");
-    sub->add_option("--seed", opt->seed, "sample position seed (default: the scene's [image] seed)");
+    sub->add_option("--seed", opt->seed,
+                    "sample position seed (default: the scene's [image] seed)");
     addSceneOverrides(sub, opt->overrides);
 
     cmd.run = [opt, common = cmd.common, sub]() -> int {

@@ -58,7 +58,8 @@ struct Coverage {
 
     explicit Coverage(const Vec2 (&v)[3]) {
         for (int k = 0; k < 3; ++k) x[k] = v[k];
-        const double area = (x[1].x - x[0].x) * (x[2].y - x[0].y) - (x[1].y - x[0].y) * (x[2].x - x[0].x);
+        const double area =
+            (x[1].x - x[0].x) * (x[2].y - x[0].y) - (x[1].y - x[0].y) * (x[2].x - x[0].x);
         if (!(area != 0.0) || !std::isfinite(area)) return;
         valid = true;
         sign = area > 0.0 ? 1.0 : -1.0;
@@ -179,8 +180,10 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
                 lo[1] = std::min(lo[1], d.x[c].y), hi[1] = std::max(hi[1], d.x[c].y);
             }
             if (!finite || hi[0] < 0.0 || hi[1] < 0.0 || lo[0] >= W || lo[1] >= H) continue;
-            const int i0 = std::max(0, int(std::floor(lo[0]))), i1 = std::min(W - 1, int(std::floor(hi[0])));
-            const int j0 = std::max(0, int(std::floor(lo[1]))), j1 = std::min(H - 1, int(std::floor(hi[1])));
+            const int i0 = std::max(0, int(std::floor(lo[0]))),
+                      i1 = std::min(W - 1, int(std::floor(hi[0])));
+            const int j0 = std::max(0, int(std::floor(lo[1]))),
+                      j1 = std::min(H - 1, int(std::floor(hi[1])));
             for (int ty = j0 / T; ty <= j1 / T; ++ty)
                 for (int tx = i0 / T; tx <= i1 / T; ++tx)
                     bins[size_t(ty) * tilesX + tx].push_back(uint32_t(t));
@@ -207,7 +210,8 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
             for (int i = 0; i < tw; ++i) {
                 const uint32_t pixelIndex = uint32_t(j0 + j) * uint32_t(W) + uint32_t(i0 + i);
                 for (int s = 0; s < spp; ++s) {
-                    const Vec2 o = samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed);
+                    const Vec2 o =
+                        samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed);
                     q[(size_t(j) * tw + i) * spp + s] = Vec2(i0 + i + o.x, j0 + j + o.y);
                 }
             }
@@ -256,7 +260,8 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
             for (int j = b0; j <= b1; ++j)
                 for (int i = a0; i <= a1; ++i) {
                     double b[3];
-                    if (cov.covers(Vec2(i + 0.5, j + 0.5), b)) fold[size_t(j - j0) * tw + (i - i0)] = 1;
+                    if (cov.covers(Vec2(i + 0.5, j + 0.5), b))
+                        fold[size_t(j - j0) * tw + (i - i0)] = 1;
                 }
         }
 
@@ -283,7 +288,8 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
                 // the sag is along the view, invisible to the screen tolerance.
                 const Vec3 o = sf.p - job.sphere->center;
                 const double bh = glm::dot(incoming, o);
-                const double disc = bh * bh - (glm::dot(o, o) - job.sphere->radius * job.sphere->radius);
+                const double disc =
+                    bh * bh - (glm::dot(o, o) - job.sphere->radius * job.sphere->radius);
                 if (disc >= 0.0) {
                     const double r = std::sqrt(disc);
                     const double t = std::abs(-bh - r) < std::abs(-bh + r) ? -bh - r : -bh + r;
@@ -353,7 +359,8 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
                 const DrawTri& d = tris[t];
                 const Job& job = jobs[d.job];
                 const Vec3 w = rs.camera.toWorld(centerSurfel.p);
-                const Vec3 nw = rs.camera.directionToWorld(facingNormal(centerSurfel.n, centerIncoming));
+                const Vec3 nw =
+                    rs.camera.directionToWorld(facingNormal(centerSurfel.n, centerIncoming));
                 px.z = float(centerSurfel.p.z);
                 px.px = float(w.x), px.py = float(w.y), px.pz = float(w.z);
                 px.nx = float(nw.x), px.ny = float(nw.y), px.nz = float(nw.z);
@@ -378,7 +385,8 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
         for (const TileStats& t : tileStats) st.hits += t.hits, st.foldPixels += t.fold;
         st.pixels = long(W) * H;
         st.tessellateSeconds = tessellated;
-        st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        st.seconds =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     }
     return image;
 }

@@ -303,7 +303,8 @@ BaseMesh eyeSpaceMesh(const Object& object, int instanceId, const CameraFrame& c
     return base;
 }
 
-Tessellation tessellate(const BaseMesh& base, const ScreenMap& map, const TessellationSettings& settings) {
+Tessellation tessellate(const BaseMesh& base, const ScreenMap& map,
+                        const TessellationSettings& settings) {
     return Tessellator(base, map, settings).run();
 }
 

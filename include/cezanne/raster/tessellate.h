@@ -91,6 +91,7 @@ struct Tessellation {
 
 // Tessellates `base` for `map` (SPEC 6). Deterministic: a pure function of its
 // arguments. Throws RenderError past settings.maxTriangles.
-Tessellation tessellate(const BaseMesh& base, const ScreenMap& map, const TessellationSettings& settings);
+Tessellation tessellate(const BaseMesh& base, const ScreenMap& map,
+                        const TessellationSettings& settings);
 
 }  // namespace cz
