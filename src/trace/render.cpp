@@ -52,92 +52,126 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     std::vector<TileStats> tileStats(size_t(tilesX) * tilesY);
     Progress progress("render", long(tilesX) * tilesY, settings.quiet);
 
-    auto traceSample = [&](const Vec2& X, TileStats& ts) {
-        SampleResult best;
-        LayeredHit bestKey;
-        unsigned missFlags = 0;  // folds and empty curves of the subsets that missed
+    // Each tile's samples go through in batches: for every subset, one walker per
+    // sample, and the walkers' next segments are sent to Embree together as one
+    // coherent stream, wave after wave, until every walk is done.
+    struct Sample {
+        int i, j;
+        Vec2 offset;  // in the pixel
+        Vec2 X;       // screen point
+    };
+    constexpr size_t kBatch = 256;
+    auto traceBatch = [&](const Sample* samples, size_t n, SampleResult* results, TileStats& ts) {
+        std::vector<LayeredHit> keys(n);
+        std::vector<unsigned> missFlags(n, 0u);  // folds and empty curves of subsets that missed
+        std::vector<RTCRayHit> stream(n);
+        std::vector<uint32_t> owner(n);
         for (int p = 0; p < P; ++p) {
             if (scene.subsetEmpty(p)) continue;
             const ResolvedProjection& rp = rs.projections[size_t(p)];
-            const Vec2 Xi = rp.placement.invert(X);
-            auto intersect = [&](const Vec3& org, const Vec3& dir, SegmentHit& hit) {
-                return scene.intersect(p, org, dir, 0.0f, tfar, hit);
-            };
-            auto near = [&](const Vec3& center, double radius) {
-                return scene.anyWithin(p, center, radius);
-            };
-            const WarpedRayHit h = traceWarpedRay(rp.model, Xi, ranges[size_t(p)][0],
-                                                  ranges[size_t(p)][1], bounds[size_t(p)], metric,
-                                                  settings.ray, intersect, near);
-            ++ts.subsetRays;
-            if (!(h.flags & kFlagNoInverse)) ++ts.tracedRays;
-            ts.chords += h.chords;
-            ts.segments += h.rays;
-            const LayeredHit key{h.hit, rp.layer, h.p.z};
-            if (drawnOver(key, bestKey)) {
-                best.hit = h;
-                best.projection = p;
-                bestKey = key;
-            } else if (!h.hit) {
-                missFlags |= h.flags;
+            auto near = [&scene, p](const Vec3& c, double r) { return scene.anyWithin(p, c, r); };
+            using Walker = WarpedRayWalker<decltype(near)>;
+            std::vector<Walker> walkers;
+            walkers.reserve(n);
+            for (size_t k = 0; k < n; ++k)
+                walkers.emplace_back(rp.model, rp.placement.invert(samples[k].X), ranges[size_t(p)][0],
+                                     ranges[size_t(p)][1], bounds[size_t(p)], metric, settings.ray, near);
+            for (;;) {
+                size_t count = 0;
+                Vec3 org, dir;
+                for (size_t k = 0; k < n; ++k) {
+                    if (walkers[k].done() || !walkers[k].next(org, dir)) continue;
+                    EmbreeScene::setSegment(stream[count], org, dir, tfar);
+                    owner[count++] = uint32_t(k);
+                }
+                if (count == 0) break;
+                scene.intersectStream(p, stream.data(), count);
+                for (size_t c = 0; c < count; ++c) {
+                    SegmentHit hit;
+                    const bool h = scene.decode(p, stream[c], hit);
+                    walkers[owner[c]].report(h, hit);
+                }
+            }
+            for (size_t k = 0; k < n; ++k) {
+                const WarpedRayHit& h = walkers[k].result();
+                ++ts.subsetRays;
+                if (!(h.flags & kFlagNoInverse)) ++ts.tracedRays;
+                ts.chords += h.chords;
+                ts.segments += h.rays;
+                const LayeredHit key{h.hit, rp.layer, h.p.z};
+                if (drawnOver(key, keys[k])) {
+                    results[k].hit = h;
+                    results[k].projection = p;
+                    keys[k] = key;
+                } else if (!h.hit) {
+                    missFlags[k] |= h.flags;
+                }
             }
         }
-        if (!bestKey.hit) best.hit.flags = missFlags;
-        return best;
+        for (size_t k = 0; k < n; ++k)
+            if (!keys[k].hit) results[k].hit.flags = missFlags[k];
     };
 
     tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
         TileStats& ts = tileStats[size_t(tile)];
         const int tx = tile % tilesX, ty = tile / tilesX;
-        for (int j = ty * T; j < std::min(H, (ty + 1) * T); ++j) {
-            for (int i = tx * T; i < std::min(W, (tx + 1) * T); ++i) {
-                const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
-                Vec3 colorSum(0.0);
-                int covered = 0;
-                double bestDist = kInf;
-                SampleResult center;
+        const int i0 = tx * T, i1 = std::min(W, (tx + 1) * T);
+        const int j0 = ty * T, j1 = std::min(H, (ty + 1) * T);
+        std::vector<Sample> samples;
+        samples.reserve(size_t(i1 - i0) * (j1 - j0) * spp);
+        for (int j = j0; j < j1; ++j)
+            for (int i = i0; i < i1; ++i)
                 for (int s = 0; s < spp; ++s) {
+                    const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
                     const Vec2 o = samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed);
-                    const Vec2 X = rs.window.screenPoint(i + o.x, j + o.y, W, H);
-                    const SampleResult r = traceSample(X, ts);
-                    Vec3 c = shader.background();
-                    if (r.hit.hit) {
-                        ++covered;
-                        if (settings.shade) {
-                            ShadePoint sp{r.hit.p, r.hit.segment.normal, r.hit.direction,
-                                          r.hit.segment.objectId};
-                            c = shader.shade(sp);
-                        } else {
-                            c = Vec3(1.0);
-                        }
-                    }
-                    colorSum += c;
-                    const double d = glm::length(o - Vec2(0.5));
-                    if (d < bestDist) bestDist = d, center = r;
+                    samples.push_back({i, j, o, rs.window.screenPoint(i + o.x, j + o.y, W, H)});
                 }
-                Pixel& px = image.at(i, j);
-                const Vec3 c = colorSum / double(spp);
-                px.r = float(c.r), px.g = float(c.g), px.b = float(c.b);
-                px.a = float(covered) / float(spp);
-                const WarpedRayHit& h = center.hit;
-                px.flags = float(h.flags);
-                if (h.flags & kFlagFold) ++ts.fold;
-                if (h.flags & kFlagNoInverse) ++ts.noInverse;
-                if (!h.hit) continue;
-                ++ts.hits;
-                if (h.flags & kFlagUnrefined) ++ts.unrefined;
-                const Vec3 w = rs.camera.toWorld(h.p);
-                const Vec3 n = rs.camera.directionToWorld(facingNormal(h.segment.normal, h.direction));
-                px.z = float(h.p.z);
-                px.px = float(w.x), px.py = float(w.y), px.pz = float(w.z);
-                px.nx = float(n.x), px.ny = float(n.y), px.nz = float(n.z);
-                px.objectId = float(h.segment.objectId);
-                px.instanceId = float(h.segment.instanceId);
-                px.projectionId = float(center.projection);
-                px.residual = float(h.residual);
-                ts.residualMax = std::max(ts.residualMax, h.residual);
-                ts.residualSum += h.residual;
+        std::vector<SampleResult> results(samples.size());
+        for (size_t b = 0; b < samples.size(); b += kBatch)
+            traceBatch(samples.data() + b, std::min(kBatch, samples.size() - b), results.data() + b, ts);
+
+        // Shade, average, and keep the G-buffer of the sample nearest the center.
+        for (size_t first = 0; first < samples.size(); first += size_t(spp)) {
+            const int i = samples[first].i, j = samples[first].j;
+            Vec3 colorSum(0.0);
+            int covered = 0;
+            double bestDist = kInf;
+            const SampleResult* center = &results[first];
+            for (size_t k = first; k < first + size_t(spp); ++k) {
+                const SampleResult& r = results[k];
+                Vec3 c = shader.background();
+                if (r.hit.hit) {
+                    ++covered;
+                    c = settings.shade ? shader.shade({r.hit.p, r.hit.segment.normal, r.hit.direction,
+                                                       r.hit.segment.objectId})
+                                       : Vec3(1.0);
+                }
+                colorSum += c;
+                const double d = glm::length(samples[k].offset - Vec2(0.5));
+                if (d < bestDist) bestDist = d, center = &r;
             }
+            Pixel& px = image.at(i, j);
+            const Vec3 c = colorSum / double(spp);
+            px.r = float(c.r), px.g = float(c.g), px.b = float(c.b);
+            px.a = float(covered) / float(spp);
+            const WarpedRayHit& h = center->hit;
+            px.flags = float(h.flags);
+            if (h.flags & kFlagFold) ++ts.fold;
+            if (h.flags & kFlagNoInverse) ++ts.noInverse;
+            if (!h.hit) continue;
+            ++ts.hits;
+            if (h.flags & kFlagUnrefined) ++ts.unrefined;
+            const Vec3 w = rs.camera.toWorld(h.p);
+            const Vec3 n = rs.camera.directionToWorld(facingNormal(h.segment.normal, h.direction));
+            px.z = float(h.p.z);
+            px.px = float(w.x), px.py = float(w.y), px.pz = float(w.z);
+            px.nx = float(n.x), px.ny = float(n.y), px.nz = float(n.z);
+            px.objectId = float(h.segment.objectId);
+            px.instanceId = float(h.segment.instanceId);
+            px.projectionId = float(center->projection);
+            px.residual = float(h.residual);
+            ts.residualMax = std::max(ts.residualMax, h.residual);
+            ts.residualSum += h.residual;
         }
         progress.advance();
     });

@@ -50,6 +50,14 @@ public:
     // scene (p = -1: the world scene).
     bool intersect(int p, const Vec3& org, const Vec3& dir, float tnear, float tfar,
                    SegmentHit& hit) const;
+    // A coherent stream: fills rays[k] for a segment org + t dir (t in [0, tfar]);
+    // intersectStream() traces them all in subset `p`; decode() reads one back.
+    static void setSegment(RTCRayHit& ray, const Vec3& org, const Vec3& dir, float tfar);
+    void intersectStream(int p, RTCRayHit* rays, size_t count) const;
+    bool decode(int p, const RTCRayHit& ray, SegmentHit& hit) const {
+        return finishHit(ray, p < 0 ? world_ : subsets_[size_t(p)], hit);
+    }
+
     // Whether any geometry of subset `p` comes within `radius` of `center`
     // (an Embree point query with exact triangle and sphere distances).
     bool anyWithin(int p, const Vec3& center, double radius) const;
