@@ -60,27 +60,32 @@ PaintResult paintRender(const LoadedRender& in, const PaintParams& p, Progress* 
         }
     });
 
-    Canvas canvas(W, H);
-    // Full-frame buffers, allocated once and reused by every layer: at 1080p each
-    // is tens of megabytes, and fresh pages cost more than the work on them.
-    LayerReference raw[2], blended;  // raw[layer % 2]: this layer's; the other: the coarser
-    std::vector<float> shown;        // the canvas as seen after a layer
-    std::vector<float> scratch;
     PaintStats& stats = result.stats;
     using Clock = std::chrono::steady_clock;
     auto seconds = [](Clock::time_point a, Clock::time_point b) {
         return std::chrono::duration<double>(b - a).count();
     };
+    const auto tf = Clock::now();
+    std::vector<double> sigmas;
+    for (double R : p.radii) sigmas.push_back(p.blurFactor * R);
+    std::vector<LayerReference> refs = makeReferences(source, W, H, sigmas);
+    stats.filterSeconds += seconds(tf, Clock::now());
+
+    Canvas canvas(W, H);
+    // Full-frame buffers, allocated once and reused by every layer: at 1080p each
+    // is tens of megabytes, and fresh pages cost more than the work on them.
+    LayerReference blended;    // this layer's reference blended by depth
+    std::vector<float> shown;  // the canvas as seen after a layer
+    std::vector<float> scratch;
     for (size_t layer = 0; layer < p.radii.size(); ++layer) {
         const auto t0 = Clock::now();
         const double R = p.radii[layer];
         const double sigma = p.blurFactor * R;
         const double coarserSigma = layer > 0 ? p.blurFactor * p.radii[layer - 1] : 0.0;
-        LayerReference& fine = raw[layer % 2];
-        makeReference(source, W, H, sigma, fine, scratch);
+        const LayerReference& fine = refs[layer];
         const LayerContext blend{fine, guide, p, int(layer), R, sigma, coarserSigma};
         const bool blendByDepth = layer > 0 && guide.hasDepth && coarserSigma > sigma;
-        if (blendByDepth) blendReferenceByDepth(fine, raw[(layer + 1) % 2], blend, blended);
+        if (blendByDepth) blendReferenceByDepth(fine, refs[layer - 1], blend, blended);
         const LayerContext ctx{
             blendByDepth ? blended : fine, guide, p, int(layer), R, sigma, coarserSigma, &source,
             layer > 0 ? &shown : nullptr};
@@ -91,6 +96,7 @@ PaintResult paintRender(const LoadedRender& in, const PaintParams& p, Progress* 
         for (auto& s : strokes) result.strokes.push_back(std::move(s));
         const auto t2 = Clock::now();
         drawStrokes(canvas, result.strokes, first, result.strokes.size(), guide.ids, p.clipIds);
+        if (layer > 0) refs[layer - 1] = LayerReference{};  // no longer needed
 
         int gaps = 0;
         if (layer == 0) {

@@ -69,37 +69,47 @@ std::vector<float> gaussianBlur(const std::vector<float>& source, int width, int
     return out;
 }
 
-void makeReference(const std::vector<float>& srgb, int width, int height, double sigma,
-                   LayerReference& ref, std::vector<float>& scratch) {
-    const size_t n = size_t(width) * height;
-    ref.width = width;
-    ref.height = height;
-    ref.rgb.resize(3 * n);
-    if (sigma <= 0.25) {
-        std::copy(srgb.begin(), srgb.end(), ref.rgb.begin());
-    } else {
-        scratch.resize(3 * n);
-        blurInto(ref.rgb.data(), srgb.data(), scratch.data(), width, height, 3, sigma);
+std::vector<LayerReference> makeReferences(const std::vector<float>& srgb, int width, int height,
+                                           const std::vector<double>& sigmas) {
+    const size_t n = size_t(width) * height, layers = sigmas.size();
+    std::vector<LayerReference> refs(layers);
+    std::vector<float> scratch(3 * n);
+    // The luminance of every layer as one image of `layers` channels.
+    std::vector<float> lum(n * layers);
+    for (size_t l = 0; l < layers; ++l) {
+        LayerReference& ref = refs[l];
+        ref.width = width;
+        ref.height = height;
+        ref.rgb.resize(3 * n);
+        if (sigmas[l] <= 0.25)
+            std::copy(srgb.begin(), srgb.end(), ref.rgb.begin());
+        else
+            blurInto(ref.rgb.data(), srgb.data(), scratch.data(), width, height, 3, sigmas[l]);
+        const float* c = ref.rgb.data();
+        for (size_t i = 0; i < n; ++i)
+            lum[i * layers + l] =
+                0.2126f * c[3 * i] + 0.7152f * c[3 * i + 1] + 0.0722f * c[3 * i + 2];
     }
-    std::vector<float>& lum = scratch;
-    lum.resize(n);
-    for (size_t i = 0; i < n; ++i)
-        lum[i] =
-            0.2126f * ref.rgb[3 * i] + 0.7152f * ref.rgb[3 * i + 1] + 0.0722f * ref.rgb[3 * i + 2];
-    // OIIO's convolve does not flip the kernel; /8 turns Sobel into units a pixel.
+    // OIIO's convolve does not flip the kernel; /8 turns Sobel into units a pixel. It
+    // costs little more for several channels than for one, so all layers go at once.
     static const float sx[9] = {-1 / 8.f, 0, 1 / 8.f, -2 / 8.f, 0, 2 / 8.f, -1 / 8.f, 0, 1 / 8.f};
     static const float sy[9] = {-1 / 8.f, -2 / 8.f, -1 / 8.f, 0, 0, 0, 1 / 8.f, 2 / 8.f, 1 / 8.f};
-    ref.gx.resize(n);
-    ref.gy.resize(n);
-    convolveInto(ref.gx.data(), lum.data(), width, height, 1, kernel3x3(sx), false);
-    convolveInto(ref.gy.data(), lum.data(), width, height, 1, kernel3x3(sy), false);
+    std::vector<float> gx(n * layers), gy(n * layers);
+    convolveInto(gx.data(), lum.data(), width, height, int(layers), kernel3x3(sx), false);
+    convolveInto(gy.data(), lum.data(), width, height, int(layers), kernel3x3(sy), false);
+    for (size_t l = 0; l < layers; ++l) {
+        refs[l].gx.resize(n);
+        refs[l].gy.resize(n);
+        for (size_t i = 0; i < n; ++i) {
+            refs[l].gx[i] = gx[i * layers + l];
+            refs[l].gy[i] = gy[i * layers + l];
+        }
+    }
+    return refs;
 }
 
 LayerReference makeReference(const std::vector<float>& srgb, int width, int height, double sigma) {
-    LayerReference ref;
-    std::vector<float> scratch;
-    makeReference(srgb, width, height, sigma, ref, scratch);
-    return ref;
+    return std::move(makeReferences(srgb, width, height, {sigma})[0]);
 }
 
 }  // namespace cz

@@ -19,10 +19,11 @@ struct LayerReference {
 std::vector<float> gaussianBlur(const std::vector<float>& source, int width, int height,
                                 int channels, double sigma);
 
-// Blurs `srgb` (3 floats a pixel, 0..255) by sigma and takes the gradient, into
-// `out` (its buffers, and `scratch`, reused when large enough).
-void makeReference(const std::vector<float>& srgb, int width, int height, double sigma,
-                   LayerReference& out, std::vector<float>& scratch);
+// The reference of every layer: `srgb` (3 floats a pixel, 0..255) blurred by each
+// sigma, and the gradients, all layers' in one pair of Sobel convolutions (OIIO
+// convolves several channels for little more than one).
+std::vector<LayerReference> makeReferences(const std::vector<float>& srgb, int width, int height,
+                                           const std::vector<double>& sigmas);
 LayerReference makeReference(const std::vector<float>& srgb, int width, int height, double sigma);
 
 // Threads OpenImageIO may use: the TBB limit in force (--threads, global_control),
