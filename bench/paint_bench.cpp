@@ -5,6 +5,7 @@
 #include <tbb/global_control.h>
 
 #include <cstdlib>
+#include <ctime>
 #include <string>
 
 #include "cezanne/paint/painter.h"
@@ -16,6 +17,12 @@ namespace {
 const cz::LoadedRender& render1080p() {
     static const cz::LoadedRender r = cz::makeSyntheticRender({1920, 1080, true, true, 8});
     return r;
+}
+
+double processCpuSeconds() {
+    timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
 int benchThreads() {
@@ -30,8 +37,11 @@ void paintStyle(benchmark::State& state, const std::string& style) {
     tbb::global_control threads(tbb::global_control::max_allowed_parallelism,
                                 size_t(benchThreads()));
     cz::PaintStats stats;
+    double cpu = 0;
     for (auto _ : state) {
+        const double c0 = processCpuSeconds();
         cz::PaintResult r = cz::paintRender(in, p);
+        cpu += processCpuSeconds() - c0;
         stats = r.stats;
         benchmark::DoNotOptimize(r.painting.pixels.data());
     }
@@ -39,6 +49,9 @@ void paintStyle(benchmark::State& state, const std::string& style) {
     state.counters["s_per_MP"] = benchmark::Counter(
         mp, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
     state.counters["threads"] = benchThreads();
+    // CPU seconds of all threads: on a shared machine, where wall time is inflated
+    // by other load, this over the thread count is what wall time would be.
+    state.counters["cpu_s_per_MP"] = cpu / double(state.iterations()) / mp;
     state.counters["filter_s"] = stats.filterSeconds;
     state.counters["plan_s"] = stats.planSeconds;
     state.counters["draw_s"] = stats.drawSeconds;
