@@ -139,11 +139,45 @@ def tradeoff_plots(d, sweep, out_lines):
                 ax.set_title(title, fontsize=8)
                 if row == 0 and col == 0:
                     ax.legend(fontsize=7)
-        fig.suptitle("%s: time against error (%dx%d, 1 spp; labels: tol px; error 0 drawn at %.1g)"
-                     % (scene, W, H, floor_id), fontsize=10)
+        fig.suptitle("%s: time against error (%dx%d, 1 spp; labels: tol px; an error of 0 is drawn "
+                     "at %.1g (id) or 1e-9 (depth))" % (scene, W, H, floor_id), fontsize=10)
         fig.tight_layout()
         fig.savefig(os.path.join(d, "tradeoff_%s.png" % scene), dpi=72)
         plt.close(fig)
+
+
+def summary_plot(d, sweep):
+    """The main plot: per scene, time against the measured reprojection error
+    |T(P) - X| (pixels, mean over hit pixels), every projection, both methods."""
+    scenes = list(dict.fromkeys(r["scene"] for r in sweep))
+    projs = list(dict.fromkeys(r["projection"] for r in sweep))
+    cmap = plt.get_cmap("tab10")
+    fig, axes = plt.subplots(1, len(scenes), figsize=(4.2 * len(scenes), 4.2), squeeze=False)
+    for k, scene in enumerate(scenes):
+        ax = axes[0][k]
+        for c, proj in enumerate(projs):
+            for method, style in (("trace", "o-"), ("raster", "s--")):
+                rr = sorted((r for r in sweep if (r["scene"], r["projection"], r["method"]) ==
+                             (scene, proj, method) and r["status"] == "ok"), key=lambda r: -num(r["tol_px"]))
+                if rr:
+                    ax.plot([max(num(r["reproj_px_mean"]), 1e-6) for r in rr], [num(r["seconds"]) for r in rr],
+                            style, color=cmap(c), ms=3, lw=1, label="%s %s" % (proj, method))
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set_xlabel("mean reprojection error |T(P) - X| (px)")
+        if k == 0:
+            ax.set_ylabel("seconds")
+        tris = max(int(num(r["scene_triangles"])) for r in sweep if r["scene"] == scene)
+        sph = max(int(num(r["scene_spheres"])) for r in sweep if r["scene"] == scene)
+        ax.set_title("%s (%d triangles, %d spheres)" % (scene, tris, sph), fontsize=9)
+    axes[0][0].legend(fontsize=6, ncol=2)
+    r0 = sweep[0]
+    fig.suptitle("Ray tracer (solid) against raster (dashed), tol 1 .. 0.01 px, %sx%s, 1 spp, %s threads"
+                 % (r0["width"], r0["height"], r0["threads"]), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(os.path.join(d, "tradeoff_summary.png"), dpi=72)
+    plt.close(fig)
 
 
 def px_crossovers(sweep, out_lines):
@@ -274,9 +308,11 @@ def scaling_plots(d, pix, tri, sub, lines):
         fig.tight_layout()
         fig.savefig(os.path.join(d, "scaling_pixels.png"), dpi=80)
         plt.close(fig)
-        lines.append("Seconds per megapixel: " + ", ".join(
-            "%s %s %.0f MP %.3f" % (r["projection"], r["method"], num(r["megapixels"]),
-                                   num(r["seconds_per_megapixel"])) for r in pix))
+        lines.append("Seconds per megapixel (%s):" % pix[0]["scene"])
+        for key in dict.fromkeys((r["projection"], r["method"]) for r in pix):
+            rr = [r for r in pix if (r["projection"], r["method"]) == key]
+            lines.append("  %-11s %-6s " % key + ", ".join(
+                "%.2g MP %.3f" % (num(r["megapixels"]), num(r["seconds_per_megapixel"])) for r in rr))
     if tri:
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
         n = [num(r["triangles"]) for r in tri]
@@ -313,6 +349,29 @@ def scaling_plots(d, pix, tri, sub, lines):
             for r in sub if r["subsets"] == "4"))
 
 
+def micro_summary(d, lines):
+    """ns per call from bench/projection_bench.cpp's CSV (Google Benchmark)."""
+    path = os.path.join(d, "projection_bench.csv")
+    if not os.path.exists(path):
+        return
+    with open(path) as f:
+        text = f.read().splitlines()
+    start = next((i for i, l in enumerate(text) if l.startswith("name,")), None)
+    if start is None:
+        return
+    rows = list(csv.DictReader(text[start:]))
+    table = {}
+    for r in rows:
+        fn, _, case = r["name"].partition("/")
+        table.setdefault(case, {})[fn] = num(r.get("ns_per_call")) * 1e9
+    lines.append("ns per call (bench/projection_bench.cpp; central: n = -1, C = 0; general: "
+                 "n = [1,0,-1,-1], curved C):")
+    lines.append("  %-18s %9s %9s %9s" % ("surface_case", "forward", "inverse", "detJ"))
+    for case, v in table.items():
+        lines.append("  %-18s %9.1f %9.1f %9.1f" % (case, v.get("forward", math.nan),
+                                                    v.get("inverse", math.nan), v.get("detJ", math.nan)))
+
+
 def main():
     d = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(os.path.abspath(__file__)), "bench")
     sweep = read(os.path.join(d, "sweep.csv"))
@@ -320,6 +379,7 @@ def main():
     summary = []
     if sweep:
         tradeoff_plots(d, sweep, cross_lines)
+        summary_plot(d, sweep)
         px_crossovers(sweep, cross_lines)
         cross_lines.append("")
         cross_lines.extend(equal_tol_table(sweep))
@@ -343,6 +403,7 @@ def main():
     embree_plot(d, read(os.path.join(d, "embree.csv")), summary)
     scaling_plots(d, read(os.path.join(d, "scaling_pixels.csv")), read(os.path.join(d, "scaling_triangles.csv")),
                   read(os.path.join(d, "scaling_subsets.csv")), summary)
+    micro_summary(d, summary)
     machine = read(os.path.join(d, "machine.csv"))
     if machine:
         summary.insert(0, "Machine: " + ", ".join("%s=%s" % (r["key"], r["value"]) for r in machine))
