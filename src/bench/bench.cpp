@@ -28,7 +28,7 @@ struct Mode {
     std::vector<double> tols{1, 0.3, 0.1, 0.03, 0.01};
     double refTol = 0.001;                  // the reference render
     std::vector<double> rasterRefTols{0.001, 0.003};  // tried in order for the cross-check
-    int repeats = 3;                        // best of, for the ratios
+    int repeats = 5;                        // best of, for the ratios (the machine is shared)
     double baselineTol = 0.05;              // the target tol for bent rays
     int embreeWidth = 640, embreeHeight = 480;
     std::vector<double> megapixels{0.25, 0.5, 1, 2, 4, 8};
