@@ -26,7 +26,7 @@ for name in perspective spherical inverse n-blend curved-C; do
     t=$(echo "$line" | sed -n 's/.* spp, \([0-9.]*\) s$/\1/p')
     if [ -z "$best" ] || awk "BEGIN{exit !($t < $best)}"; then best=$t; stats=$line; fi
   done
-  cpr=$(echo "$stats" | sed -n 's/.*chords per ray \([0-9.]*\),.*/\1/p')
+  cpr=$(echo "$stats" | sed -n 's/.*chords per ray \([0-9.]*\) .*,.*/\1/p')
   spp=$(echo "$stats" | sed -n 's/.*segments per pixel \([0-9.]*\)$/\1/p')
   rmax=$(echo "$stats" | sed -n 's/.*residual max \([0-9.e+-]*\) px.*/\1/p')
   [ -z "$base" ] && base=$best

@@ -839,7 +839,7 @@ TEST(HardCases, Fov179) {
 // 1.844e18) aborts the process: renderImage, and `cezanne render` on this scene,
 // crash (SIGABRT). 60972 such segments over the image. checkCase traces the same
 // rays with a guard first, so this fails without crashing and skips the render.
-TEST(HardCases, DISABLED_Fov179SphericalBent) {
+TEST(HardCases, Fov179SphericalBent) {
     auto r = checkCase("fov179", fov179SphericalBentCase());
     EXPECT_TRUE(r) << "segments Embree rejects (above)";
 }
@@ -892,7 +892,8 @@ TEST(HardCases, FoldOnCurvedSurface) { checkAll("fold", foldCases()); }
 
 TEST(HardCases, CenterFarOffScreen) { checkAll("far_C", farCenterCases()); }
 
-// KNOWN BUG in Projection::inverse, kept failing on purpose (the mechanism is in
+// Was a bug in Projection::inverse (fixed: the solver now marches up the branch from
+// near C and closes in on the eye's axis in steps, see projection.cpp). Before (the mechanism is in
 // DISABLED_InverseIsOnPrincipalSheetKnownFailures). Sphere surface, n = -0.5,
 // C = (1e3, -1e3), the still life, 48x36. At the center pixel (24, 18), X =
 // (0.0475, -0.0475), z = 2.9, the principal root is s = (2.856, -2.856): det J > 0
@@ -903,7 +904,7 @@ TEST(HardCases, CenterFarOffScreen) { checkAll("far_C", farCenterCases()); }
 // every vertex (0 hits, 1592 fold pixels): the two agree, both wrong. The center
 // pixel's principal curve runs from (2.86, -2.86, 2.9) to (0.68, -0.68, 4.9) and
 // meets the ground (id 2, y = -1.5) near depth 4.5.
-TEST(HardCases, DISABLED_CenterFarOffScreenSphereHalfN) {
+TEST(HardCases, CenterFarOffScreenSphereHalfN) {
     auto r = checkCase("far_C", farCenterHalfNCase());
     ASSERT_TRUE(r);
     const Projection& proj = r->rs.projections[0].model;

@@ -87,14 +87,15 @@ TEST(Trace, PerspectiveSphereHasAnalyticSilhouette) {
     EXPECT_GT(sphereHits, 500);
     EXPECT_LT(mismatches, 20);
     EXPECT_LE(r->stats.residualMax, 0.05);
-    EXPECT_DOUBLE_EQ(r->stats.chordsPerRay(), 1.0);
+    EXPECT_EQ(r->stats.maxChords, 1);
     // Depth of the sphere's center pixel matches the analytic front point.
     const Vec2 Xc = win.imagePoint(Vec2(0.6 * d / 5.0, 0.3 * d / 5.0), W, H);
     const Pixel& pc = r->image.at(int(Xc.x), int(Xc.y));
     EXPECT_NEAR(pc.z, 5.0 - 1.1, 0.02);
 }
 
-// Straight warped rays cost exactly one chord per ray (SPEC 4).
+// Straight warped rays cost exactly one chord per ray (SPEC 4), or none where
+// that chord misses the geometry's bounding box.
 TEST(Trace, StraightRaysCostOneChord) {
     for (const std::string proj :
          {"preset = \"perspective\"", "preset = \"orthographic\"", "preset = \"oblique\"",
@@ -102,7 +103,8 @@ TEST(Trace, StraightRaysCostOneChord) {
           "n = -1\nsurface = { kind = \"bezier\", depths = [[5,5,5,5],[5,4,4,5],[5,4,4,5],[5,5,5,5]] }",
           "n = -1\ncenter = [0.3, -0.2]", "n = 0\ncenter = [[0,0],[0.2,0],[0.4,0.1],[0.5,0.2]]"}) {
         auto r = render(sphereScene(proj));
-        EXPECT_DOUBLE_EQ(r->stats.chordsPerRay(), 1.0) << proj;
+        EXPECT_EQ(r->stats.maxChords, 1) << proj;
+        EXPECT_GT(r->stats.chordsPerRay(), 0.5) << proj;
         EXPECT_LE(r->stats.residualMax, 0.05) << proj;
         EXPECT_GT(r->stats.hits, 100) << proj;
         EXPECT_FALSE(anyNaN(r->image)) << proj;

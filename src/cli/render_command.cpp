@@ -2,6 +2,8 @@
 #include "cezanne/cli/command.h"
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/image/exr.h"
+#include "cezanne/paint/painter.h"
+#include "cezanne/paint/params.h"
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/render.h"
 
@@ -15,7 +17,8 @@ Command addRenderCommand(CLI::App& app) {
         std::string output;
         double tol = 0.05;
         uint64_t seed = 0;
-        bool seedGiven = false;
+        bool paint = false;
+        std::string paintStyle = "impressionist";
         SceneOverrides overrides;
     };
     auto opt = std::make_shared<Options>();
@@ -26,6 +29,11 @@ Command addRenderCommand(CLI::App& app) {
     sub->add_option("--tol", opt->tol, "chord and residual tolerance in pixels (default 0.05)")
         ->check(CLI::PositiveNumber);
     sub->add_option("--seed", opt->seed, "sample jitter seed (default: the scene's [image] seed)");
+    sub->add_flag("--paint", opt->paint,
+                  "also paint the render (SPEC 8): OUT.paint.png and OUT.paint.exr beside it");
+    sub->add_option("--paint-style", opt->paintStyle,
+                    "style of --paint (impressionist, expressionist, colorist-wash, pointillist; "
+                    "`cezanne paint` takes every parameter)");
     addSceneOverrides(sub, opt->overrides);
 
     cmd.run = [opt, common = cmd.common, sub]() -> int {
@@ -48,13 +56,34 @@ Command addRenderCommand(CLI::App& app) {
                        float(rs.window.ymax)};
         meta.depthRange = {float(rs.zNear), float(rs.zFar)};
         meta.extra.push_back({"cezanne:tol", std::to_string(opt->tol)});
+        PaintParams paintParams;
+        if (opt->paint) {  // bad style: exit 2 before the render, not after
+            applyStyle(paintParams, opt->paintStyle);
+            paintParams.seed = settings.seed;
+        }
         writeRender(out, image, meta);
+        if (opt->paint) {
+            // The painting from the render in memory, as `cezanne paint OUT.exr` would.
+            LoadedRender in;
+            in.image = image;
+            in.meta = meta;
+            in.present.fill(true);
+            const PaintResult painted = paintRender(in, paintParams);
+            for (const std::string& w : painted.warnings)
+                std::fprintf(stderr, "cezanne: warning: %s\n", w.c_str());
+            std::filesystem::path paintOut = out;
+            paintOut.replace_extension(".paint.exr");
+            RenderMetadata paintMeta = meta;
+            paintMeta.extra.push_back({"cezanne:paint:style", paintParams.style});
+            writeRender(paintOut, painted.painting, paintMeta);
+            if (!common->quiet) std::printf("painted: %s\n", paintOut.string().c_str());
+        }
 
         if (!common->quiet) {
             std::printf("%s: %dx%d, %d spp, %.3f s\n", out.string().c_str(), rs.width, rs.height,
                         rs.spp, stats.seconds);
-            std::printf("  chords per ray %.4f, segments per pixel %.4f\n", stats.chordsPerRay(),
-                        stats.segmentsPerPixel());
+            std::printf("  chords per ray %.4f (at most %d), segments per pixel %.4f\n",
+                        stats.chordsPerRay(), stats.maxChords, stats.segmentsPerPixel());
             std::printf("  scene build %.3f s, fitting %.3f s, Embree memory %.2f MB, %zu subsets\n",
                         loaded->buildSeconds, loaded->fitSeconds,
                         double(loaded->embree->memoryBytes()) / (1024.0 * 1024.0), rs.projections.size());

@@ -142,47 +142,71 @@ Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
         return Eval{H, dH};
     };
 
-    // Start where the surface depth at C would put it (exact for a plane).
+    // Start well toward C from where the surface depth at C would put the root
+    // (exact for a plane): near C, H ~ u + const with H' -> 1, so that start is on
+    // the principal branch with H < 0. Then march up the branch with Newton steps
+    // capped by a growing step, checking that H keeps increasing (so no fold is
+    // jumped), until the root is bracketed or the branch folds.
     const double zs0 = sampleSurface(surface, c, z).zs;
-    double u = logDist - nz * (logZ - std::log(zs0));
+    const double u0 = logDist - nz * (logZ - std::log(zs0));
+    constexpr double kUMax = 700.0;
+    double lo = u0 - 8.0;
+    Eval flo = eval(lo);
+    // On the branch for sure: H < 0 and the surface term still small (H' ~ 1).
+    auto startsBranch = [](const Eval& f) { return f.H < 0.0 && std::abs(1.0 - f.dH) <= 0.25; };
+    for (int k = 0; k < 100 && !startsBranch(flo) && lo > -kUMax; ++k)
+        flo = eval(lo -= 8.0);
+    if (!startsBranch(flo)) return {InverseStatus::NoPreimage, {}, {}};
 
-    constexpr double kUMax = 700.0, kStep = 16.0;
-    double lo = -kInf, hi = kInf, fold = kInf;  // H(lo) < 0 < H(hi); H' <= 0 at fold
-    for (int iter = 0; iter < 200; ++iter) {
-        u = std::clamp(u, -kUMax, kUMax);
+    // The surfaces vary on the scale sqrt(z^2 + |s|^2) (their angles), sharply
+    // where the half-line passes the eye's axis far from C: until that closest
+    // approach is well behind, steps close in on it geometrically and then move s
+    // by at most half the scale there, so a fold near the axis is not stepped over.
+    const double rhoAxis = -glm::dot(c, e);  // where |s| is least
+    const double axisScale = std::sqrt(z * z + std::max(0.0, glm::dot(c, c) - rhoAxis * rhoAxis));
+    auto featureCap = [&](double uAt) {
+        const double rho = std::exp(uAt);
+        if (rho > rhoAxis + 4.0 * axisScale) return kInf;
+        const double drho = std::max(0.5 * (rhoAxis - rho), 0.5 * axisScale);
+        return std::log1p(drho / rho);
+    };
+    const double uFar = std::min(kUMax, std::log(1e12 * (dist + z + glm::length(c))));
+    double hi = kInf, fold = kInf, u = lo;
+    bool converged = false;
+    for (double step = 2.0; hi == kInf && fold == kInf; step *= 2.0) {
+        // H still below 0 a trillion scene scales out: nothing there can be seen
+        // (nor traced in floats), so no preimage (a sphere's curve outside its disk).
+        if (lo >= uFar) return {InverseStatus::NoPreimage, {}, {}};
+        u = std::min({lo + step, lo - flo.H / flo.dH, lo + featureCap(lo)});
         const Eval f = eval(u);
-        if (!(f.dH > 0.0)) {
-            // Beyond the fold (or on it): the principal root, if any, is below u.
-            fold = std::min(fold, u);
-            if (hi > fold) hi = kInf;
-            if (lo > -kInf && fold - lo <= 1e-13 * std::max(1.0, std::abs(lo)))
-                return {InverseStatus::Fold, {}, {}};
-            u = lo > -kInf ? 0.5 * (lo + fold) : u - 1.0;
-            continue;
+        if (!(f.dH > 0.0) || f.H <= flo.H) fold = u;  // left the monotone branch
+        else if (std::abs(f.H) <= 1e-14) converged = true, hi = u;
+        else if (f.H > 0.0) hi = u;
+        else lo = u, flo = f;
+    }
+    // The branch folds before the root: find its top by bisection on the sign of
+    // H'; if H reaches 0 first, that brackets the root, else X is beyond the fold.
+    while (hi == kInf) {
+        if (fold - lo <= 1e-13 * std::max(1.0, std::abs(lo))) return {InverseStatus::Fold, {}, {}};
+        const double m = 0.5 * (lo + fold);
+        const Eval f = eval(m);
+        if (!(f.dH > 0.0) || f.H <= flo.H) fold = m;
+        else if (f.H >= 0.0) hi = m;
+        else lo = m, flo = f;
+    }
+    // The root in [lo, hi]: Newton, kept inside the bracket, else bisection.
+    if (!converged) {
+        u = hi;
+        for (int iter = 0; iter < 200; ++iter) {
+            const Eval f = eval(u);
+            if (std::abs(f.H) <= 1e-14 && f.dH > 0.0) break;
+            if (f.H < 0.0) lo = u;
+            else hi = u;
+            if (hi - lo <= 1e-15 * std::max(1.0, std::abs(lo))) break;
+            double next = f.dH > 0.0 ? u - f.H / f.dH : 0.5 * (lo + hi);
+            if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+            u = next;
         }
-        if (std::abs(f.H) <= 1e-14) break;
-        if (f.H < 0.0) {
-            lo = std::max(lo, u);
-            if (lo >= kUMax) return {InverseStatus::NoPreimage, {}, {}};
-        } else {
-            hi = std::min(hi, u);
-        }
-        const double upper = std::min(hi, fold);
-        if (lo > -kInf && upper < kInf && upper - lo <= 1e-15 * std::max(1.0, std::abs(lo))) {
-            if (hi < kInf) break;  // bracketed root, converged
-            return {InverseStatus::Fold, {}, {}};
-        }
-        double next = u - f.H / f.dH;
-        if (!std::isfinite(next)) next = f.H < 0.0 ? u + kStep : u - kStep;
-        next = std::clamp(next, u - kStep, u + kStep);
-        // Damping: stay strictly inside the bracket, else bisect it.
-        if (next <= lo || next >= upper) {
-            if (lo > -kInf && upper < kInf) next = 0.5 * (lo + upper);
-            else if (lo > -kInf) next = std::max(u, lo) + kStep;
-            else next = std::min(u, upper) - kStep;
-        }
-        if (next == u) break;
-        u = next;
     }
     const Eval f = eval(u);
     if (!(f.dH > 0.0)) return {InverseStatus::Fold, {}, {}};

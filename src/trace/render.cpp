@@ -20,6 +20,7 @@ struct SampleResult {
 
 struct TileStats {
     long subsetRays = 0, tracedRays = 0, chords = 0, segments = 0, hits = 0;
+    int maxChords = 0;
     long fold = 0, unrefined = 0, noInverse = 0;
     double residualMax = 0.0, residualSum = 0.0;
 };
@@ -97,6 +98,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 ++ts.subsetRays;
                 if (!(h.flags & kFlagNoInverse)) ++ts.tracedRays;
                 ts.chords += h.chords;
+                ts.maxChords = std::max(ts.maxChords, h.chords);
                 ts.segments += h.rays;
                 const LayeredHit key{h.hit, rp.layer, h.p.z};
                 if (drawnOver(key, keys[k])) {
@@ -184,6 +186,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         for (const TileStats& ts : tileStats) {  // fixed order: deterministic sums
             st.subsetRays += ts.subsetRays, st.tracedRays += ts.tracedRays;
             st.chords += ts.chords, st.segments += ts.segments, st.hits += ts.hits;
+            st.maxChords = std::max(st.maxChords, ts.maxChords);
             st.foldPixels += ts.fold, st.unrefinedPixels += ts.unrefined;
             st.noInversePixels += ts.noInverse;
             st.residualMax = std::max(st.residualMax, ts.residualMax);

@@ -27,6 +27,7 @@ struct RenderStats {
     long subsetRays = 0;     // warped rays traced (samples x non-empty subsets)
     long tracedRays = 0;     // of which had a non-empty curve
     long chords = 0;         // slab chords (refinement excluded)
+    int maxChords = 0;       // the most chords one warped ray needed
     long segments = 0;       // all primary segments, refinement included
     long hits = 0;           // pixels with a visible point
     double residualMax = 0.0, residualMean = 0.0;  // over hit pixels

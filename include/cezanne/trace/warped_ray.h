@@ -167,6 +167,11 @@ private:
         return radius < 0.25 * sceneRadius_ && !near_(mid, radius);
     }
 
+    bool chordClear(const Vec3& a, const Vec3& b) const {
+        const Vec3 lo = glm::min(a, b), hi = glm::max(a, b);
+        return lo.x > bounds_.hi.x || hi.x < bounds_.lo.x || lo.y > bounds_.hi.y || hi.y < bounds_.lo.y;
+    }
+
     void push(const CurvePoint& a, const CurvePoint& b, int depth) { stack_[top_++] = {a, b, depth}; }
 
     // Pops slabs until one is a chord to trace (chordA_, chordB_).
@@ -202,6 +207,9 @@ private:
                 push(s.a, m, s.depth + 1);
                 continue;
             }
+            // A chord clear of the subset's box cannot hit (and may be far beyond
+            // what Embree accepts: a sphere's curve outside its disk runs to 1e18).
+            if (chordClear(s.a.p, s.b.p)) continue;
             chordA_ = s.a;
             chordB_ = s.b;
             return true;
