@@ -3,7 +3,10 @@
 // order across subsets with `layer` as the override, and empty subsets.
 #include "cezanne/composite/fit.h"
 #include "cezanne/scene/parse.h"
+#include "cezanne/raster/raster.h"
 #include "cezanne/trace/render.h"
+
+#include <filesystem>
 
 #include <gtest/gtest.h>
 
@@ -143,4 +146,32 @@ TEST(Fit, EmptySubsetIsNotACrash) {
     const Image img = renderImage(s->rs, *s->es, set, &st);
     EXPECT_GT(st.hits, 100);
     EXPECT_EQ(img.at(40, 30).objectId, 0.0f);
+}
+
+// On the multi-projection scenes, the ray tracer and the forward-warp raster
+// (which applies the same fitted placement) agree: id mismatch <= 1%.
+TEST(Fit, RenderAgreesWithRasterOnMultiProjectionScenes) {
+    for (const char* name : {"workshop.toml", "workshop-unfitted.toml", "street.toml"}) {
+        Scene scene = loadScene(std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / name);
+        scene.image.width = 96;
+        scene.image.height = 72;
+        scene.image.spp = 1;
+        ResolvedScene rs = resolveScene(scene);
+        const EmbreeScene es(rs);
+        fitProjections(rs, es);
+        RenderSettings rset;
+        rset.quiet = true;
+        RasterSettings aset;
+        aset.quiet = true;
+        const Image traced = renderImage(rs, es, rset, nullptr);
+        const Image raster = rasterImage(rs, es, aset, nullptr);
+        int differ = 0, fromSecond = 0;
+        for (size_t i = 0; i < traced.pixels.size(); ++i) {
+            const Pixel &a = traced.pixels[i], &b = raster.pixels[i];
+            differ += a.objectId != b.objectId || a.instanceId != b.instanceId;
+            fromSecond += a.projectionId == 1.0f;
+        }
+        EXPECT_LE(double(differ) / traced.pixels.size(), 0.01) << name;
+        EXPECT_GT(fromSecond, 20) << name;  // the second subset is in the picture
+    }
 }
