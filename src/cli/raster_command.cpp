@@ -47,13 +47,8 @@ Command addRasterCommand(CLI::App& app) {
         RasterStats stats;  // the Embree scene answers the shading's shadow and mirror rays
         const Image image = rasterImage(rs, *loaded->embree, settings, &stats);
 
-        RenderMetadata meta;
-        meta.scene = opt->scene;
-        meta.window = {float(rs.window.xmin), float(rs.window.xmax), float(rs.window.ymin),
-                       float(rs.window.ymax)};
-        meta.depthRange = {float(rs.zNear), float(rs.zFar)};
+        RenderMetadata meta = renderMetadata(opt->scene, rs, opt->tol);
         meta.hasResidual = false;
-        meta.extra.push_back({"cezanne:tol", std::to_string(opt->tol)});
         meta.extra.push_back({"cezanne:renderer", opt->gouraud ? "raster-gouraud" : "raster"});
         writeRender(out, image, meta);
 

@@ -50,12 +50,7 @@ Command addRenderCommand(CLI::App& app) {
         RenderStats stats;
         const Image image = renderImage(rs, *loaded->embree, settings, &stats);
 
-        RenderMetadata meta;
-        meta.scene = opt->scene;
-        meta.window = {float(rs.window.xmin), float(rs.window.xmax), float(rs.window.ymin),
-                       float(rs.window.ymax)};
-        meta.depthRange = {float(rs.zNear), float(rs.zFar)};
-        meta.extra.push_back({"cezanne:tol", std::to_string(opt->tol)});
+        RenderMetadata meta = renderMetadata(opt->scene, rs, opt->tol);
         PaintParams paintParams;
         if (opt->paint) {  // bad style: exit 2 before the render, not after
             applyStyle(paintParams, opt->paintStyle);

@@ -42,6 +42,16 @@ void printWarnings(const std::vector<std::string>& warnings, bool quiet) {
     for (const std::string& w : warnings) std::fprintf(stderr, "cezanne: warning: %s\n", w.c_str());
 }
 
+RenderMetadata renderMetadata(const std::string& sceneFile, const ResolvedScene& rs, double tol) {
+    RenderMetadata meta;
+    meta.scene = sceneFile;
+    meta.window = {float(rs.window.xmin), float(rs.window.xmax), float(rs.window.ymin),
+                   float(rs.window.ymax)};
+    meta.depthRange = {float(rs.zNear), float(rs.zFar)};
+    meta.extra.push_back({"cezanne:tol", std::to_string(tol)});
+    return meta;
+}
+
 std::filesystem::path defaultOutput(const std::filesystem::path& sceneFile, const std::string& suffix) {
     return std::filesystem::path("results") / (sceneFile.stem().string() + suffix + ".exr");
 }

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "cezanne/cli/command.h"
+#include "cezanne/image/exr.h"
 #include "cezanne/scene/resolve.h"
 #include "cezanne/scene/scene.h"
 #include "cezanne/trace/embree_scene.h"
@@ -38,6 +39,10 @@ std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
 
 // Prints warnings to stderr ("cezanne: warning: ...") unless quiet.
 void printWarnings(const std::vector<std::string>& warnings, bool quiet);
+
+// The EXR header of a render of `sceneFile`: scene path, window, depth range
+// (SPEC 9) and the tolerance it was made with.
+RenderMetadata renderMetadata(const std::string& sceneFile, const ResolvedScene& rs, double tol);
 
 // results/<scene stem><suffix>.exr, relative to the working directory.
 std::filesystem::path defaultOutput(const std::filesystem::path& sceneFile, const std::string& suffix);
