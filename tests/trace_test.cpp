@@ -186,7 +186,9 @@ TEST(Trace, ShippedScenesRenderClean) {
         const Image img = renderImage(rs, es, settings, &stats);
         EXPECT_FALSE(anyNaN(img)) << entry.path();
         EXPECT_GT(stats.hits, 0) << entry.path();
-        if (stats.foldPixels == 0) EXPECT_LE(stats.residualMax, 0.05) << entry.path();
+        if (stats.foldPixels == 0) {
+            EXPECT_LE(stats.residualMax, 0.05) << entry.path();
+        }
         ++count;
     }
     EXPECT_GE(count, 8);

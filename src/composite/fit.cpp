@@ -38,8 +38,8 @@ std::vector<uint8_t> coverage(const ResolvedScene& rs, const EmbreeScene& scene,
     return mask;
 }
 
-Window scaled(const Window& w, const Vec2& center, double halfW, double halfH) {
-    (void)w;
+// The window of half size (halfW, halfH) about `center`.
+Window around(const Vec2& center, double halfW, double halfH) {
     return {center.x - halfW, center.x + halfW, center.y - halfH, center.y + halfH};
 }
 
@@ -58,7 +58,7 @@ Region imageSubset(const ResolvedScene& rs, const EmbreeScene& scene, int subset
     int iLo = 0, iHi = -1, jLo = 0, jHi = -1;
     Window canvas;
     for (int attempt = 0; attempt < 5; ++attempt) {
-        canvas = scaled(win, mid, halfW, halfH);
+        canvas = around(mid, halfW, halfH);
         const auto mask = coverage(rs, scene, subset, proj, canvas, nx0, ny0);
         iLo = nx0, iHi = -1, jLo = ny0, jHi = -1;
         for (int j = 0; j < ny0; ++j)

@@ -160,17 +160,16 @@ private:
     bool clearOf(const Vec3& a, const Vec3& b, const Vec3& m) {
         const Vec3 mid = 0.5 * (a + b);
         const double pad = 2.0 * glm::length(m - mid);
-        const Vec3 lo = glm::min(glm::min(a, b), m) - pad, hi = glm::max(glm::max(a, b), m) + pad;
-        if (lo.x > bounds_.hi.x || hi.x < bounds_.lo.x || lo.y > bounds_.hi.y || hi.y < bounds_.lo.y)
-            return true;
+        if (boxClear(glm::min(glm::min(a, b), m) - pad, glm::max(glm::max(a, b), m) + pad)) return true;
         const double radius = std::max(glm::length(b - mid), glm::length(m - mid)) + pad;
         return radius < 0.25 * sceneRadius_ && !near_(mid, radius);
     }
 
-    bool chordClear(const Vec3& a, const Vec3& b) const {
-        const Vec3 lo = glm::min(a, b), hi = glm::max(a, b);
+    // Whether the box [lo, hi] misses the subset's box across the view (x or y).
+    bool boxClear(const Vec3& lo, const Vec3& hi) const {
         return lo.x > bounds_.hi.x || hi.x < bounds_.lo.x || lo.y > bounds_.hi.y || hi.y < bounds_.lo.y;
     }
+    bool chordClear(const Vec3& a, const Vec3& b) const { return boxClear(glm::min(a, b), glm::max(a, b)); }
 
     void push(const CurvePoint& a, const CurvePoint& b, int depth) { stack_[top_++] = {a, b, depth}; }
 
