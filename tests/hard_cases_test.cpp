@@ -633,7 +633,7 @@ std::vector<Case> farCenterCases() {
          Folds::Maybe}};
 }
 
-// Known to fail (see DISABLED_CenterFarOffScreenSphereHalfN).
+// Once a known failure (see the comment on CenterFarOffScreenSphereHalfN).
 const char* const kFarCenterHalfN =
     "n = -0.5\nsurface = { kind = \"sphere\" }\ncenter = [1e3, -1e3]";
 

@@ -7,12 +7,14 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 #include "cezanne/common/error.h"
 #include "cezanne/image/exr.h"
@@ -93,6 +95,71 @@ void expectCovered(const LoadedRender& in, const PaintParams& p) {
     EXPECT_EQ(bare, 0) << p.style;
     EXPECT_EQ(far, 0) << p.style;
     EXPECT_EQ(wrongId, 0) << p.style;
+}
+
+// A seeded image of uniform noise in [0, scale), `channels` floats a pixel.
+std::vector<float> noise(int W, int H, int channels, float scale, std::uint64_t seed) {
+    std::vector<float> v(size_t(W) * H * channels);
+    std::uint64_t s = seed;
+    for (float& x : v) {
+        s = s * 6364136223846793005ull + 1442695040888963407ull;
+        x = scale * float(double(s >> 11) * 0x1.0p-53);
+    }
+    return v;
+}
+
+double maxAbsDiff(const std::vector<float>& a, const std::vector<float>& b) {
+    EXPECT_EQ(a.size(), b.size());
+    double m = 0;
+    for (size_t i = 0; i < std::min(a.size(), b.size()); ++i)
+        m = std::max(m, std::fabs(double(a[i]) - double(b[i])));
+    return m;
+}
+
+// The fast convolutions against ImageBufAlgo::convolve with the same kernel: the
+// edges (images narrower than the kernel too), every channel count the pass uses,
+// and at 1 and 2 threads. With OIIO 2.4 they agree to the bit (same taps, same
+// order of summation); the tolerance leaves room for another OIIO's rounding.
+TEST(PaintReference, FastConvolutionMatchesImageBufAlgo) {
+    for (auto [W, H] : {std::pair{123, 77}, std::pair{5, 40}, std::pair{1, 1}}) {
+        for (int channels : {1, 3}) {
+            const std::vector<float> img = noise(W, H, channels, 1.0f, 7 + W + channels);
+            for (double sigma : {0.5, 1.0, 2.0, 4.0, 8.0}) {
+                const auto oiio = gaussianBlur(img, W, H, channels, sigma, Convolver::Oiio);
+                for (int threads : {1, 2}) {
+                    tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+                    const auto fast = gaussianBlur(img, W, H, channels, sigma, Convolver::Fast);
+                    EXPECT_LE(maxAbsDiff(fast, oiio), 1e-5)
+                        << W << "x" << H << "x" << channels << " sigma " << sigma;
+                }
+            }
+            if (channels != 1) continue;
+            std::vector<float> fx, fy, ox, oy;
+            sobel(img, W, H, fx, fy, Convolver::Fast);
+            sobel(img, W, H, ox, oy, Convolver::Oiio);
+            EXPECT_LE(maxAbsDiff(fx, ox), 1e-5) << W << "x" << H;
+            EXPECT_LE(maxAbsDiff(fy, oy), 1e-5) << W << "x" << H;
+        }
+    }
+    // The kernel is OIIO's gaussian: 4 sigma wide, odd, symmetric, summing to 1.
+    const std::vector<float> taps = gaussianTaps(4.0);
+    ASSERT_EQ(taps.size(), 17u);
+    double sum = 0;
+    for (size_t k = 0; k < taps.size(); ++k) {
+        sum += taps[k];
+        EXPECT_FLOAT_EQ(taps[k], taps[taps.size() - 1 - k]);
+    }
+    EXPECT_NEAR(sum, 1.0, 1e-6);
+    // And whole layer references on the 0..255 scale the pass paints in, relative.
+    const int W = 200, H = 120;
+    const std::vector<float> srgb = noise(W, H, 3, 255.0f, 99);
+    const auto fast = makeReferences(srgb, W, H, {4, 2, 1}, Convolver::Fast);
+    const auto oiio = makeReferences(srgb, W, H, {4, 2, 1}, Convolver::Oiio);
+    for (size_t l = 0; l < fast.size(); ++l) {
+        EXPECT_LE(maxAbsDiff(fast[l].rgb, oiio[l].rgb), 255 * 1e-5) << "layer " << l;
+        EXPECT_LE(maxAbsDiff(fast[l].gx, oiio[l].gx), 255 * 1e-5) << "layer " << l;
+        EXPECT_LE(maxAbsDiff(fast[l].gy, oiio[l].gy), 255 * 1e-5) << "layer " << l;
+    }
 }
 
 TEST(PaintCoverage, EveryPixelPaintedInEveryStyle) {

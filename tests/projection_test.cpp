@@ -212,6 +212,61 @@ TEST(Projection, StraightRayClassification) {
     EXPECT_FALSE(makeProjection(PlaneSurface{1}, {-1, -1, -0.5, 0}, {}).raysAreStraight());
 }
 
+// A straight warped ray is known from one inverse: alongStraightRay gives the
+// inverse at any other depth, for every kind of straight ray, skew included.
+TEST(Projection, StraightRayFromOneInverse) {
+    const Vec2 c(0.2, 0.1);
+    const std::vector<Projection> straight = {
+        makeProjection(PlaneSurface{1.5}, {-1, -1, -1, -1}, {c, c, c, c}, {0.3, -0.2, 1.0}, 2.0),
+        makeProjection(SphereSurface{2}, {-1, -1, -1, -1}, {}, {0.1, 0.1, 1.0}, 1.0),
+        makeProjection(CylinderSurface{2}, {-1, -1, -1, -1}, {}),
+        makeProjection(testBezier(), {-1, -1, -1, -1}, {}, {-0.2, 0.0, 1.0}, 4.0),
+        makeProjection(testBezier(), {0, 0, 0, 0}, {Vec2(0.0), c, c, Vec2(0.3, 0.0)}, {0.2, 0.1, 1.0}),
+    };
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> U(-0.7, 0.7), Z(0.5, 20.0);
+    for (const Projection& P : straight) {
+        ASSERT_TRUE(P.raysAreStraight()) << surfaceKind(P.surface);
+        int ok = 0;
+        for (int k = 0; k < 200; ++k) {
+            const Vec2 X(U(rng), U(rng));
+            const double z0 = Z(rng), z = Z(rng);
+            const Inverse a = P.inverse(X, z0), direct = P.inverse(X, z);
+            const Inverse along = P.alongStraightRay(a, z0, z);
+            ASSERT_EQ(along.ok(), direct.ok()) << surfaceKind(P.surface);
+            if (!direct.ok()) continue;
+            ++ok;
+            EXPECT_LT(glm::length(along.p - direct.p), 1e-9 * glm::length(direct.p)) << surfaceKind(P.surface);
+        }
+        EXPECT_GT(ok, 100) << surfaceKind(P.surface);
+    }
+}
+
+// Smooth geometry far from any fold stays on the principal sheet at every point:
+// with C far off screen the root is steep in u (H' ~ 30), and the march used to
+// stop a Newton step short of it, under the resolution of u, and call that a fold
+// (1 point in 10 along this ground segment), which made the rasterizer split
+// edges down to its sheet limit and the tracer lose hits.
+TEST(Projection, SteepRootIsNotAFold) {
+    const Vec2 c(1e3, -1e3);
+    for (double radius : {1.0, 4.0, 8.5}) {
+        const Projection P = makeProjection(SphereSurface{radius}, {-1, -1, -1, -1}, {c, c, c, c});
+        const Vec3 a(-0.70164, -1.5, 4.70963), b(-0.70302, -1.5, 4.70808);
+        const Vec3 e(-2.0, -1.5, 3.0), f(2.0, -1.5, 9.0);
+        int checked = 0;
+        for (int k = 0; k <= 400; ++k) {
+            const double t = k / 400.0;
+            for (const Vec3& p : {a + t * (b - a), e + t * (f - e)}) {
+                if (P.foldFactor(P.skew(p), p.z) < 1.0) continue;
+                ++checked;
+                ASSERT_TRUE(P.inverse(P.forward(p), p.z).ok()) << "R " << radius << " t " << t;
+                EXPECT_TRUE(P.onPrincipalSheet(p)) << "R " << radius << " t " << t;
+            }
+        }
+        EXPECT_GT(checked, 400) << radius;
+    }
+}
+
 // The ray tangent is the direction of the warped ray: T is constant along it.
 TEST(Projection, RayTangentFollowsTheWarpedRay) {
     for (const Surface& surf : allSurfaces()) {

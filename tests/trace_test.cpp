@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <array>
 #include <filesystem>
 #include <cstring>
 
@@ -23,7 +24,7 @@ struct Rendered {
     RenderStats stats;
 };
 
-std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05) {
+std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05, bool planTiles = true) {
     auto r = std::make_unique<Rendered>();
     r->scene = parseScene(toml, "test.toml", ".");
     r->rs = resolveScene(r->scene);
@@ -31,6 +32,7 @@ std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05) {
     RenderSettings settings;
     settings.ray.tol = tol;
     settings.quiet = true;
+    settings.planTiles = planTiles;
     r->image = renderImage(r->rs, scene, settings, &r->stats);
     return r;
 }
@@ -152,7 +154,8 @@ TEST(Trace, ScaleInvariance) {
 
 // The same scene gives the same image at 1 and 2 threads.
 TEST(Trace, DeterministicAcrossThreads) {
-    const std::string toml = sphereScene("n = [1, 0, -1, -1]\npreset = \"spherical\"") + "";
+  for (const std::string proj : {"n = [1, 0, -1, -1]\npreset = \"spherical\"", "n = [1, 0, -1, -1]"}) {
+    const std::string toml = sphereScene(proj);
     std::unique_ptr<Rendered> a, b;
     {
         tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
@@ -164,7 +167,8 @@ TEST(Trace, DeterministicAcrossThreads) {
     }
     ASSERT_EQ(a->image.pixels.size(), b->image.pixels.size());
     EXPECT_EQ(0, std::memcmp(a->image.pixels.data(), b->image.pixels.data(),
-                             a->image.pixels.size() * sizeof(Pixel)));
+                             a->image.pixels.size() * sizeof(Pixel))) << proj;
+  }
 }
 
 // Every scene in scenes/ renders (small) with no NaN, and within tol where no
@@ -231,4 +235,82 @@ TEST(Trace, ProximitySkippingChangesNoHit) {
     }
     EXPECT_GT(hits, 500);
     EXPECT_LT(chordsWith, chordsWithout);  // and it does skip work
+}
+
+// A tile plan (planTile) is exact where it applies: every trusted slab's chord
+// error is within tol for rays anywhere in the tile, and a walk over the plan
+// finds the hit that the ray's own walk finds.
+TEST(Trace, TilePlanMatchesPerRayWalks) {
+    for (const std::string proj : {"preset = \"inverse\"", "n = [1, 0, -1, -1]\nskew = [0.2, 0.1, 1]",
+                                   "center = [[0,0],[0.2,0],[0.5,0.2],[0.9,0.3]]", "preset = \"accelerated\""}) {
+        const Scene scene = parseScene(sphereScene(proj), "test.toml", ".");
+        const ResolvedScene rs = resolveScene(scene);
+        const EmbreeScene es(rs);
+        const Projection& model = rs.projections[0].model;
+        ASSERT_TRUE(tilePlannable(model)) << proj;
+        const PixelMetric metric{rs.window, rs.width, rs.height};
+        const WarpedRaySettings set;
+        const auto range = es.subsetDepthRange(0);
+        const auto b = es.subsetBounds(0);
+        const EyeBox box{b[0], b[1]};
+        const double z0 = std::max(range[0], rs.nearClip);
+        auto intersect = [&](const Vec3& o, const Vec3& d, SegmentHit& h) {
+            return es.intersect(0, o, d, 0.0f, 1.0f + set.chordOverlap, h);
+        };
+        auto near = [&](const Vec3& c, double r) { return es.anyWithin(0, c, r); };
+        std::vector<PlannedSlab> plan;
+        uint32_t state = 12345u;
+        auto uniform = [&] { return double((state = state * 1664525u + 1013904223u) >> 8) / double(1u << 24); };
+        int trusted = 0, hits = 0, differ = 0, rays = 0;
+        for (int j0 = 0; j0 < rs.height; j0 += 16) {
+            for (int i0 = 0; i0 < rs.width; i0 += 16) {
+                const int i1 = std::min(rs.width, i0 + 16), j1 = std::min(rs.height, j0 + 16);
+                const std::array<Vec2, 4> corners{
+                    rs.window.screenPoint(i0, j0, rs.width, rs.height), rs.window.screenPoint(i1, j0, rs.width, rs.height),
+                    rs.window.screenPoint(i0, j1, rs.width, rs.height), rs.window.screenPoint(i1, j1, rs.width, rs.height)};
+                planTile(model, corners, z0, range[1], box, metric, set, near, plan);
+                for (size_t k = 1; k < plan.size(); ++k) ASSERT_LE(plan[k - 1].zb, plan[k].za) << proj;
+                for (int r = 0; r < 24; ++r) {
+                    const Vec2 X = rs.window.screenPoint(i0 + uniform() * (i1 - i0), j0 + uniform() * (j1 - j0),
+                                                         rs.width, rs.height);
+                    for (const PlannedSlab& s : plan) {
+                        if (!s.trusted) continue;
+                        ++trusted;
+                        const Vec3 a = model.inverse(X, s.za).p, c = model.inverse(X, s.zb).p;
+                        ASSERT_LE(metric.pixels(model.forward(0.5 * (a + c)) - X), set.tol * (1.0 + 1e-9)) << proj;
+                    }
+                    const WarpedRayHit planned = traceWarpedRay(model, X, plan, box, metric, set, intersect, near);
+                    const WarpedRayHit own = traceWarpedRay(model, X, z0, range[1], box, metric, set, intersect, near);
+                    ++rays;
+                    EXPECT_LE(planned.residual, set.tol) << proj;
+                    EXPECT_EQ(planned.flags & kFlagNoInverse, own.flags & kFlagNoInverse) << proj;
+                    if (planned.hit != own.hit || (own.hit && planned.segment.objectId != own.segment.objectId)) {
+                        ++differ;  // chords of different slabs may graze a silhouette differently
+                        continue;
+                    }
+                    if (!own.hit) continue;
+                    ++hits;
+                    EXPECT_NEAR(planned.p.z, own.p.z, 1e-2 * own.p.z) << proj;  // both within tol of X
+                }
+            }
+        }
+        EXPECT_GT(trusted, 100) << proj;
+        EXPECT_GT(hits, 50) << proj;
+        EXPECT_LE(differ, rays / 200 + 1) << proj;
+    }
+}
+
+// Rendering with tile plans gives the picture of per-ray walks.
+TEST(Trace, TilePlansKeepThePicture) {
+    for (const std::string proj : {"preset = \"inverse\"", "n = [1, 0, -1, -1]", "preset = \"accelerated\""}) {
+        auto a = render(sphereScene(proj, 96, 72), 0.05, true);
+        auto b = render(sphereScene(proj, 96, 72), 0.05, false);
+        int differ = 0;
+        for (size_t i = 0; i < a->image.pixels.size(); ++i)
+            differ += a->image.pixels[i].objectId != b->image.pixels[i].objectId;
+        EXPECT_LE(differ, 4) << proj;
+        EXPECT_LE(a->stats.residualMax, 0.05) << proj;
+        EXPECT_EQ(a->stats.unrefinedPixels, 0) << proj;
+        EXPECT_LE(a->stats.segments, b->stats.segments * 4) << proj;  // bundles prune less than rays
+    }
 }

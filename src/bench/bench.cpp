@@ -35,6 +35,7 @@ struct Mode {
     std::vector<long> triangleCounts{100'000, 250'000, 500'000, 1'000'000, 2'000'000, 4'000'000};
     std::vector<std::string> subsetScenes{"still-life", "workshop"};
     long knotTriangles = 1'000'000;         // the mesh scene: >= 1M triangles
+    bool tilePlans = true;                  // RenderSettings::planTiles (off: the ablation)
 };
 
 Mode modeFor(const BenchOptions& o) {
@@ -51,6 +52,7 @@ Mode modeFor(const BenchOptions& o) {
         m.knotTriangles = 200'000;  // the raster of 1M triangles alone would take a minute
     }
     if (o.knotTriangles > 0) m.knotTriangles = o.knotTriangles;
+    m.tilePlans = o.tilePlans;
     if (o.width > 0) m.width = o.width;
     if (o.height > 0) m.height = o.height;
     return m;
@@ -83,9 +85,10 @@ struct TraceRun {
     double seconds = 0.0;
 };
 
-TraceRun traceRun(const BenchWorld& w, double tol, bool shade, int minRuns, double budget) {
+TraceRun traceRun(const Mode& mode, const BenchWorld& w, double tol, bool shade, int minRuns, double budget) {
     TraceRun r;
     RenderSettings set;
+    set.planTiles = mode.tilePlans;
     set.ray.tol = tol;
     set.shade = shade;
     set.quiet = true;
@@ -177,6 +180,7 @@ private:
         kv("threads", std::to_string(threadsNow()));
         kv("embree", RTC_VERSION_STRING);
         kv("mode", opt_.quick ? "quick" : "full");
+        kv("tile_plans", mode_.tilePlans ? "on" : "off");
         kv("sweep_resolution", std::to_string(mode_.width) + "x" + std::to_string(mode_.height));
         kv("embree_resolution",
            std::to_string(mode_.embreeWidth) + "x" + std::to_string(mode_.embreeHeight));
@@ -213,7 +217,7 @@ private:
                     csv << name << proj.name << method << tol << w->rs.width << w->rs.height
                         << w->rs.spp << threadsNow();
                 };
-                const TraceRun ref = traceRun(*w, mode_.refTol, true, 1, 0.0);
+                const TraceRun ref = traceRun(mode_, *w, mode_.refTol, true, 1, 0.0);
                 head("reference", mode_.refTol);
                 csv << ref.seconds << ref.stats.chordsPerRay() << ref.stats.segmentsPerPixel() << tris
                     << spheres << tris << 0.0 << 0.0 << 0.0 << 0.0;
@@ -225,7 +229,7 @@ private:
                     mode_.refTol, ref.seconds, ref.stats.chordsPerRay());
 
                 for (double tol : mode_.tols) {
-                    const TraceRun t = traceRun(*w, tol, true, 1, 0.3);
+                    const TraceRun t = traceRun(mode_, *w, tol, true, 1, 0.3);
                     const ErrorFigures e = errorAgainst(t.image, ref.image, true);
                     const Reprojection r = reprojectionError(w->rs, t.image);
                     head("trace", tol);
@@ -304,8 +308,8 @@ private:
             double base = 0, baseVis = 0;
             for (const BenchProjection& proj : benchProjections()) {
                 w->setProjections({projectionFor(w->scene, proj)});
-                const TraceRun shaded = traceRun(*w, mode_.baselineTol, true, mode_.repeats, 0.0);
-                const TraceRun vis = traceRun(*w, mode_.baselineTol, false, mode_.repeats, 0.0);
+                const TraceRun shaded = traceRun(mode_, *w, mode_.baselineTol, true, mode_.repeats, 0.0);
+                const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, 0.0);
                 if (proj.name == "perspective") base = shaded.seconds, baseVis = vis.seconds;
                 csv << name << proj.name << w->rs.width << w->rs.height << w->rs.spp << threadsNow()
                     << mode_.baselineTol << shaded.seconds << shaded.seconds / base << vis.seconds
@@ -330,8 +334,8 @@ private:
                  "cezanne_scene_bytes"});
         for (const std::string& name : scenes_) {
             auto w = world(name, mode_.embreeWidth, mode_.embreeHeight);
-            const TraceRun vis = traceRun(*w, mode_.baselineTol, false, mode_.repeats, 0.0);
-            const TraceRun shaded = traceRun(*w, mode_.baselineTol, true, mode_.repeats, 0.0);
+            const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, 0.0);
+            const TraceRun shaded = traceRun(mode_, *w, mode_.baselineTol, true, mode_.repeats, 0.0);
             const BareEmbreeScene bare(w->rs);
             const auto range = w->embree->subsetDepthRange(0);
             const double z0 = std::max(range[0], w->rs.nearClip), z1 = range[1];
@@ -389,7 +393,7 @@ private:
                 say("pixels: %dx%d %-11s %-6s %.3f s (%.3f s/MP)\n", W, H, proj.c_str(),
                     method.c_str(), s, s / actual);
             };
-            row("perspective", "trace", traceRun(*w, mode_.baselineTol, true, 1, 0.0).seconds);
+            row("perspective", "trace", traceRun(mode_, *w, mode_.baselineTol, true, 1, 0.0).seconds);
             {
                 const BareEmbreeScene bare(w->rs);
                 const auto range = w->embree->subsetDepthRange(0);
@@ -401,7 +405,7 @@ private:
             for (const BenchProjection& p : benchProjections())
                 if (p.name == "inverse") {
                     w->setProjections({projectionFor(w->scene, p)});
-                    row("inverse", "trace", traceRun(*w, mode_.baselineTol, true, 1, 0.0).seconds);
+                    row("inverse", "trace", traceRun(mode_, *w, mode_.baselineTol, true, 1, 0.0).seconds);
                     if (opt_.raster)
                         row("inverse", "raster", rasterRun(*w, mode_.baselineTol, true, 1, 0.0).seconds);
                 }
@@ -425,7 +429,7 @@ private:
             auto w = BenchWorld::make(std::move(s));
             const size_t rss1 = currentRssBytes(), peak = peakRssBytes();
             const long tris = sceneTriangles(w->scene);
-            const double tp = traceRun(*w, mode_.baselineTol, true, 2, 0.0).seconds;
+            const double tp = traceRun(mode_, *w, mode_.baselineTol, true, 2, 0.0).seconds;
             double rp = kNaN();
             long rtris = 0;
             if (opt_.raster) {
@@ -434,7 +438,7 @@ private:
             }
             const size_t peak2 = peakRssBytes();
             w->setProjections({projectionFor(w->scene, inverse)});
-            const double ti = traceRun(*w, mode_.baselineTol, true, 1, 0.0).seconds;
+            const double ti = traceRun(mode_, *w, mode_.baselineTol, true, 1, 0.0).seconds;
             csv << std::string("knot") << tris << mode_.width << mode_.height << threadsNow() << gen
                 << w->buildSeconds << w->embree->memoryBytes()
                 << long(rss1 > rss0 ? rss1 - rss0 : 0) << peak << tp << ti << rp << rtris << peak2;
@@ -469,8 +473,8 @@ private:
                 std::vector<ProjectionDesc> ds(4, d);
                 for (int k = 0; k < 4; ++k) ds[size_t(k)].name = proj.name + std::to_string(k);
                 four->setProjections(ds);
-                const TraceRun a = traceRun(*one, mode_.baselineTol, true, mode_.repeats, 0.0);
-                const TraceRun b = traceRun(*four, mode_.baselineTol, true, mode_.repeats, 0.0);
+                const TraceRun a = traceRun(mode_, *one, mode_.baselineTol, true, mode_.repeats, 0.0);
+                const TraceRun b = traceRun(mode_, *four, mode_.baselineTol, true, mode_.repeats, 0.0);
                 for (const auto* r : {&a, &b}) {
                     const int n = r == &a ? 1 : 4;
                     csv << name << proj.name << n << mode_.width << mode_.height << threadsNow()

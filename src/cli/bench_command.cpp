@@ -12,6 +12,7 @@ Command addBenchCommand(CLI::App& app) {
         std::string out;
         bool quick = false;
         bool noRaster = false;
+        bool noTilePlans = false;
         std::vector<std::string> sections, scenes;
         int width = 0, height = 0;
         long knot = 0;
@@ -24,6 +25,8 @@ Command addBenchCommand(CLI::App& app) {
                     "output folder (default results/bench, or results/bench/quick with --quick)");
     sub->add_flag("--quick", opt->quick, "reduced sweep: 160x120, tol 1, 0.1, 0.01 (under a minute)");
     sub->add_flag("--no-raster", opt->noRaster, "leave out the rasterizer's runs");
+    sub->add_flag("--no-tile-plans", opt->noTilePlans,
+                  "every warped ray plans its own slabs (the ablation of shared tile plans)");
     sub->add_option("--sections", opt->sections,
                     "only these: triangles sweep baseline embree pixels subsets (default: all)")
         ->delimiter(',');
@@ -42,6 +45,7 @@ Command addBenchCommand(CLI::App& app) {
         o.quick = opt->quick;
         o.out = opt->out.empty() ? (opt->quick ? "results/bench/quick" : "results/bench") : opt->out;
         o.raster = !opt->noRaster;
+        o.tilePlans = !opt->noTilePlans;
         o.quiet = common->quiet;
         o.sections = opt->sections;
         o.scenes = opt->scenes;

@@ -9,18 +9,14 @@
 #include <cmath>
 #include <limits>
 
+#include "cezanne/common/frame_buffer.h"
+
 namespace cz {
 
-Canvas::Canvas(int w, int h)
-    : width(w),
-      height(h),
-      premult(size_t(w) * h * 3, 0.0f),
-      alpha(size_t(w) * h, 0.0f),
-      owner(size_t(w) * h, -1) {}
-
-void Canvas::color(size_t i, float out[3]) const {
-    const float a = alpha[i];
-    for (int c = 0; c < 3; ++c) out[c] = a > 0 ? premult[3 * i + c] / a : 0.0f;
+Canvas::Canvas(int w, int h) : width(w), height(h) {
+    assignFrame(premult, size_t(w) * h * 3, 0.0f);
+    assignFrame(alpha, size_t(w) * h, 0.0f);
+    assignFrame(owner, size_t(w) * h, std::int32_t(-1));
 }
 
 namespace {
@@ -96,15 +92,19 @@ float segmentDistance(glm::vec2 a, glm::vec2 ab, float inv, glm::vec2 q) {
 }
 
 // Per-tile scratch: the stroke's coverage over the tile and the span of each row
-// it touched, so compositing and clearing visit only those pixels.
+// it touched, so compositing and clearing visit only those pixels; and the span
+// of each row that is not yet done (opaque and owned), outside which a stroke
+// drawn under the ones before it can change nothing, so its coverage is not
+// computed there.
 struct Scratch {
     std::vector<float> cov = std::vector<float>(size_t(kTile) * kTile, 0.0f);
     int rowLo[kTile], rowHi[kTile];
+    int todoLo[kTile], todoHi[kTile];  // image x, inclusive; empty when lo > hi
 };
 
 // Coverage of the stroke (polyline, radius r) over [x0, x1) x [y0, y1) of a tile
-// whose corner is (ox, oy). Inside r - 1/2 of some segment coverage is 1 and
-// needs no distance; only the rim does.
+// whose corner is (ox, oy), within each row's span still to do. Inside r - 1/2 of
+// some segment coverage is 1 and needs no distance; only the rim does.
 void coverage(const std::vector<glm::vec2>& poly, float r, int ox, int oy, int x0, int y0, int x1,
               int y1, Scratch& sc) {
     const float outer = r + 0.5f, inner = r - 0.5f;
@@ -123,12 +123,15 @@ void coverage(const std::vector<glm::vec2>& poly, float r, int ox, int oy, int x
         const int sy0 = std::max(y0, int(std::floor(std::min(a.y, b.y) - outer)));
         const int sy1 = std::min(y1, int(std::ceil(std::max(a.y, b.y) + outer)) + 1);
         for (int y = sy0; y < sy1; ++y) {
+            const int tlo = std::max(x0, sc.todoLo[y - oy]);
+            const int thi = std::min(x1 - 1, sc.todoHi[y - oy]);
+            if (tlo > thi) continue;
             const float yc = float(y) + 0.5f;
             float lo, hi;
             if (!capsuleRow(a, b, outer, yc, lo, hi)) continue;
             // Pixel x is in when its centre x + 1/2 lies in [lo, hi].
-            const int xo0 = std::max(x0, int(std::ceil(lo - 0.5f)));
-            const int xo1 = std::min(x1 - 1, int(std::floor(hi - 0.5f)));
+            const int xo0 = std::max(tlo, int(std::ceil(lo - 0.5f)));
+            const int xo1 = std::min(thi, int(std::floor(hi - 0.5f)));
             if (xo0 > xo1) continue;
             int& rlo = sc.rowLo[y - oy];
             int& rhi = sc.rowHi[y - oy];
@@ -183,6 +186,10 @@ void drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_t firs
         const int ox = int(t % tx) * kTile, oy = int(t / tx) * kTile;
         const int ex = std::min(W, ox + kTile), ey = std::min(H, oy + kTile);
         Scratch sc;
+        for (int y = oy; y < ey; ++y) {
+            sc.todoLo[y - oy] = ox;
+            sc.todoHi[y - oy] = ex - 1;
+        }
         // The batch is composited front to back ("under") into a tile-local layer,
         // then that layer over the canvas: the same as drawing back to front, but a
         // pixel is done once it is opaque and owned, and so is a whole tile, so the
@@ -198,10 +205,15 @@ void drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_t firs
             const int x0 = std::max(ox, f.x0), x1 = std::min(ex, f.x1);
             const int y0 = std::max(oy, f.y0), y1 = std::min(ey, f.y1);
             if (x1 <= x0 || y1 <= y0) continue;
+            bool todo = false;
+            for (int y = y0; y < y1 && !todo; ++y)
+                todo = std::max(x0, sc.todoLo[y - oy]) <= std::min(x1 - 1, sc.todoHi[y - oy]);
+            if (!todo) continue;
             coverage(f.poly, s.radius, ox, oy, x0, y0, x1, y1, sc);
             const float col[3] = {s.color[0] * 255.0f, s.color[1] * 255.0f, s.color[2] * 255.0f};
             const std::int32_t id = std::int32_t(first + k);
             for (int y = y0; y < y1; ++y) {
+                if (sc.rowLo[y - oy] > sc.rowHi[y - oy]) continue;
                 float* row = sc.cov.data() + size_t(y - oy) * kTile - ox;
                 for (int x = sc.rowLo[y - oy]; x <= sc.rowHi[y - oy]; ++x) {
                     const float cov = row[x];
@@ -216,6 +228,13 @@ void drawStrokes(Canvas& canvas, const std::vector<Stroke>& strokes, size_t firs
                     if (cov >= 0.5f && owner[li] < 0) owner[li] = id;
                     if (alpha[li] >= 1.0f && owner[li] >= 0) --pending;
                 }
+                const std::int32_t* own = owner.data() + size_t(y - oy) * kTile - ox;
+                const float* al = alpha.data() + size_t(y - oy) * kTile - ox;
+                auto done = [&](int x) { return al[x] >= 1.0f && own[x] >= 0; };
+                int& tlo = sc.todoLo[y - oy];
+                int& thi = sc.todoHi[y - oy];
+                while (tlo <= thi && done(tlo)) ++tlo;
+                while (thi >= tlo && done(thi)) --thi;
             }
         }
         for (int y = oy; y < ey; ++y)

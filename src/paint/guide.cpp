@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "cezanne/common/frame_buffer.h"
 #include "cezanne/paint/params.h"
 #include "cezanne/paint/view_fit.h"
 
@@ -105,7 +106,7 @@ Guide makeGuide(const LoadedRender& in, const PaintParams& p) {
     const size_t n = img.pixels.size();
 
     g.hasIds = hasChannel(in, "objectId");
-    g.ids.assign(n, 0);
+    assignFrame(g.ids, n, 0);
     if (g.hasIds)
         for (size_t i = 0; i < n; ++i) g.ids[i] = int(std::lround(img.pixels[i].objectId));
     else if (p.clipIds)
@@ -122,7 +123,7 @@ Guide makeGuide(const LoadedRender& in, const PaintParams& p) {
             }
     g.hasDepth = zmin <= zmax;
     if (g.hasDepth) {
-        g.depth.resize(n);
+        resizeFrame(g.depth, n);
         const float span = zmax - zmin;
         for (size_t i = 0; i < n; ++i) {
             const float z = img.pixels[i].z;
@@ -135,8 +136,8 @@ Guide makeGuide(const LoadedRender& in, const PaintParams& p) {
     }
 
     g.hasNormals = hasChannel(in, "N.X") && hasChannel(in, "N.Y") && hasChannel(in, "N.Z");
-    g.normalDir.assign(n, glm::vec2(0));
-    g.normalTilt.assign(n, 0.0f);
+    assignFrame(g.normalDir, n, glm::vec2(0));
+    assignFrame(g.normalTilt, n, 0.0f);
     if (!g.hasNormals) {
         g.warnings.push_back("no N channel: strokes are oriented by the colour gradient only");
         return g;

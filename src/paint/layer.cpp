@@ -4,6 +4,7 @@
 #include "cezanne/paint/layer.h"
 
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <cmath>
@@ -37,13 +38,26 @@ void objectBlur(const LayerContext& ctx, double sigma, int x0, int y0, float out
     const int id = ids[size_t(y0) * W + x0];
     const int reach = int(std::ceil(2 * sigma));
     const double inv = 1 / (2 * sigma * sigma), cut = 4 * sigma * sigma;
+    // The squared distance is a whole number below `cut`: one exp for each value,
+    // not one for each pixel (four times fewer), worked out when first met.
+    // (Past 2^16 values, as huge brushes have, each pixel gets its own.)
+    const bool table = cut < 65536;
+    thread_local std::vector<double> weights;
+    if (table) weights.assign(size_t(std::ceil(cut)) + 1, -1.0);
     double sum[3] = {0, 0, 0}, weight = 0;
     for (int y = std::max(0, y0 - reach); y <= std::min(H - 1, y0 + reach); ++y)
         for (int x = std::max(0, x0 - reach); x <= std::min(W - 1, x0 + reach); ++x) {
             const size_t k = size_t(y) * W + x;
             const double d2 = double(x - x0) * (x - x0) + double(y - y0) * (y - y0);
             if (ids[k] != id || d2 >= cut) continue;
-            const double w = std::exp(-d2 * inv);
+            double w;
+            if (table) {
+                double& t = weights[size_t(d2)];
+                if (t < 0) t = std::exp(-d2 * inv);
+                w = t;
+            } else {
+                w = std::exp(-d2 * inv);
+            }
             for (int c = 0; c < 3; ++c) sum[c] += w * src[3 * k + c];
             weight += w;
         }
@@ -56,30 +70,40 @@ float coarserWeight(const LayerContext& ctx, float zn) {
     return float((effectiveSigma(ctx, zn) - ctx.sigma) / (ctx.coarserSigma - ctx.sigma));
 }
 
+// The colour part of referenceAt, for the area error's sweep over every pixel.
+void referenceColor(const LayerContext& ctx, size_t k, float out[3]) {
+    const float* f = &ctx.ref.rgb[3 * k];
+    if (!ctx.coarser) {
+        for (int c = 0; c < 3; ++c) out[c] = f[c];
+        return;
+    }
+    const float* q = &ctx.coarser->rgb[3 * k];
+    const float w = coarserWeight(ctx, ctx.guide.depth[k]);
+    for (int c = 0; c < 3; ++c) out[c] = f[c] + w * (q[c] - f[c]);
+}
+
 }  // namespace
+
+ReferenceSample referenceAt(const LayerContext& ctx, size_t k) {
+    ReferenceSample s;
+    referenceColor(ctx, k, s.rgb);
+    const LayerReference& f = ctx.ref;
+    if (!ctx.coarser) {
+        s.gx = f.gx[k];
+        s.gy = f.gy[k];
+        return s;
+    }
+    const LayerReference& q = *ctx.coarser;
+    const float w = coarserWeight(ctx, ctx.guide.depth[k]);
+    s.gx = f.gx[k] + w * (q.gx[k] - f.gx[k]);
+    s.gy = f.gy[k] + w * (q.gy[k] - f.gy[k]);
+    return s;
+}
 
 double effectiveSigma(const LayerContext& ctx, float zn) {
     if (!ctx.guide.hasDepth) return ctx.sigma;
     const double s = ctx.sigma * (1.0 + ctx.params.depthScale * double(zn));
     return ctx.coarserSigma > ctx.sigma ? std::min(s, ctx.coarserSigma) : ctx.sigma;
-}
-
-void blendReferenceByDepth(const LayerReference& fine, const LayerReference& coarser,
-                           const LayerContext& ctx, LayerReference& out) {
-    out.width = fine.width;
-    out.height = fine.height;
-    out.rgb.resize(fine.rgb.size());
-    out.gx.resize(fine.gx.size());
-    out.gy.resize(fine.gy.size());
-    const bool blend = ctx.guide.hasDepth && ctx.coarserSigma > ctx.sigma;
-    tbb::parallel_for(size_t(0), fine.gx.size(), [&](size_t k) {
-        const float w = blend ? coarserWeight(ctx, ctx.guide.depth[k]) : 0.0f;
-        for (int c = 0; c < 3; ++c)
-            out.rgb[3 * k + c] =
-                fine.rgb[3 * k + c] + w * (coarser.rgb[3 * k + c] - fine.rgb[3 * k + c]);
-        out.gx[k] = fine.gx[k] + w * (coarser.gx[k] - fine.gx[k]);
-        out.gy[k] = fine.gy[k] + w * (coarser.gy[k] - fine.gy[k]);
-    });
 }
 
 Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index) {
@@ -97,7 +121,8 @@ Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index) 
     s.radius = float(ctx.radius * (guide.hasDepth ? 1.0 + p.depthScale * s.depth : 1.0));
     s.opacity = float(p.opacity);
     float own[3];
-    const float* strokeColor = &ref.rgb[3 * seed];
+    const ReferenceSample seedRef = referenceAt(ctx, seed);
+    const float* strokeColor = seedRef.rgb;
     const double sigma = effectiveSigma(ctx, s.depth);
     if (p.clipIds && guide.hasIds && ctx.source && sigma > 0.25) {
         objectBlur(ctx, sigma, x0, y0, own);
@@ -107,18 +132,21 @@ Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index) 
     s.color = jitterColor(base, p, std::uint64_t(ctx.layer), index);
 
     glm::vec2 pos(float(x0) + 0.5f, float(y0) + 0.5f);
+    s.points.reserve(size_t(p.maxLength) + 1);
     s.points.push_back(pos);
     glm::vec2 last(0);
     const float step = s.radius;
     for (int i = 1; i <= p.maxLength; ++i) {
         const int xi = std::clamp(int(pos.x), 0, W - 1), yi = std::clamp(int(pos.y), 0, H - 1);
         const size_t k = size_t(yi) * W + xi;
-        const float* r = &ref.rgb[3 * k];
-        if (i > p.minLength && ctx.canvas &&
-            colorDistance(r, &(*ctx.canvas)[3 * k]) < colorDistance(r, strokeColor))
-            break;
+        const ReferenceSample r = referenceAt(ctx, k);
+        if (i > p.minLength && ctx.canvas) {
+            float shown[3];
+            ctx.canvas->color(k, shown);
+            if (colorDistance(r.rgb, shown) < colorDistance(r.rgb, strokeColor)) break;
+        }
 
-        glm::vec2 grad(ref.gx[k], ref.gy[k]);
+        glm::vec2 grad(r.gx, r.gy);
         const float mag = glm::length(grad);
         if (guide.hasNormals && mag < p.normalThreshold && guide.normalTilt[k] > kVanishingTilt) {
             grad = guide.normalDir[k];  // Meier: the surface orients where colour is flat
@@ -150,21 +178,10 @@ Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index) 
     return s;
 }
 
-std::vector<Stroke> planLayer(const LayerContext& ctx, std::vector<float>& diff) {
+std::vector<Stroke> planLayer(const LayerContext& ctx) {
     const int W = ctx.ref.width, H = ctx.ref.height;
     const int grid = std::max(1, int(std::lround(ctx.params.gridFactor * ctx.radius)));
     const int nx = (W + grid - 1) / grid, ny = (H + grid - 1) / grid;
-
-    // D: the colour distance between canvas and reference, for later layers.
-    if (ctx.canvas) {
-        diff.resize(size_t(W) * H);
-        tbb::parallel_for(0, H, [&](int j) {
-            for (int i = 0; i < W; ++i) {
-                const size_t k = size_t(j) * W + i;
-                diff[k] = colorDistance(&ctx.ref.rgb[3 * k], &(*ctx.canvas)[3 * k]);
-            }
-        });
-    }
 
     // One list a row of cells, each in cell order: concatenated, cell index order.
     std::vector<std::vector<Stroke>> rows(static_cast<size_t>(ny));
@@ -174,12 +191,17 @@ std::vector<Stroke> planLayer(const LayerContext& ctx, std::vector<float>& diff)
             const int x1 = std::min(W, x0 + grid), y1 = std::min(H, y0 + grid);
             int sx = (x0 + x1 - 1) / 2, sy = (y0 + y1 - 1) / 2;
             if (ctx.canvas) {
-                // Area error over the cell, and its worst pixel as the seed.
+                // Area error over the cell (D, the colour distance between canvas
+                // and reference), and its worst pixel as the seed.
                 double sum = 0;
                 float worst = -1;
                 for (int y = y0; y < y1; ++y)
                     for (int x = x0; x < x1; ++x) {
-                        const float d = diff[size_t(y) * W + x];
+                        const size_t k = size_t(y) * W + x;
+                        float r[3], shown[3];
+                        referenceColor(ctx, k, r);
+                        ctx.canvas->color(k, shown);
+                        const float d = colorDistance(r, shown);
                         sum += d;
                         if (d > worst) {
                             worst = d;
@@ -194,30 +216,33 @@ std::vector<Stroke> planLayer(const LayerContext& ctx, std::vector<float>& diff)
         }
     });
 
-    std::vector<Stroke> strokes;
+    // The strokes in cell index order, where they lie.
+    std::vector<Stroke*> strokes;
     size_t total = 0;
     for (const auto& r : rows) total += r.size();
     strokes.reserve(total);
     for (auto& r : rows)
-        for (auto& s : r) strokes.push_back(std::move(s));
+        for (auto& s : r) strokes.push_back(&s);
 
-    // Back to front: larger normalized depth first, jittered by the seed.
+    // Back to front: larger normalized depth first, jittered by the seed. Ties go
+    // by cell index, which is the order of `strokes`: with k the position there
+    // every key is distinct, so the sort has one answer at any thread count.
     std::vector<std::pair<double, std::uint32_t>> keys(strokes.size());
-    for (size_t k = 0; k < strokes.size(); ++k) {
-        const Stroke& s = strokes[k];
+    tbb::parallel_for(size_t(0), strokes.size(), [&](size_t k) {
+        const Stroke& s = *strokes[k];
         const double u =
             strokeUniform(ctx.params.seed, std::uint64_t(ctx.layer), s.index, kStreamOrder);
         const double key =
             ctx.guide.hasDepth ? double(s.depth) + ctx.params.orderJitter * (u - 0.5) : u;
         keys[k] = {key, std::uint32_t(k)};
-    }
-    std::sort(keys.begin(), keys.end(), [&](const auto& a, const auto& b) {
+    });
+    tbb::parallel_sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) {
         if (a.first != b.first) return a.first > b.first;
-        return strokes[a.second].index < strokes[b.second].index;
+        return a.second < b.second;
     });
     std::vector<Stroke> ordered;
     ordered.reserve(strokes.size());
-    for (const auto& k : keys) ordered.push_back(std::move(strokes[k.second]));
+    for (const auto& k : keys) ordered.push_back(std::move(*strokes[k.second]));
     return ordered;
 }
 

@@ -39,6 +39,8 @@ float segmentDistance(glm::vec2 a, glm::vec2 b, glm::vec2 q) {
 }  // namespace
 
 std::vector<glm::vec2> strokePolyline(const Stroke& s, float tolerance) {
+    // A dab is its point (what the general case gives, without three vectors).
+    if (s.points.size() == 1) return {s.points[0]};
     std::vector<glm::vec2> pts;
     const auto beziers = strokeBeziers(s);
     if (beziers.empty()) return pts;

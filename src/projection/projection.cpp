@@ -9,6 +9,15 @@ namespace {
 
 constexpr double kLogGMax = 700.0;  // exp(700) ~ 1e304: finite
 
+// g = (z / zs)^n, as exp of the clamped log g; n = +-1 as a plain ratio (the
+// common case, and exact), within the same clamp.
+double scaleFactor(double nz, double z, double zs) {
+    constexpr double kGMax = 1.0142320547350045e304, kGMin = 9.8596765437597708e-305;  // e^+-700
+    if (nz == -1.0) return std::clamp(zs / z, kGMin, kGMax);
+    if (nz == 1.0) return std::clamp(z / zs, kGMin, kGMax);
+    return std::exp(std::clamp(nz * (std::log(z) - std::log(zs)), -kLogGMax, kLogGMax));
+}
+
 }  // namespace
 
 double Projection::depthParameter(double z) const {
@@ -18,11 +27,13 @@ double Projection::depthParameter(double z) const {
 }
 
 double Projection::nAt(double z) const {
+    if (nConstant()) return n[0];
     const auto b = bernstein3(depthParameter(z));
     return b[0] * n[0] + b[1] * n[1] + b[2] * n[2] + b[3] * n[3];
 }
 
 Vec2 Projection::centerAt(double z) const {
+    if (centerConstant()) return C[0];
     const auto b = bernstein3(depthParameter(z));
     return b[0] * C[0] + b[1] * C[1] + b[2] * C[2] + b[3] * C[3];
 }
@@ -47,7 +58,9 @@ double Projection::logG(const Vec2& s, double z) const {
 Vec2 Projection::forward(const Vec3& p) const {
     const Vec2 s = skew(p);
     const Vec2 c = centerAt(p.z);
-    const double g = std::exp(logG(s, p.z));
+    const double nz = nAt(p.z);
+    if (nz == 0.0) return s;
+    const double g = scaleFactor(nz, p.z, sampleSurface(surface, s, p.z).zs);
     return c + g * (s - c);
 }
 
@@ -99,9 +112,7 @@ Inverse Projection::inverse(const Vec2& X, double z) const {
     // Closed forms where g does not depend on s, or where it depends on one
     // coordinate and C = 0 there.
     if (const auto* plane = std::get_if<PlaneSurface>(&surface)) {
-        const double lg = std::clamp(nz * (std::log(z) - std::log(plane->distance)),
-                                     -kLogGMax, kLogGMax);
-        return finish(c + d * std::exp(-lg), z);
+        return finish(c + d / scaleFactor(nz, z, plane->distance), z);
     }
     if (nz == -1.0) {
         // Central projection onto a sphere: X = R s / sqrt(z^2 + |s|^2).
@@ -179,15 +190,23 @@ Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
         if (lo >= uFar) return {InverseStatus::NoPreimage, {}, {}};
         u = std::min({lo + step, lo - flo.H / flo.dH, lo + featureCap(lo)});
         const Eval f = eval(u);
-        if (!(f.dH > 0.0) || f.H <= flo.H) fold = u;  // left the monotone branch
-        else if (std::abs(f.H) <= 1e-14) converged = true, hi = u;
+        if (!(f.dH > 0.0) || f.H <= flo.H) {
+            // Left the monotone branch, or a Newton step below the resolution of u
+            // at the root: lo (on the branch) is then the root to rounding.
+            if (std::abs(flo.H) <= 1e-12) u = lo, converged = true, hi = lo;
+            else fold = u;
+        } else if (std::abs(f.H) <= 1e-14) converged = true, hi = u;
         else if (f.H > 0.0) hi = u;
         else lo = u, flo = f;
     }
     // The branch folds before the root: find its top by bisection on the sign of
     // H'; if H reaches 0 first, that brackets the root, else X is beyond the fold.
     while (hi == kInf) {
-        if (fold - lo <= 1e-13 * std::max(1.0, std::abs(lo))) return {InverseStatus::Fold, {}, {}};
+        if (fold - lo <= 1e-13 * std::max(1.0, std::abs(lo))) {
+            if (std::abs(flo.H) > 1e-12) return {InverseStatus::Fold, {}, {}};
+            u = lo, converged = true, hi = lo;  // lo is the root to rounding
+            break;
+        }
         const double m = 0.5 * (lo + fold);
         const Eval f = eval(m);
         if (!(f.dH > 0.0) || f.H <= flo.H) fold = m;
@@ -212,6 +231,12 @@ Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
     if (!(f.dH > 0.0)) return {InverseStatus::Fold, {}, {}};
     if (!(std::abs(f.H) <= 1e-10)) return {InverseStatus::NoPreimage, {}, {}};
     return finish(c + std::exp(u) * e, z);
+}
+
+Inverse Projection::alongStraightRay(const Inverse& at0, double z0, double z) const {
+    if (!at0.ok()) return at0;
+    const Vec2 c = C[0];  // constant on straight rays
+    return finish(c + (at0.s - c) * (n[0] == 0.0 ? 1.0 : z / z0), z);
 }
 
 bool Projection::onPrincipalSheet(const Vec3& p) const {

@@ -6,6 +6,7 @@
 #include "cezanne/trace/sampler.h"
 #include "cezanne/trace/shade.h"
 
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
 #include <chrono>
@@ -16,6 +17,13 @@ namespace {
 struct SampleResult {
     WarpedRayHit hit;
     int projection = -1;
+};
+
+// The proximity query of one subset's walkers (WarpedRayWalker's `near`).
+struct SubsetNear {
+    const EmbreeScene* scene;
+    int subset;
+    bool operator()(const Vec3& c, double r) const { return scene->anyWithin(subset, c, r); }
 };
 
 struct TileStats {
@@ -60,23 +68,53 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         int i, j;
         Vec2 offset;  // in the pixel
         Vec2 X;       // screen point
+        int block;    // its block of the tile's plans
     };
     constexpr size_t kBatch = 256;
-    auto traceBatch = [&](const Sample* samples, size_t n, SampleResult* results, TileStats& ts) {
-        std::vector<LayeredHit> keys(n);
-        std::vector<unsigned> missFlags(n, 0u);  // folds and empty curves of subsets that missed
-        std::vector<RTCRayHit> stream(n);
-        std::vector<uint32_t> owner(n);
+    // Tiles are planned in square blocks (planTile): smaller blocks give tighter
+    // bundles of rays, so fewer chords, for more planning.
+    const int B = std::max(1, std::min(settings.planBlock, T));
+    const int blocksAcross = (T + B - 1) / B;
+    const int blocksPerTile = blocksAcross * blocksAcross;
+    using Walker = WarpedRayWalker<SubsetNear>;
+    struct Scratch {  // one per thread, reused batch after batch
+        std::vector<LayeredHit> keys;
+        std::vector<unsigned> missFlags;  // folds and empty curves of subsets that missed
+        std::vector<RTCRayHit> stream;
+        std::vector<uint32_t> owner;
+        std::vector<Walker> walkers;
+        std::vector<Sample> samples;
+        std::vector<SampleResult> results;
+        std::vector<std::vector<PlannedSlab>> plans;  // per subset and block of the tile
+        std::vector<char> planned;                    // per subset
+    };
+    tbb::enumerable_thread_specific<Scratch> scratch;
+    auto traceBatch = [&](Scratch& sc, const Sample* samples, size_t n, SampleResult* results, TileStats& ts) {
+        sc.keys.assign(n, LayeredHit{});
+        sc.missFlags.assign(n, 0u);
+        sc.stream.resize(n);
+        sc.owner.resize(n);
+        auto& keys = sc.keys;
+        auto& missFlags = sc.missFlags;
+        auto& stream = sc.stream;
+        auto& owner = sc.owner;
+        auto& walkers = sc.walkers;
         for (int p = 0; p < P; ++p) {
             if (scene.subsetEmpty(p)) continue;
             const ResolvedProjection& rp = rs.projections[size_t(p)];
-            auto near = [&scene, p](const Vec3& c, double r) { return scene.anyWithin(p, c, r); };
-            using Walker = WarpedRayWalker<decltype(near)>;
-            std::vector<Walker> walkers;
-            walkers.reserve(n);
-            for (size_t k = 0; k < n; ++k)
-                walkers.emplace_back(rp.model, rp.placement.invert(samples[k].X), ranges[size_t(p)][0],
-                                     ranges[size_t(p)][1], bounds[size_t(p)], metric, settings.ray, near);
+            const SubsetNear near{&scene, p};
+            walkers.clear();
+            walkers.reserve(kBatch);
+            if (sc.planned[size_t(p)]) {
+                for (size_t k = 0; k < n; ++k)
+                    walkers.emplace_back(rp.model, rp.placement.invert(samples[k].X),
+                                         sc.plans[size_t(p * blocksPerTile + samples[k].block)],
+                                         bounds[size_t(p)], metric, settings.ray, near);
+            } else {
+                for (size_t k = 0; k < n; ++k)
+                    walkers.emplace_back(rp.model, rp.placement.invert(samples[k].X), ranges[size_t(p)][0],
+                                         ranges[size_t(p)][1], bounds[size_t(p)], metric, settings.ray, near);
+            }
             for (;;) {
                 size_t count = 0;
                 Vec3 org, dir;
@@ -119,18 +157,43 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         const int tx = tile % tilesX, ty = tile / tilesX;
         const int i0 = tx * T, i1 = std::min(W, (tx + 1) * T);
         const int j0 = ty * T, j1 = std::min(H, (ty + 1) * T);
-        std::vector<Sample> samples;
-        samples.reserve(size_t(i1 - i0) * (j1 - j0) * spp);
+        Scratch& sc = scratch.local();
+        std::vector<Sample>& samples = sc.samples;
+        samples.clear();
         for (int j = j0; j < j1; ++j)
             for (int i = i0; i < i1; ++i)
                 for (int s = 0; s < spp; ++s) {
                     const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
                     const Vec2 o = samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed);
-                    samples.push_back({i, j, o, rs.window.screenPoint(i + o.x, j + o.y, W, H)});
+                    samples.push_back({i, j, o, rs.window.screenPoint(i + o.x, j + o.y, W, H),
+                                       ((j - j0) / B) * blocksAcross + (i - i0) / B});
                 }
-        std::vector<SampleResult> results(samples.size());
+        // Where a subset's rays allow it, one plan of slabs serves the whole tile.
+        sc.plans.resize(size_t(P) * size_t(blocksPerTile));
+        sc.planned.assign(size_t(P), 0);
+        if (settings.planTiles) {
+            std::array<Vec2, 4> corners;
+            for (int p = 0; p < P; ++p) {
+                const ResolvedProjection& rp = rs.projections[size_t(p)];
+                if (scene.subsetEmpty(p) || !tilePlannable(rp.model)) continue;
+                for (int b = 0; b < blocksPerTile; ++b) {
+                    const int bi0 = i0 + (b % blocksAcross) * B, bj0 = j0 + (b / blocksAcross) * B;
+                    const int bi1 = std::min(i1, bi0 + B), bj1 = std::min(j1, bj0 + B);
+                    if (bi0 >= i1 || bj0 >= j1) continue;
+                    const int ci[4] = {bi0, bi1, bi0, bi1}, cj[4] = {bj0, bj0, bj1, bj1};
+                    for (int k = 0; k < 4; ++k)
+                        corners[size_t(k)] = rp.placement.invert(rs.window.screenPoint(ci[k], cj[k], W, H));
+                    planTile(rp.model, corners, ranges[size_t(p)][0], ranges[size_t(p)][1], bounds[size_t(p)],
+                             metric, settings.ray, SubsetNear{&scene, p},
+                             sc.plans[size_t(p * blocksPerTile + b)]);
+                }
+                sc.planned[size_t(p)] = 1;
+            }
+        }
+        std::vector<SampleResult>& results = sc.results;
+        results.assign(samples.size(), SampleResult{});
         for (size_t b = 0; b < samples.size(); b += kBatch)
-            traceBatch(samples.data() + b, std::min(kBatch, samples.size() - b), results.data() + b, ts);
+            traceBatch(sc, samples.data() + b, std::min(kBatch, samples.size() - b), results.data() + b, ts);
 
         // Shade, average, and keep the G-buffer of the sample nearest the center.
         for (size_t first = 0; first < samples.size(); first += size_t(spp)) {

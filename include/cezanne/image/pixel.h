@@ -2,6 +2,8 @@
 // the EXR file stores them.
 #pragma once
 
+#include "cezanne/common/frame_buffer.h"
+
 #include <array>
 #include <cmath>
 #include <string>
@@ -39,7 +41,8 @@ struct Image {
     std::vector<Pixel> pixels;   // width * height, row-major
 
     Image() = default;
-    Image(int w, int h) : width(w), height(h), pixels(size_t(w) * size_t(h)) {}
+    // On huge pages: first touching 4 KB pages costs more than rendering them.
+    Image(int w, int h) : width(w), height(h) { assignFrame(pixels, size_t(w) * size_t(h)); }
     Pixel& at(int i, int j) { return pixels[size_t(j) * width + i]; }
     const Pixel& at(int i, int j) const { return pixels[size_t(j) * width + i]; }
 };

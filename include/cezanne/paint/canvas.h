@@ -19,7 +19,10 @@ struct Canvas {
     Canvas(int w, int h);
     bool painted(std::size_t i) const { return owner[i] >= 0; }
     // The colour seen (un-premultiplied), 0..255; the canvas itself has no colour.
-    void color(std::size_t i, float out[3]) const;
+    void color(std::size_t i, float out[3]) const {
+        const float a = alpha[i];
+        for (int c = 0; c < 3; ++c) out[c] = a > 0 ? premult[3 * i + c] / a : 0.0f;
+    }
 };
 
 // Draws strokes[first, last) as if one after the other in that order. The work is

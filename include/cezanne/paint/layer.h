@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "cezanne/paint/canvas.h"
 #include "cezanne/paint/guide.h"
 #include "cezanne/paint/params.h"
 #include "cezanne/paint/reference.h"
@@ -14,7 +15,7 @@
 namespace cz {
 
 struct LayerContext {
-    const LayerReference& ref;
+    const LayerReference& ref;  // this layer's reference, blurred by f_sigma * R_i
     const Guide& guide;
     const PaintParams& params;
     int layer = 0;
@@ -22,26 +23,33 @@ struct LayerContext {
     double sigma = 0;   // the reference's blur, f_sigma * R_i
     // The previous layer's blur (0 for the first layer). Meier's far strokes are
     // larger and smoother: where depth scales a brush up, its reference is
-    // blended towards this coarser one (see effectiveSigma).
+    // blended towards the coarser one (see effectiveSigma and `coarser`).
     double coarserSigma = 0;
     // The unblurred render (3 floats a pixel, 0..255): with clipIds a stroke takes
     // its colour from a blur of its own object only, so colour does not bleed
     // across the edges the stroke is clipped at.
     const std::vector<float>* source = nullptr;
-    // The canvas colour (3 floats a pixel, 0..255) before this layer; null for the
-    // first layer, whose canvas is "infinitely far" from the reference.
-    const std::vector<float>* canvas = nullptr;
+    // The canvas before this layer (its colour, 0..255, is Canvas::color); null for
+    // the first layer, whose canvas is "infinitely far" from the reference.
+    const Canvas* canvas = nullptr;
+    // The previous layer's reference, to blend `ref` towards by depth; null where
+    // there is no blending (the first layer, or no depth). The blend is done where
+    // a pixel is read (see referenceAt), not over a whole image first.
+    const LayerReference* coarser = nullptr;
 };
+
+// The reference the layer sees at pixel k: `ref` blended towards `coarser` by the
+// pixel's depth, so it is blurred by about effectiveSigma (linear in sigma
+// between the two): colour (0..255) and luminance gradient.
+struct ReferenceSample {
+    float rgb[3];
+    float gx, gy;
+};
+ReferenceSample referenceAt(const LayerContext& ctx, std::size_t k);
 
 // The blur a brush at normalized depth zn sees: f_sigma * R_i * (1 + depthScale * zn),
 // at most the previous layer's blur.
 double effectiveSigma(const LayerContext& ctx, float zn);
-
-// `fine` blended towards `coarser` by depth, so each pixel's reference is blurred
-// by about effectiveSigma (linear in sigma between the two). Reads only the
-// guide, the parameters and the two sigmas of `ctx`.
-void blendReferenceByDepth(const LayerReference& fine, const LayerReference& coarser,
-                           const LayerContext& ctx, LayerReference& out);
 
 // Hertzmann's makeSplineStroke from pixel (x0, y0), with the colour jittered.
 Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index);
@@ -49,7 +57,6 @@ Stroke growStroke(const LayerContext& ctx, int x0, int y0, std::uint32_t index);
 // The layer's strokes in drawing order: back to front by depth with seeded
 // jitter, ties broken by the cell index. Cells are worked on in parallel, but
 // each stroke is a pure function of its cell, so the list does not depend on threads.
-// `scratch` is reused for the layer's difference image.
-std::vector<Stroke> planLayer(const LayerContext& ctx, std::vector<float>& scratch);
+std::vector<Stroke> planLayer(const LayerContext& ctx);
 
 }  // namespace cz

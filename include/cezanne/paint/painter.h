@@ -26,7 +26,7 @@ struct PaintStats {
     std::uint64_t crossingPixels = 0;
     int unpaintedPixels = 0;  // after the last layer; 0 by construction
     // Wall-clock seconds in the three phases (for benchmarks; never asserted).
-    double filterSeconds = 0;  // blurs and gradients (OpenImageIO)
+    double filterSeconds = 0;  // blurs and gradients (OpenImageIO's kernels, our convolution)
     double planSeconds = 0;    // area error and stroke growth
     double drawSeconds = 0;    // rasterizing and compositing
 };

@@ -77,6 +77,11 @@ struct Projection {
     // T_z^-1(X): the eye point at depth z that lands on X, on the principal sheet.
     Inverse inverse(const Vec2& X, double z) const;
 
+    // Where a straight warped ray (raysAreStraight()) whose point at depth z0 is
+    // `at0` passes depth z: s(z) = C + (s(z0) - C) (z / z0)^-n, n being 0 or -1.
+    // One inverse then serves a whole chord.
+    Inverse alongStraightRay(const Inverse& at0, double z0, double z) const;
+
     // Whether eye point p lies on the principal sheet (SPEC 4): the principal
     // inverse of its own image gives it back. Points off it are clipped, by the
     // rasterizer as by the tracer.

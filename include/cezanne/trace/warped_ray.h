@@ -20,6 +20,10 @@
 #include "cezanne/scene/resolve.h"
 #include "cezanne/trace/embree_scene.h"
 
+#include <algorithm>
+#include <array>
+#include <vector>
+
 namespace cz {
 
 struct WarpedRaySettings {
@@ -52,6 +56,98 @@ struct EyeBox {
     Vec3 lo{-kInf}, hi{kInf};
 };
 
+// A slab of depth [za, zb] that a tile's warped rays must walk. `trusted`: the
+// chord error is within tol for every ray of the tile, so no ray splits it.
+struct PlannedSlab {
+    double za, zb;
+    bool trusted;
+    int depth;  // subdivision level it came from
+};
+
+// Split in the middle of log z where a slab spans more than a factor 2 (the
+// curves are power laws in z near the eye), else in the middle.
+inline double splitDepth(double za, double zb) {
+    return zb > 2.0 * za && za > 0.0 ? std::sqrt(za * zb) : 0.5 * (za + zb);
+}
+
+// Whether the box [lo, hi] misses `bounds` across the view (x or y).
+inline bool boxClear(const EyeBox& bounds, const Vec3& lo, const Vec3& hi) {
+    return lo.x > bounds.hi.x || hi.x < bounds.lo.x || lo.y > bounds.hi.y || hi.y < bounds.lo.y;
+}
+
+// Whether a tile's rays can share one plan (planTile): on a plane surface, the
+// eye point T_z^-1(X) at each depth is affine in X (s = C + (X - C) / g(z), then
+// the skew), so the points of the tile's corners bound those of every ray in it,
+// and the chord error, g(z_m) times an affine function of X, is greatest at a
+// corner.
+inline bool tilePlannable(const Projection& proj) {
+    return std::holds_alternative<PlaneSurface>(proj.surface) && !proj.raysAreStraight();
+}
+
+// The slabs that the warped rays of a whole tile, the screen quadrilateral with
+// corners `X` (its rays lie inside), must walk over [z0, z1]: the subdivision of
+// WarpedRayWalker, done once for the bundle of rays instead of once a ray. Slabs
+// whose bundle surely misses the geometry are dropped; slabs are split until the
+// chord error at every corner is within tol (then `trusted`), or until
+// `maxDepth`. Only valid where tilePlannable().
+template <class Near>
+void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, double z1,
+              const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
+              const Near& near, std::vector<PlannedSlab>& out) {
+    out.clear();
+    if (!(z1 > z0)) return;
+    struct Ends {
+        double z;
+        std::array<Vec3, 4> p;
+    };
+    auto at = [&](double z) {
+        Ends e{z, {}};
+        for (int k = 0; k < 4; ++k) e.p[size_t(k)] = proj.inverse(X[size_t(k)], z).p;
+        return e;
+    };
+    const double sceneRadius = 0.5 * glm::length(bounds.hi - bounds.lo);
+    const int maxDepth = std::min(set.maxSplitDepth, 16);
+    // A slab within tol is still split a few levels to drop its empty parts; where
+    // nothing is dropped, its pieces are merged back into one chord.
+    constexpr int kPruneLevels = 2;
+    auto node = [&](auto& self, const Ends& a, const Ends& b, int depth, int trustedAt) -> void {
+        const Ends m = at(splitDepth(a.z, b.z));
+        Vec3 lo(kInf), hi(-kInf);
+        double pad = 0.0, err = 0.0;
+        for (size_t k = 0; k < 4; ++k) {
+            lo = glm::min(glm::min(lo, a.p[k]), glm::min(b.p[k], m.p[k]));
+            hi = glm::max(glm::max(hi, a.p[k]), glm::max(b.p[k], m.p[k]));
+            const Vec3 mid = 0.5 * (a.p[k] + b.p[k]);
+            pad = std::max(pad, 2.0 * glm::length(m.p[k] - mid));
+            err = std::max(err, metric.pixels(proj.forward(mid) - X[k]));
+        }
+        if (boxClear(bounds, lo - pad, hi + pad)) return;
+        const double radius = 0.5 * glm::length(hi - lo) + pad;
+        const bool small = radius < 0.25 * sceneRadius;
+        if (small && !near(0.5 * (lo + hi), radius)) return;
+        const bool trusted = err <= set.tol;
+        if (trusted && trustedAt < 0) trustedAt = depth;
+        if (depth >= maxDepth || (trusted && (depth - trustedAt >= kPruneLevels || !small))) {
+            out.push_back({a.z, b.z, trusted, depth});
+            return;
+        }
+        const size_t first = out.size();
+        self(self, a, m, depth + 1, trustedAt);
+        self(self, m, b, depth + 1, trustedAt);
+        // Nothing dropped: one chord for the whole slab.
+        if (trusted && out.size() > first + 1 && out[first].za == a.z && out.back().zb == b.z) {
+            bool whole = true;
+            for (size_t k = first; k < out.size(); ++k)
+                whole &= out[k].trusted && (k == first || out[k - 1].zb == out[k].za);
+            if (whole) {
+                out.resize(first);
+                out.push_back({a.z, b.z, true, depth});
+            }
+        }
+    };
+    node(node, at(z0), at(z1), 0, -1);
+}
+
 template <class Near>
 class WarpedRayWalker {
 public:
@@ -68,7 +164,23 @@ public:
             state_ = State::Done;
             return;
         }
-        stack_[top_++] = {curve(z0), curve(z1), 0};
+        if (straight_) {
+            const Inverse a = proj_.inverse(X_, z0);
+            stack_[top_++] = {point(a, z0), point(proj_.alongStraightRay(a, z0, z1), z1), 0, false};
+        } else {
+            stack_[top_++] = {curve(z0), curve(z1), 0, false};
+        }
+    }
+
+    // The warped ray of X over the slabs of its tile's plan (planTile), in order;
+    // `plan` must outlive the walk.
+    WarpedRayWalker(const Projection& proj, const Vec2& X, const std::vector<PlannedSlab>& plan,
+                    const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
+                    Near near)
+        : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
+          straight_(false), sceneRadius_(0.5 * glm::length(bounds.hi - bounds.lo)),
+          plan_(plan.data()), planLeft_(plan.size()) {
+        anyInverse_ = true;  // a plane's inverse exists at every depth
     }
 
     // The next segment org + t dir (t in [0, 1 + overlap]) to intersect; false
@@ -124,19 +236,22 @@ public:
     const WarpedRayHit& result() const { return out_; }
 
 private:
+    // Plain aggregates without initializers: a walker is built per sample, and
+    // its slab stack must not be cleared every time.
     struct CurvePoint {
-        double z = 0.0;
-        Vec3 p{0.0};
-        bool ok = false;
+        double z;
+        Vec3 p;
+        bool ok;
     };
     struct Slab {
         CurvePoint a, b;
         int depth;
+        bool trusted;  // chord error known to be within tol (planTile)
     };
     enum class State { Search, Chord, Refine, RefineSecond, Done };
 
-    CurvePoint curve(double z) {
-        const Inverse inv = proj_.inverse(X_, z);
+    CurvePoint curve(double z) { return point(proj_.inverse(X_, z), z); }
+    CurvePoint point(const Inverse& inv, double z) {
         if (inv.status == InverseStatus::Fold) out_.flags |= kFlagFold;
         anyInverse_ |= inv.ok();
         return {z, inv.p, inv.ok()};
@@ -147,12 +262,6 @@ private:
         return metric_.pixels(proj_.forward(0.5 * (a + b)) - X_);
     }
 
-    // Split in the middle of log z where a slab spans more than a factor 2 (the
-    // curves are power laws in z near the eye), else in the middle.
-    static double splitDepth(double za, double zb) {
-        return zb > 2.0 * za && za > 0.0 ? std::sqrt(za * zb) : 0.5 * (za + zb);
-    }
-
     // Whether the curve through a, m, b surely misses the geometry: the box of the
     // three points, padded by the curve's bulge off the chord at m, is clear of the
     // subset's box; or, for slabs small against the scene, the ball around them
@@ -160,22 +269,34 @@ private:
     bool clearOf(const Vec3& a, const Vec3& b, const Vec3& m) {
         const Vec3 mid = 0.5 * (a + b);
         const double pad = 2.0 * glm::length(m - mid);
-        if (boxClear(glm::min(glm::min(a, b), m) - pad, glm::max(glm::max(a, b), m) + pad)) return true;
+        if (boxClear(bounds_, glm::min(glm::min(a, b), m) - pad, glm::max(glm::max(a, b), m) + pad))
+            return true;
         const double radius = std::max(glm::length(b - mid), glm::length(m - mid)) + pad;
         return radius < 0.25 * sceneRadius_ && !near_(mid, radius);
     }
 
-    // Whether the box [lo, hi] misses the subset's box across the view (x or y).
-    bool boxClear(const Vec3& lo, const Vec3& hi) const {
-        return lo.x > bounds_.hi.x || hi.x < bounds_.lo.x || lo.y > bounds_.hi.y || hi.y < bounds_.lo.y;
+    bool chordClear(const Vec3& a, const Vec3& b) const {
+        return boxClear(bounds_, glm::min(a, b), glm::max(a, b));
     }
-    bool chordClear(const Vec3& a, const Vec3& b) const { return boxClear(glm::min(a, b), glm::max(a, b)); }
 
-    void push(const CurvePoint& a, const CurvePoint& b, int depth) { stack_[top_++] = {a, b, depth}; }
+    void push(const CurvePoint& a, const CurvePoint& b, int depth) { stack_[top_++] = {a, b, depth, false}; }
+
+    // The next slab of the plan, onto the stack; its near end is the last one's
+    // far end when they meet.
+    bool pullPlan() {
+        if (planLeft_ == 0) return false;
+        const PlannedSlab& ps = *plan_++;
+        --planLeft_;
+        const CurvePoint a = havePlanEnd_ && planEnd_.z == ps.za ? planEnd_ : curve(ps.za);
+        planEnd_ = curve(ps.zb);
+        havePlanEnd_ = true;
+        stack_[top_++] = {a, planEnd_, ps.depth, ps.trusted};
+        return true;
+    }
 
     // Pops slabs until one is a chord to trace (chordA_, chordB_).
     bool nextChord() {
-        while (top_ > 0) {
+        while (top_ > 0 || pullPlan()) {
             Slab s = stack_[--top_];
             const bool canSplit = s.depth < set_.maxSplitDepth && top_ + 2 <= kStack;
             if (!s.a.ok || !s.b.ok) {
@@ -199,7 +320,7 @@ private:
                 if (s.b.z > s.a.z) push(s.a, s.b, s.depth);
                 continue;
             }
-            if (!straight_ && canSplit && chordError(s.a.p, s.b.p) > set_.tol) {
+            if (!straight_ && !s.trusted && canSplit && chordError(s.a.p, s.b.p) > set_.tol) {
                 const CurvePoint m = curve(splitDepth(s.a.z, s.b.z));
                 if (m.ok && clearOf(s.a.p, s.b.p, m.p)) continue;
                 push(m, s.b, s.depth + 1);
@@ -270,15 +391,16 @@ private:
     CurvePoint chordA_, chordB_;  // the chord handed out
     CurvePoint ra_, rb_, rm_;     // refinement: the hit chord and its split point
     int step_ = 0;
+    const PlannedSlab* plan_ = nullptr;  // slabs still to pull (planned walks)
+    size_t planLeft_ = 0;
+    CurvePoint planEnd_;
+    bool havePlanEnd_ = false;
 };
 
-// Traces the warped ray of X under `proj` over eye depths [z0, z1] with one
-// intersector call, bool(const Vec3& org, const Vec3& dir, SegmentHit&), per segment.
-template <class Intersect, class Near>
-WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, double z0, double z1,
-                            const EyeBox& bounds, const PixelMetric& metric,
-                            const WarpedRaySettings& set, Intersect&& intersect, Near&& near) {
-    WarpedRayWalker<Near&> walker(proj, X, z0, z1, bounds, metric, set, near);
+// Runs a walk with one intersector call, bool(const Vec3& org, const Vec3& dir,
+// SegmentHit&), per segment.
+template <class Walker, class Intersect>
+WarpedRayHit runWalk(Walker& walker, Intersect&& intersect) {
     Vec3 org, dir;
     while (walker.next(org, dir)) {
         SegmentHit hit;
@@ -286,6 +408,25 @@ WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, double z0, do
         walker.report(h, hit);
     }
     return walker.result();
+}
+
+// Traces the warped ray of X under `proj` over eye depths [z0, z1], one
+// intersector call per segment.
+template <class Intersect, class Near>
+WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, double z0, double z1,
+                            const EyeBox& bounds, const PixelMetric& metric,
+                            const WarpedRaySettings& set, Intersect&& intersect, Near&& near) {
+    WarpedRayWalker<Near&> walker(proj, X, z0, z1, bounds, metric, set, near);
+    return runWalk(walker, intersect);
+}
+
+// The same over the slabs of X's tile plan (planTile).
+template <class Intersect, class Near>
+WarpedRayHit traceWarpedRay(const Projection& proj, const Vec2& X, const std::vector<PlannedSlab>& plan,
+                            const EyeBox& bounds, const PixelMetric& metric,
+                            const WarpedRaySettings& set, Intersect&& intersect, Near&& near) {
+    WarpedRayWalker<Near&> walker(proj, X, plan, bounds, metric, set, near);
+    return runWalk(walker, intersect);
 }
 
 }  // namespace cz
