@@ -267,6 +267,34 @@ TEST(Projection, SteepRootIsNotAFold) {
     }
 }
 
+// inverseNear, started from a neighbour's solution, gives inverse()'s answer
+// wherever it accepts, and refuses a start far from the root.
+TEST(Projection, InverseNearAgreesOrRefuses) {
+    std::mt19937_64 rng(5);
+    std::uniform_real_distribution<double> U(-0.6, 0.6), Z(1.0, 12.0), J(-1e-3, 1e-3);
+    for (const std::array<double, 4>& n : {std::array<double, 4>{-1, -1, -1, -1}, {1, 0.5, -0.5, -1}}) {
+        const Projection P = makeProjection(testBezier(), n, {});
+        int accepted = 0, refusedFar = 0;
+        for (int k = 0; k < 300; ++k) {
+            const Vec2 X(U(rng), U(rng));
+            const double z = Z(rng);
+            const Inverse exact = P.inverse(X, z);
+            if (!exact.ok()) continue;
+            const Vec2 nearGuess = exact.s * (1.0 + J(rng)) + Vec2(J(rng), J(rng)) * z;
+            const Inverse a = P.inverseNear(X, z, nearGuess);
+            if (a.ok()) {
+                ++accepted;
+                EXPECT_LT(glm::length(a.s - exact.s), 1e-9 * std::max(1.0, glm::length(exact.s)));
+            }
+            const Inverse far = P.inverseNear(X, z, 3.0 * exact.s + Vec2(0.5 * z, 0.0));
+            if (!far.ok()) ++refusedFar;
+            else EXPECT_LT(glm::length(far.s - exact.s), 1e-9 * std::max(1.0, glm::length(exact.s)));
+        }
+        EXPECT_GT(accepted, 200) << n[0];
+        EXPECT_GT(refusedFar, 100) << n[0];
+    }
+}
+
 // The ray tangent is the direction of the warped ray: T is constant along it.
 TEST(Projection, RayTangentFollowsTheWarpedRay) {
     for (const Surface& surf : allSurfaces()) {

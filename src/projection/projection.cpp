@@ -133,6 +133,30 @@ Inverse Projection::inverse(const Vec2& X, double z) const {
     return solveAlongHalfLine(X, c, nz, z);
 }
 
+Inverse Projection::inverseNear(const Vec2& X, double z, const Vec2& guess) const {
+    const Inverse refused{InverseStatus::NoPreimage, {}, {}};
+    const double nz = nAt(z);
+    const Vec2 c = centerAt(z);
+    const Vec2 d = X - c;
+    const double dist = glm::length(d);
+    if (nz == 0.0 || !(dist > 0.0)) return inverse(X, z);  // closed forms
+    const Vec2 e = d / dist;
+    const double rho0 = glm::dot(guess - c, e);
+    if (!(rho0 > 0.0)) return refused;
+    const double logDist = std::log(dist), logZ = std::log(z), u0 = std::log(rho0);
+    double u = u0;
+    for (int iter = 0; iter < 6; ++iter) {
+        const double rho = std::exp(u);
+        const SurfaceSample ss = sampleSurface(surface, c + rho * e, z);
+        const double H = u + nz * (logZ - std::log(ss.zs)) - logDist;
+        const double dH = 1.0 - nz * rho * glm::dot(ss.grad, e) / ss.zs;
+        if (!(dH > 0.25) || std::abs(u - u0) > 0.02) return refused;
+        if (std::abs(H) <= 1e-12) return finish(c + rho * e, z);
+        u -= H / dH;
+    }
+    return refused;
+}
+
 Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
                                        double z) const {
     const Vec2 d = X - c;

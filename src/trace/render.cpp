@@ -69,6 +69,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         Vec2 offset;  // in the pixel
         Vec2 X;       // screen point
         int block;    // its block of the tile's plans
+        Vec2 inTile;  // where in the tile, [0, 1]^2
     };
     constexpr size_t kBatch = 256;
     // Tiles are planned in square blocks (planTile): smaller blocks give tighter
@@ -87,6 +88,8 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::vector<SampleResult> results;
         std::vector<std::vector<PlannedSlab>> plans;  // per subset and block of the tile
         std::vector<char> planned;                    // per subset
+        std::vector<std::array<Vec2, 4>> nearCorners; // per subset: T_z0^-1 at the tile's corners
+        std::vector<char> haveCorners;
     };
     tbb::enumerable_thread_specific<Scratch> scratch;
     auto traceBatch = [&](Scratch& sc, const Sample* samples, size_t n, SampleResult* results, TileStats& ts) {
@@ -110,6 +113,21 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     walkers.emplace_back(rp.model, rp.placement.invert(samples[k].X),
                                          sc.plans[size_t(p * blocksPerTile + samples[k].block)],
                                          bounds[size_t(p)], metric, settings.ray, near);
+            } else if (sc.haveCorners[size_t(p)]) {
+                // Straight rays on a Bezier surface: one inverse a ray, started
+                // from the tile's corners (bilinear), else solved from scratch.
+                const auto& q = sc.nearCorners[size_t(p)];
+                const double z0 = ranges[size_t(p)][0];
+                for (size_t k = 0; k < n; ++k) {
+                    const Vec2 X = rp.placement.invert(samples[k].X);
+                    const Vec2 t = samples[k].inTile;
+                    const Vec2 guess = (1.0 - t.y) * ((1.0 - t.x) * q[0] + t.x * q[1]) +
+                                       t.y * ((1.0 - t.x) * q[2] + t.x * q[3]);
+                    Inverse a = rp.model.inverseNear(X, z0, guess);
+                    if (!a.ok()) a = rp.model.inverse(X, z0);
+                    walkers.emplace_back(rp.model, X, z0, ranges[size_t(p)][1], bounds[size_t(p)], metric,
+                                         settings.ray, near, &a);
+                }
             } else {
                 for (size_t k = 0; k < n; ++k)
                     walkers.emplace_back(rp.model, rp.placement.invert(samples[k].X), ranges[size_t(p)][0],
@@ -166,7 +184,8 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
                     const Vec2 o = samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed);
                     samples.push_back({i, j, o, rs.window.screenPoint(i + o.x, j + o.y, W, H),
-                                       ((j - j0) / B) * blocksAcross + (i - i0) / B});
+                                       ((j - j0) / B) * blocksAcross + (i - i0) / B,
+                                       Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0))});
                 }
         // Where a subset's rays allow it, one plan of slabs serves the whole tile.
         sc.plans.resize(size_t(P) * size_t(blocksPerTile));
@@ -189,6 +208,26 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 }
                 sc.planned[size_t(p)] = 1;
             }
+        }
+        // Straight rays on a Bezier surface: the inverse at the near depth at the
+        // tile's corners, to start every ray's from.
+        sc.nearCorners.resize(size_t(P));
+        sc.haveCorners.assign(size_t(P), 0);
+        for (int p = 0; p < P; ++p) {
+            const Projection& model = rs.projections[size_t(p)].model;
+            // (Straight rays on other surfaces have closed-form inverses.)
+            if (scene.subsetEmpty(p) || !model.raysAreStraight() || model.n[0] == 0.0 ||
+                !std::holds_alternative<BezierSurface>(model.surface))
+                continue;
+            const int ci[4] = {i0, i1, i0, i1}, cj[4] = {j0, j0, j1, j1};
+            bool ok = true;
+            for (int k = 0; k < 4 && ok; ++k) {
+                const Vec2 X = rs.projections[size_t(p)].placement.invert(rs.window.screenPoint(ci[k], cj[k], W, H));
+                const Inverse inv = model.inverse(X, ranges[size_t(p)][0]);
+                ok = inv.ok();
+                sc.nearCorners[size_t(p)][size_t(k)] = inv.s;
+            }
+            sc.haveCorners[size_t(p)] = ok;
         }
         std::vector<SampleResult>& results = sc.results;
         results.assign(samples.size(), SampleResult{});

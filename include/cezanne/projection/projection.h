@@ -77,6 +77,13 @@ struct Projection {
     // T_z^-1(X): the eye point at depth z that lands on X, on the principal sheet.
     Inverse inverse(const Vec2& X, double z) const;
 
+    // T_z^-1(X) by Newton along the half-line from C, started at the skewed point
+    // `guess` (the inverse of a nearby X): Ok only where it converges within a few
+    // steps to a root close to the guess with H' well above 0 all the way, so that
+    // it is the root continuous with the guess's; otherwise NoPreimage, and the
+    // caller falls back to inverse(). For rays whose neighbours are already solved.
+    Inverse inverseNear(const Vec2& X, double z, const Vec2& guess) const;
+
     // Where a straight warped ray (raysAreStraight()) whose point at depth z0 is
     // `at0` passes depth z: s(z) = C + (s(z0) - C) (z / z0)^-n, n being 0 or -1.
     // One inverse then serves a whole chord.

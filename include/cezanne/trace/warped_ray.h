@@ -153,9 +153,10 @@ class WarpedRayWalker {
 public:
     // The warped ray of X under `proj` over eye depths [z0, z1], skipping the
     // parts of the curve that stay clear of `bounds` or of everything `near` knows.
+    // `atZ0`: T_z0^-1(X), where the caller already has it.
     WarpedRayWalker(const Projection& proj, const Vec2& X, double z0, double z1,
                     const EyeBox& bounds, const PixelMetric& metric,
-                    const WarpedRaySettings& set, Near near)
+                    const WarpedRaySettings& set, Near near, const Inverse* atZ0 = nullptr)
         : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
           straight_(proj.raysAreStraight()),
           sceneRadius_(0.5 * glm::length(bounds.hi - bounds.lo)) {
@@ -165,7 +166,7 @@ public:
             return;
         }
         if (straight_) {
-            const Inverse a = proj_.inverse(X_, z0);
+            const Inverse a = atZ0 ? *atZ0 : proj_.inverse(X_, z0);
             stack_[top_++] = {point(a, z0), point(proj_.alongStraightRay(a, z0, z1), z1), 0, false};
         } else {
             stack_[top_++] = {curve(z0), curve(z1), 0, false};
