@@ -160,6 +160,7 @@ public:
         : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
           straight_(proj.raysAreStraight()),
           sceneRadius_(0.5 * glm::length(bounds.hi - bounds.lo)) {
+        warmStart_ = !straight_ && !std::holds_alternative<PlaneSurface>(proj.surface);
         if (!(z1 > z0)) {
             out_.flags |= kFlagNoInverse;
             state_ = State::Done;
@@ -252,6 +253,19 @@ private:
     enum class State { Search, Chord, Refine, RefineSecond, Done };
 
     CurvePoint curve(double z) { return point(proj_.inverse(X_, z), z); }
+    // The curve at depth z between two of its points: Newton started from the
+    // chord between them (Projection::inverseNear), solved afresh where refused.
+    // The principal sheet is continuous in z, so a root next to the chord is the
+    // principal one. (Planes have a closed form: no need.)
+    CurvePoint curveBetween(const CurvePoint& a, const CurvePoint& b, double z) {
+        if (warmStart_ && a.ok && b.ok && b.z > a.z) {
+            const double t = (z - a.z) / (b.z - a.z);
+            const Vec2 guess = proj_.skew(a.p + t * (b.p - a.p));
+            const Inverse inv = proj_.inverseNear(X_, z, guess);
+            if (inv.ok()) return point(inv, z);
+        }
+        return curve(z);
+    }
     CurvePoint point(const Inverse& inv, double z) {
         if (inv.status == InverseStatus::Fold) out_.flags |= kFlagFold;
         anyInverse_ |= inv.ok();
@@ -312,7 +326,7 @@ private:
                     continue;
                 }
                 CurvePoint good = s.a.ok ? s.a : s.b, bad = s.a.ok ? s.b : s.a;
-                for (int k = 0; k < 48 && std::abs(good.z - bad.z) > 1e-12 * good.z; ++k) {
+                for (int k = 0; k < 48 && std::abs(good.z - bad.z) > 1e-9 * good.z; ++k) {
                     const CurvePoint m = curve(0.5 * (good.z + bad.z));
                     (m.ok ? good : bad) = m;
                 }
@@ -322,7 +336,7 @@ private:
                 continue;
             }
             if (!straight_ && !s.trusted && canSplit && chordError(s.a.p, s.b.p) > set_.tol) {
-                const CurvePoint m = curve(splitDepth(s.a.z, s.b.z));
+                const CurvePoint m = curveBetween(s.a, s.b, splitDepth(s.a.z, s.b.z));
                 if (m.ok && clearOf(s.a.p, s.b.p, m.p)) continue;
                 push(m, s.b, s.depth + 1);
                 push(s.a, m, s.depth + 1);
@@ -352,7 +366,7 @@ private:
         const double r = metric_.pixels(proj_.forward(H) - X_);
         bool accept = r <= set_.tol || step_ >= set_.maxRefineSteps;
         if (!accept) {
-            rm_ = curve(H.z);
+            rm_ = curveBetween(ra_, rb_, H.z);
             if (!rm_.ok || rm_.z <= ra_.z || rm_.z >= rb_.z) accept = true;  // cannot split further
         }
         if (accept) {
@@ -383,6 +397,7 @@ private:
     const WarpedRaySettings& set_;
     Near near_;
     bool straight_;
+    bool warmStart_ = false;  // inverses are numeric: start them from known points
     double sceneRadius_;
     WarpedRayHit out_;
     bool anyInverse_ = false;
