@@ -89,7 +89,8 @@ inline bool tilePlannable(const Projection& proj) {
 // WarpedRayWalker, done once for the bundle of rays instead of once a ray. Slabs
 // whose bundle surely misses the geometry are dropped; slabs are split until the
 // chord error at every corner is within tol (then `trusted`), or until
-// `maxDepth`. Only valid where tilePlannable().
+// `maxDepth`; then neighbouring trusted slabs are merged while one chord does.
+// Only valid where tilePlannable().
 template <class Near>
 void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, double z1,
               const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
@@ -146,6 +147,26 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
         }
     };
     node(node, at(z0), at(z1), 0, -1);
+
+    // Consecutive trusted slabs become one where that one chord is still within
+    // tol at every corner (across a dropped gap too: nothing there to hit).
+    auto withinTol = [&](double za, double zb) {
+        for (size_t k = 0; k < 4; ++k) {
+            const Vec3 mid = 0.5 * (proj.inverse(X[k], za).p + proj.inverse(X[k], zb).p);
+            if (!(metric.pixels(proj.forward(mid) - X[k]) <= set.tol)) return false;
+        }
+        return true;
+    };
+    size_t kept = 0;
+    for (size_t k = 0; k < out.size(); ++k) {
+        if (kept > 0 && out[kept - 1].trusted && out[k].trusted && withinTol(out[kept - 1].za, out[k].zb)) {
+            out[kept - 1].zb = out[k].zb;
+            out[kept - 1].depth = std::min(out[kept - 1].depth, out[k].depth);
+            continue;
+        }
+        out[kept++] = out[k];
+    }
+    out.resize(kept);
 }
 
 template <class Near>
