@@ -11,7 +11,7 @@ Writes into DIR:
   embree.png             cezanne's primary visibility against bare Embree loops
   scaling_pixels.png, scaling_triangles.png   when those CSVs are there
   crossover.txt          where the two methods' time-error frontiers cross
-  summary.txt            the headline figures
+  summary.txt            the headline figures (paint_bench.csv, if there, too)
 Needs matplotlib (Debian: python3-matplotlib); uses the Agg backend, no display.
 """
 import csv
@@ -372,6 +372,36 @@ def micro_summary(d, lines):
                                                     v.get("inverse", math.nan), v.get("detJ", math.nan)))
 
 
+def paint_summary(d, lines):
+    """Seconds per megapixel and strokes per layer from bench/paint_bench.cpp."""
+    path = os.path.join(d, "paint_bench.csv")
+    if not os.path.exists(path):
+        return
+    with open(path) as f:
+        text = f.read().splitlines()
+    start = next((i for i, l in enumerate(text) if l.startswith("name,")), None)
+    if start is None:
+        return
+    best = {}
+    for r in csv.DictReader(text[start:]):
+        name = r["name"]
+        if not name.startswith("paintStyle/") or name.endswith(("_mean", "_median", "_stddev", "_cv")):
+            continue
+        style = name.split("/")[1]
+        s_mp = num(r.get("s_per_MP"))
+        if style not in best or s_mp < best[style][0]:
+            layers = [num(r.get("strokes_L%d" % k)) for k in range(4)]
+            best[style] = (s_mp, num(r.get("cpu_s_per_MP")), num(r.get("threads")),
+                           [int(v) for v in layers if not math.isnan(v)])
+    if not best:
+        return
+    lines.append("Paint, 1920x1080 synthetic render (bench/paint_bench.cpp; best of the repetitions):")
+    for style, (s_mp, cpu, threads, layers) in best.items():
+        lines.append("  %-14s %.2f s/MP wall, %.2f CPU-s/MP, %d threads, strokes per layer %s"
+                     % (style, s_mp, cpu, int(threads) if not math.isnan(threads) else 0,
+                        " / ".join(str(v) for v in layers)))
+
+
 def main():
     d = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(os.path.abspath(__file__)), "bench")
     sweep = read(os.path.join(d, "sweep.csv"))
@@ -404,6 +434,7 @@ def main():
     scaling_plots(d, read(os.path.join(d, "scaling_pixels.csv")), read(os.path.join(d, "scaling_triangles.csv")),
                   read(os.path.join(d, "scaling_subsets.csv")), summary)
     micro_summary(d, summary)
+    paint_summary(d, summary)
     machine = read(os.path.join(d, "machine.csv"))
     if machine:
         summary.insert(0, "Machine: " + ", ".join("%s=%s" % (r["key"], r["value"]) for r in machine))

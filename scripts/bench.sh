@@ -36,6 +36,12 @@ for a in "$@"; do [ "$a" = "--quick" ] && min_time=0.05; done
   --benchmark_min_time="$min_time" --benchmark_out="$out/projection_bench.csv" \
   --benchmark_out_format=csv
 
+# Seconds per megapixel of the painterly pass per style at 1920x1080 (issue 5).
+reps=3
+for a in "$@"; do [ "$a" = "--quick" ] && reps=1; done
+"$BUILD_DIR/cezanne_bench" --benchmark_filter='^paintStyle/' --benchmark_repetitions="$reps" \
+  --benchmark_out="$out/paint_bench.csv" --benchmark_out_format=csv
+
 # matplotlib from Debian's python3-matplotlib (scripts/setup.sh installs it).
 PY=python3
 python3 -c 'import matplotlib' 2>/dev/null || PY=/usr/bin/python3
