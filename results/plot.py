@@ -349,17 +349,22 @@ def scaling_plots(d, pix, tri, sub, lines):
             for r in sub if r["subsets"] == "4"))
 
 
-def micro_summary(d, lines):
-    """ns per call from bench/projection_bench.cpp's CSV (Google Benchmark)."""
-    path = os.path.join(d, "projection_bench.csv")
+def benchmark_rows(d, name):
+    """The rows of a Google Benchmark CSV in d (after its context lines), or []."""
+    path = os.path.join(d, name)
     if not os.path.exists(path):
-        return
+        return []
     with open(path) as f:
         text = f.read().splitlines()
     start = next((i for i, l in enumerate(text) if l.startswith("name,")), None)
-    if start is None:
+    return [] if start is None else list(csv.DictReader(text[start:]))
+
+
+def micro_summary(d, lines):
+    """ns per call from bench/projection_bench.cpp's CSV (Google Benchmark)."""
+    rows = benchmark_rows(d, "projection_bench.csv")
+    if not rows:
         return
-    rows = list(csv.DictReader(text[start:]))
     table = {}
     for r in rows:
         fn, _, case = r["name"].partition("/")
@@ -374,16 +379,8 @@ def micro_summary(d, lines):
 
 def paint_summary(d, lines):
     """Seconds per megapixel and strokes per layer from bench/paint_bench.cpp."""
-    path = os.path.join(d, "paint_bench.csv")
-    if not os.path.exists(path):
-        return
-    with open(path) as f:
-        text = f.read().splitlines()
-    start = next((i for i, l in enumerate(text) if l.startswith("name,")), None)
-    if start is None:
-        return
     best = {}
-    for r in csv.DictReader(text[start:]):
+    for r in benchmark_rows(d, "paint_bench.csv"):
         name = r["name"]
         if not name.startswith("paintStyle/") or name.endswith(("_mean", "_median", "_stddev", "_cv")):
             continue
