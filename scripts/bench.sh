@@ -3,7 +3,7 @@
 # against error sweep, baseline ratios, scaling) and bench/projection_bench, and
 # turns the CSVs into plots with results/plot.py.
 #
-#   scripts/bench.sh            full sweep into results/bench/ (~20 min on 2 cores)
+#   scripts/bench.sh            full sweep into results/bench/ (~8 min on 2 cores)
 #   scripts/bench.sh --quick    reduced sweep into results/bench/quick/ (~1 min)
 # Other arguments go to `cezanne bench` (e.g. --threads 2, --no-raster,
 # --sections sweep,baseline). CZ_BUILD_DIR picks the build folder (build-bench).
