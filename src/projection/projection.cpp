@@ -133,6 +133,12 @@ Inverse Projection::inverse(const Vec2& X, double z) const {
     return solveAlongHalfLine(X, c, nz, z);
 }
 
+Projection::PlaneTerms Projection::planeTerms(double z) const {
+    const double nz = nAt(z);
+    const double d = std::get<PlaneSurface>(surface).distance;
+    return {centerAt(z), nz == 0.0 ? 1.0 : scaleFactor(nz, z, d)};
+}
+
 Inverse Projection::inverseNear(const Vec2& X, double z, const Vec2& guess) const {
     const Inverse refused{InverseStatus::NoPreimage, {}, {}};
     const double nz = nAt(z);

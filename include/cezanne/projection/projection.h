@@ -77,6 +77,22 @@ struct Projection {
     // T_z^-1(X): the eye point at depth z that lands on X, on the principal sheet.
     Inverse inverse(const Vec2& X, double z) const;
 
+    // On a plane surface g depends on z alone, so T and T_z^-1 at one depth are a
+    // scaling about C(z) shared by every ray: the terms once, then any number of
+    // points (planTile's bundles). g = 1 where n = 0.
+    struct PlaneTerms {
+        Vec2 c;
+        double g;
+    };
+    PlaneTerms planeTerms(double z) const;  // requires a PlaneSurface
+    Vec3 planeInverse(const PlaneTerms& t, const Vec2& X, double z) const {
+        return unskew(t.c + (X - t.c) / t.g, z);
+    }
+    Vec2 planeForward(const PlaneTerms& t, const Vec3& p) const {
+        const Vec2 s = skew(p);
+        return t.c + t.g * (s - t.c);
+    }
+
     // T_z^-1(X) by Newton along the half-line from C, started at the skewed point
     // `guess` (the inverse of a nearby X): Ok only where it converges within a few
     // steps to a root close to the guess with H' well above 0 all the way, so that

@@ -19,7 +19,7 @@ struct RenderSettings {
     bool shade = true;       // false: visibility only (benchmarks)
     int tileSize = 16;
     bool planTiles = true;   // slab plans shared by blocks of rays where the projection allows (planTile)
-    int planBlock = 16;      // pixels on a side of a block that shares one plan (at most tileSize)
+    int planBlock = 8;      // pixels on a side of a block that shares one plan (at most tileSize)
 };
 
 struct RenderStats {

@@ -103,8 +103,17 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
     };
     auto at = [&](double z) {
         Ends e{z, {}};
-        for (int k = 0; k < 4; ++k) e.p[size_t(k)] = proj.inverse(X[size_t(k)], z).p;
+        const Projection::PlaneTerms t = proj.planeTerms(z);
+        for (size_t k = 0; k < 4; ++k) e.p[k] = proj.planeInverse(t, X[k], z);
         return e;
+    };
+    // The chord error at the four corners of the chords between a and b.
+    auto chordError = [&](const Ends& a, const Ends& b) {
+        const Projection::PlaneTerms t = proj.planeTerms(0.5 * (a.z + b.z));
+        double err = 0.0;
+        for (size_t k = 0; k < 4; ++k)
+            err = std::max(err, metric.pixels(proj.planeForward(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
+        return err;
     };
     const double sceneRadius = 0.5 * glm::length(bounds.hi - bounds.lo);
     const int maxDepth = std::min(set.maxSplitDepth, 16);
@@ -114,19 +123,17 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
     auto node = [&](auto& self, const Ends& a, const Ends& b, int depth, int trustedAt) -> void {
         const Ends m = at(splitDepth(a.z, b.z));
         Vec3 lo(kInf), hi(-kInf);
-        double pad = 0.0, err = 0.0;
+        double pad = 0.0;
         for (size_t k = 0; k < 4; ++k) {
             lo = glm::min(glm::min(lo, a.p[k]), glm::min(b.p[k], m.p[k]));
             hi = glm::max(glm::max(hi, a.p[k]), glm::max(b.p[k], m.p[k]));
-            const Vec3 mid = 0.5 * (a.p[k] + b.p[k]);
-            pad = std::max(pad, 2.0 * glm::length(m.p[k] - mid));
-            err = std::max(err, metric.pixels(proj.forward(mid) - X[k]));
+            pad = std::max(pad, 2.0 * glm::length(m.p[k] - 0.5 * (a.p[k] + b.p[k])));
         }
         if (boxClear(bounds, lo - pad, hi + pad)) return;
         const double radius = 0.5 * glm::length(hi - lo) + pad;
         const bool small = radius < 0.25 * sceneRadius;
         if (small && !near(0.5 * (lo + hi), radius)) return;
-        const bool trusted = err <= set.tol;
+        const bool trusted = chordError(a, b) <= set.tol;
         if (trusted && trustedAt < 0) trustedAt = depth;
         if (depth >= maxDepth || (trusted && (depth - trustedAt >= kPruneLevels || !small))) {
             out.push_back({a.z, b.z, trusted, depth});
@@ -150,13 +157,7 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
 
     // Consecutive trusted slabs become one where that one chord is still within
     // tol at every corner (across a dropped gap too: nothing there to hit).
-    auto withinTol = [&](double za, double zb) {
-        for (size_t k = 0; k < 4; ++k) {
-            const Vec3 mid = 0.5 * (proj.inverse(X[k], za).p + proj.inverse(X[k], zb).p);
-            if (!(metric.pixels(proj.forward(mid) - X[k]) <= set.tol)) return false;
-        }
-        return true;
-    };
+    auto withinTol = [&](double za, double zb) { return chordError(at(za), at(zb)) <= set.tol; };
     size_t kept = 0;
     for (size_t k = 0; k < out.size(); ++k) {
         if (kept > 0 && out[kept - 1].trusted && out[k].trusted && withinTol(out[kept - 1].za, out[k].zb)) {
