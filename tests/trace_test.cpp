@@ -314,3 +314,28 @@ TEST(Trace, TilePlansKeepThePicture) {
         EXPECT_LE(a->stats.segments, b->stats.segments * 4) << proj;  // bundles prune less than rays
     }
 }
+
+// A tile whose straight rays all miss a subset's box skips that subset: the
+// picture is the same, byte for byte, on a scene of four subsets.
+TEST(Trace, SubsetCullingKeepsThePicture) {
+    std::string toml =
+        "[image]\nwidth = 96\nheight = 72\n[camera]\neye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 50\n";
+    const char* where[4] = {"[-1.6, 1.0, -5]", "[1.6, 1.0, -5]", "[-1.6, -1.0, -6]", "[1.6, -1.0, -6]"};
+    const char* proj[4] = {"preset = \"perspective\"", "preset = \"perspective\"\nfit = false",
+                           "preset = \"orthographic\"\nfit = false", "preset = \"oblique\"\nfit = false"};
+    for (int k = 0; k < 4; ++k) {
+        toml += "[[object]]\nshape = \"sphere\"\ncenter = " + std::string(where[k]) + "\nradius = 0.5\n";
+        if (k > 0) toml += "projection = \"p" + std::to_string(k) + "\"\n";
+    }
+    toml += "[[projection]]\npreset = \"perspective\"\n";
+    for (int k = 1; k < 4; ++k) toml += "[[projection]]\nname = \"p" + std::to_string(k) + "\"\n" + proj[k] + "\n";
+    auto a = render(toml, 0.05, true);
+    auto b = render(toml, 0.05, false);
+    ASSERT_EQ(a->image.pixels.size(), b->image.pixels.size());
+    EXPECT_EQ(0, std::memcmp(a->image.pixels.data(), b->image.pixels.data(),
+                             a->image.pixels.size() * sizeof(Pixel)));
+    EXPECT_GT(a->stats.hits, 200);
+    EXPECT_GT(a->stats.culledRays, a->stats.subsetRays / 4);  // most tiles see one or two subsets
+    EXPECT_EQ(b->stats.culledRays, 0);
+    EXPECT_EQ(a->stats.chords, b->stats.chords);  // culled rays had no chord to trace either
+}

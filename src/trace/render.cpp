@@ -27,7 +27,7 @@ struct SubsetNear {
 };
 
 struct TileStats {
-    long subsetRays = 0, tracedRays = 0, chords = 0, segments = 0, hits = 0;
+    long subsetRays = 0, tracedRays = 0, culledRays = 0, chords = 0, segments = 0, hits = 0;
     int maxChords = 0;
     long fold = 0, unrefined = 0, noInverse = 0;
     double residualMax = 0.0, residualSum = 0.0;
@@ -90,6 +90,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::vector<char> planned;                    // per subset
         std::vector<std::array<Vec2, 4>> nearCorners; // per subset: T_z0^-1 at the tile's corners
         std::vector<char> haveCorners;
+        std::vector<char> culled;                     // per subset: no ray of the tile can hit it
     };
     tbb::enumerable_thread_specific<Scratch> scratch;
     auto traceBatch = [&](Scratch& sc, const Sample* samples, size_t n, SampleResult* results, TileStats& ts) {
@@ -104,6 +105,10 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         auto& walkers = sc.walkers;
         for (int p = 0; p < P; ++p) {
             if (scene.subsetEmpty(p)) continue;
+            if (sc.culled[size_t(p)]) {  // every ray has its curve, and misses
+                ts.subsetRays += long(n), ts.tracedRays += long(n), ts.culledRays += long(n);
+                continue;
+            }
             const ResolvedProjection& rp = rs.projections[size_t(p)];
             const SubsetNear near{&scene, p};
             walkers.clear();
@@ -209,6 +214,30 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 sc.planned[size_t(p)] = 1;
             }
         }
+        // Straight rays on a plane: the chords of the tile's rays lie in the box of
+        // its corner rays' ends (affine in X), so a box that misses the subset's
+        // drops the subset for the whole tile.
+        sc.culled.assign(size_t(P), 0);
+        for (int p = 0; p < P && settings.planTiles; ++p) {
+            const Projection& model = rs.projections[size_t(p)].model;
+            if (scene.subsetEmpty(p) || !model.raysAreStraight() ||
+                !std::holds_alternative<PlaneSurface>(model.surface))
+                continue;
+            const int ci[4] = {i0, i1, i0, i1}, cj[4] = {j0, j0, j1, j1};
+            Vec3 lo(kInf), hi(-kInf);
+            for (double z : {ranges[size_t(p)][0], ranges[size_t(p)][1]}) {
+                const Projection::PlaneTerms t = model.planeTerms(z);
+                for (int k = 0; k < 4; ++k) {
+                    const Vec2 X = rs.projections[size_t(p)].placement.invert(rs.window.screenPoint(ci[k], cj[k], W, H));
+                    const Vec3 q = model.planeInverse(t, X, z);
+                    lo = glm::min(lo, q), hi = glm::max(hi, q);
+                }
+            }
+            const Vec3 pad = 1e-9 * (glm::abs(lo) + glm::abs(hi));
+            sc.culled[size_t(p)] = ranges[size_t(p)][1] > ranges[size_t(p)][0] &&
+                                   boxClear(bounds[size_t(p)], lo - pad, hi + pad);
+        }
+
         // Straight rays on a Bezier surface: the inverse at the near depth at the
         // tile's corners, to start every ray's from.
         sc.nearCorners.resize(size_t(P));
@@ -286,7 +315,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         st = RenderStats{};
         double residualSum = 0.0;
         for (const TileStats& ts : tileStats) {  // fixed order: deterministic sums
-            st.subsetRays += ts.subsetRays, st.tracedRays += ts.tracedRays;
+            st.subsetRays += ts.subsetRays, st.tracedRays += ts.tracedRays, st.culledRays += ts.culledRays;
             st.chords += ts.chords, st.segments += ts.segments, st.hits += ts.hits;
             st.maxChords = std::max(st.maxChords, ts.maxChords);
             st.foldPixels += ts.fold, st.unrefinedPixels += ts.unrefined;

@@ -18,7 +18,8 @@ struct RenderSettings {
     bool quiet = false;      // no progress bar
     bool shade = true;       // false: visibility only (benchmarks)
     int tileSize = 16;
-    bool planTiles = true;   // slab plans shared by blocks of rays where the projection allows (planTile)
+    bool planTiles = true;   // slab plans shared by blocks of rays where the projection allows
+                             // (planTile), and subsets culled per tile for straight rays on planes
     int planBlock = 8;      // pixels on a side of a block that shares one plan (at most tileSize)
 };
 
@@ -28,6 +29,7 @@ struct RenderStats {
     long samples = 0;
     long subsetRays = 0;     // warped rays traced (samples x non-empty subsets)
     long tracedRays = 0;     // of which had a non-empty curve
+    long culledRays = 0;     // of which were dropped with their tile (they miss the subset)
     long chords = 0;         // slab chords (refinement excluded)
     int maxChords = 0;       // the most chords one warped ray needed
     long segments = 0;       // all primary segments, refinement included
