@@ -175,6 +175,67 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             if (!keys[k].hit) results[k].hit.flags = missFlags[k];
     };
 
+    // The subset-screen points of the corners of pixels [a0, a1] x [b0, b1], in
+    // planTile's order.
+    auto cornersOf = [&](int p, int a0, int a1, int b0, int b1) {
+        std::array<Vec2, 4> c;
+        const int ci[4] = {a0, a1, a0, a1}, cj[4] = {b0, b0, b1, b1};
+        for (size_t k = 0; k < 4; ++k)
+            c[k] = rs.projections[size_t(p)].placement.invert(rs.window.screenPoint(ci[k], cj[k], W, H));
+        return c;
+    };
+    // Work a tile's rays share, per subset, where its projection allows:
+    // - bent rays on a plane: one slab plan per block (planTile);
+    // - straight rays on a plane: the chords lie in the box of the corner rays'
+    //   ends (affine in X), so a box that misses the subset's drops the subset;
+    // - straight rays on a Bezier surface: the inverse at the near depth at the
+    //   corners, to start every ray's Newton from (other surfaces have closed forms).
+    auto shareTile = [&](Scratch& sc, int i0, int i1, int j0, int j1) {
+        sc.plans.resize(size_t(P) * size_t(blocksPerTile));
+        sc.planned.assign(size_t(P), 0);
+        sc.culled.assign(size_t(P), 0);
+        sc.nearCorners.resize(size_t(P));
+        sc.haveCorners.assign(size_t(P), 0);
+        for (int p = 0; p < P; ++p) {
+            const Projection& model = rs.projections[size_t(p)].model;
+            const double z0 = ranges[size_t(p)][0], z1 = ranges[size_t(p)][1];
+            if (scene.subsetEmpty(p)) continue;
+            const bool plane = std::holds_alternative<PlaneSurface>(model.surface);
+            if (settings.planTiles && tilePlannable(model)) {
+                for (int b = 0; b < blocksPerTile; ++b) {
+                    const int bi0 = i0 + (b % blocksAcross) * B, bj0 = j0 + (b / blocksAcross) * B;
+                    if (bi0 >= i1 || bj0 >= j1) continue;
+                    planTile(model, cornersOf(p, bi0, std::min(i1, bi0 + B), bj0, std::min(j1, bj0 + B)), z0,
+                             z1, bounds[size_t(p)], metric, settings.ray, SubsetNear{&scene, p},
+                             sc.plans[size_t(p * blocksPerTile + b)]);
+                }
+                sc.planned[size_t(p)] = 1;
+            } else if (settings.planTiles && plane && z1 > z0) {
+                const auto X = cornersOf(p, i0, i1, j0, j1);
+                Vec3 lo(kInf), hi(-kInf);
+                for (double z : {z0, z1}) {
+                    const Projection::PlaneTerms t = model.planeTerms(z);
+                    for (const Vec2& x : X) {
+                        const Vec3 q = model.planeInverse(t, x, z);
+                        lo = glm::min(lo, q), hi = glm::max(hi, q);
+                    }
+                }
+                const Vec3 pad = 1e-9 * (glm::abs(lo) + glm::abs(hi));
+                sc.culled[size_t(p)] = boxClear(bounds[size_t(p)], lo - pad, hi + pad);
+            } else if (model.raysAreStraight() && model.n[0] != 0.0 &&
+                       std::holds_alternative<BezierSurface>(model.surface)) {
+                const auto X = cornersOf(p, i0, i1, j0, j1);
+                bool ok = true;
+                for (size_t k = 0; k < 4 && ok; ++k) {
+                    const Inverse inv = model.inverse(X[k], z0);
+                    ok = inv.ok();
+                    sc.nearCorners[size_t(p)][k] = inv.s;
+                }
+                sc.haveCorners[size_t(p)] = ok;
+            }
+        }
+    };
+
     tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
         TileStats& ts = tileStats[size_t(tile)];
         const int tx = tile % tilesX, ty = tile / tilesX;
@@ -192,72 +253,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                                        ((j - j0) / B) * blocksAcross + (i - i0) / B,
                                        Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0))});
                 }
-        // Where a subset's rays allow it, one plan of slabs serves the whole tile.
-        sc.plans.resize(size_t(P) * size_t(blocksPerTile));
-        sc.planned.assign(size_t(P), 0);
-        if (settings.planTiles) {
-            std::array<Vec2, 4> corners;
-            for (int p = 0; p < P; ++p) {
-                const ResolvedProjection& rp = rs.projections[size_t(p)];
-                if (scene.subsetEmpty(p) || !tilePlannable(rp.model)) continue;
-                for (int b = 0; b < blocksPerTile; ++b) {
-                    const int bi0 = i0 + (b % blocksAcross) * B, bj0 = j0 + (b / blocksAcross) * B;
-                    const int bi1 = std::min(i1, bi0 + B), bj1 = std::min(j1, bj0 + B);
-                    if (bi0 >= i1 || bj0 >= j1) continue;
-                    const int ci[4] = {bi0, bi1, bi0, bi1}, cj[4] = {bj0, bj0, bj1, bj1};
-                    for (int k = 0; k < 4; ++k)
-                        corners[size_t(k)] = rp.placement.invert(rs.window.screenPoint(ci[k], cj[k], W, H));
-                    planTile(rp.model, corners, ranges[size_t(p)][0], ranges[size_t(p)][1], bounds[size_t(p)],
-                             metric, settings.ray, SubsetNear{&scene, p},
-                             sc.plans[size_t(p * blocksPerTile + b)]);
-                }
-                sc.planned[size_t(p)] = 1;
-            }
-        }
-        // Straight rays on a plane: the chords of the tile's rays lie in the box of
-        // its corner rays' ends (affine in X), so a box that misses the subset's
-        // drops the subset for the whole tile.
-        sc.culled.assign(size_t(P), 0);
-        for (int p = 0; p < P && settings.planTiles; ++p) {
-            const Projection& model = rs.projections[size_t(p)].model;
-            if (scene.subsetEmpty(p) || !model.raysAreStraight() ||
-                !std::holds_alternative<PlaneSurface>(model.surface))
-                continue;
-            const int ci[4] = {i0, i1, i0, i1}, cj[4] = {j0, j0, j1, j1};
-            Vec3 lo(kInf), hi(-kInf);
-            for (double z : {ranges[size_t(p)][0], ranges[size_t(p)][1]}) {
-                const Projection::PlaneTerms t = model.planeTerms(z);
-                for (int k = 0; k < 4; ++k) {
-                    const Vec2 X = rs.projections[size_t(p)].placement.invert(rs.window.screenPoint(ci[k], cj[k], W, H));
-                    const Vec3 q = model.planeInverse(t, X, z);
-                    lo = glm::min(lo, q), hi = glm::max(hi, q);
-                }
-            }
-            const Vec3 pad = 1e-9 * (glm::abs(lo) + glm::abs(hi));
-            sc.culled[size_t(p)] = ranges[size_t(p)][1] > ranges[size_t(p)][0] &&
-                                   boxClear(bounds[size_t(p)], lo - pad, hi + pad);
-        }
-
-        // Straight rays on a Bezier surface: the inverse at the near depth at the
-        // tile's corners, to start every ray's from.
-        sc.nearCorners.resize(size_t(P));
-        sc.haveCorners.assign(size_t(P), 0);
-        for (int p = 0; p < P; ++p) {
-            const Projection& model = rs.projections[size_t(p)].model;
-            // (Straight rays on other surfaces have closed-form inverses.)
-            if (scene.subsetEmpty(p) || !model.raysAreStraight() || model.n[0] == 0.0 ||
-                !std::holds_alternative<BezierSurface>(model.surface))
-                continue;
-            const int ci[4] = {i0, i1, i0, i1}, cj[4] = {j0, j0, j1, j1};
-            bool ok = true;
-            for (int k = 0; k < 4 && ok; ++k) {
-                const Vec2 X = rs.projections[size_t(p)].placement.invert(rs.window.screenPoint(ci[k], cj[k], W, H));
-                const Inverse inv = model.inverse(X, ranges[size_t(p)][0]);
-                ok = inv.ok();
-                sc.nearCorners[size_t(p)][size_t(k)] = inv.s;
-            }
-            sc.haveCorners[size_t(p)] = ok;
-        }
+        shareTile(sc, i0, i1, j0, j1);
         std::vector<SampleResult>& results = sc.results;
         results.assign(samples.size(), SampleResult{});
         for (size_t b = 0; b < samples.size(); b += kBatch)
