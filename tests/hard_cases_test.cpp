@@ -1060,10 +1060,9 @@ std::vector<Case> allCases() {
 }
 
 // The cases whose inverse leaves the principal sheet (DISABLED_ tests below).
-bool inverseKnownOffSheet(const std::string& label) {
-    return label == "bezier/checker n=-1" || label == "bezier/ramp n=-1" ||
-           label == "bezier/ramp bent" || label == "far_C/sphere n=-0.5";
-}
+// The checker, the straight ramp and far_C/sphere n=-0.5 left this list once the
+// march was rewritten and the steep-root stall fixed (session 2: 0 off the sheet).
+bool inverseKnownOffSheet(const std::string& label) { return label == "bezier/ramp bent"; }
 
 // Screen points from the window out to far beyond it, and depths from 1e-9 to 1e9
 // plus the depth range, for the sweeps of the projection library.
@@ -1220,15 +1219,13 @@ TEST(HardCases, InverseIsOnPrincipalSheet) {
 }
 
 // KNOWN BUG in Projection::inverse (solveAlongHalfLine), kept failing on purpose.
-// The solver starts at u0 = log|X - C| - n (log z - log zs(C)), zs taken at C. When
-// zs(C) is far from zs near the answer (C far off axis on the sphere, zs(C) ~ 0.01
-// against 5 near the axis; Bezier depths 1e-3 next to 1e3) that start lies beyond
-// the first root of H and beyond a fold (H' = det J / g^2 <= 0) between; there
-// H < 0 and H' > 0, the solver takes it as the lower end of its bracket, never
-// looks nearer C, and returns a root on another sheet with status Ok. Off the
-// sheet, of the sweep's successful inverses: far_C sphere n=-0.5 2805 of 3956,
-// bezier checker 1380 of 3680, ramp 1518 of 3680, ramp bent 777 of 3836; every
-// other case none (163k inverses, InverseIsOnPrincipalSheet).
+// Session 1 found four cases off the principal sheet (the start u0, with zs taken
+// at C, lay beyond a fold); the march from near C fixed three of them. Left: on
+// "bezier/ramp bent", 21 of 3080 inverses, at screen points far outside the window
+// (those printed: |X| ~ 300 to 1200, e.g. (-1213, 76) at z = 5.19), where the
+// clamped Bezier surface folds at |s - C| ~ 2 to 27 and the march steps over the
+// fold. The other 170k inverses of the sweep are on the sheet
+// (InverseIsOnPrincipalSheet).
 TEST(HardCases, DISABLED_InverseIsOnPrincipalSheetKnownFailures) {
     for (const Case& c : allCases()) {
         if (!inverseKnownOffSheet(c.label)) continue;
