@@ -64,11 +64,16 @@ Vec2 Projection::forward(const Vec3& p) const {
     return c + g * (s - c);
 }
 
+double Projection::g(const Vec2& s, double z) const {
+    const double nz = nAt(z);
+    return nz == 0.0 ? 1.0 : scaleFactor(nz, z, sampleSurface(surface, s, z).zs);
+}
+
 Mat2 Projection::jacobian(const Vec2& s, double z) const {
     const double nz = nAt(z);
     const Vec2 c = centerAt(z);
     const SurfaceSample ss = sampleSurface(surface, s, z);
-    const double g = std::exp(logG(s, z));
+    const double g = nz == 0.0 ? 1.0 : scaleFactor(nz, z, ss.zs);
     const Vec2 d = s - c;
     const double k = nz / ss.zs;
     // glm matrices are column-major: m[col][row].
@@ -88,8 +93,11 @@ double Projection::foldFactor(const Vec2& s, double z) const {
 }
 
 double Projection::detJ(const Vec2& s, double z) const {
-    const double g = std::exp(logG(s, z));
-    return g * g * foldFactor(s, z);
+    const double nz = nAt(z);
+    if (nz == 0.0) return 1.0;
+    const SurfaceSample ss = sampleSurface(surface, s, z);  // once, for g and the fold factor
+    const double g = scaleFactor(nz, z, ss.zs);
+    return g * g * (1.0 - nz / ss.zs * glm::dot(ss.grad, s - centerAt(z)));
 }
 
 Inverse Projection::finish(const Vec2& s, double z) const {
@@ -288,7 +296,7 @@ Vec3 Projection::rayTangent(const Vec3& p) const {
     const double h = 1e-6 * std::max(p.z, 1e-300);
     auto screenAt = [&](double z) {
         const Vec2 c = centerAt(z);
-        return c + std::exp(logG(s, z)) * (s - c);
+        return c + g(s, z) * (s - c);
     };
     const Vec2 dTdz = (screenAt(p.z + h) - screenAt(p.z - h)) / (2.0 * h);
     const Mat2 J = jacobian(s, p.z);

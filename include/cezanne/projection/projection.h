@@ -60,8 +60,10 @@ struct Projection {
     Vec2 skew(const Vec3& p) const;
     Vec3 unskew(const Vec2& s, double z) const;
 
-    // log g = n (log z - log zs), clamped to +-700 so that g stays finite.
+    // log g = n (log z - log zs), clamped to +-700 so that g stays finite; and g
+    // itself within the same clamp (n = +-1 as a plain ratio, 1 where n = 0).
     double logG(const Vec2& s, double z) const;
+    double g(const Vec2& s, double z) const;
 
     // The screen point of T(p) (SPEC 2); z is kept by the caller. Never NaN for
     // z > 0; may be +-inf where g overflows a double.
