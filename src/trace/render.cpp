@@ -19,6 +19,14 @@ struct SampleResult {
     int projection = -1;
 };
 
+// What a tile's rays of one subset share (renderImage's shareTile).
+enum class Share {
+    None,    // every ray walks on its own
+    Plans,   // one slab plan per block (planTile)
+    Culled,  // no ray of the tile can reach the subset
+    Starts,  // the Newton starts of straight rays on a Bezier surface
+};
+
 // The proximity query of one subset's walkers (WarpedRayWalker's `near`).
 struct SubsetNear {
     const EmbreeScene* scene;
@@ -86,11 +94,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::vector<Walker> walkers;
         std::vector<Sample> samples;
         std::vector<SampleResult> results;
-        std::vector<std::vector<PlannedSlab>> plans;  // per subset and block of the tile
-        std::vector<char> planned;                    // per subset
-        std::vector<std::array<Vec2, 4>> nearCorners; // per subset: T_z0^-1 at the tile's corners
-        std::vector<char> haveCorners;
-        std::vector<char> culled;                     // per subset: no ray of the tile can hit it
+        std::vector<Share> share;                     // per subset, for this tile
+        std::vector<std::vector<PlannedSlab>> plans;  // per subset and block (Share::Plans)
+        std::vector<std::array<Vec2, 4>> nearCorners; // per subset: T_z0^-1 at the corners (Share::Starts)
     };
     tbb::enumerable_thread_specific<Scratch> scratch;
     auto traceBatch = [&](Scratch& sc, const Sample* samples, size_t n, SampleResult* results, TileStats& ts) {
@@ -105,7 +111,8 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         auto& walkers = sc.walkers;
         for (int p = 0; p < P; ++p) {
             if (scene.subsetEmpty(p)) continue;
-            if (sc.culled[size_t(p)]) {  // every ray has its curve, and misses
+            const Share share = sc.share[size_t(p)];
+            if (share == Share::Culled) {  // every ray has its curve, and misses
                 ts.subsetRays += long(n), ts.tracedRays += long(n), ts.culledRays += long(n);
                 continue;
             }
@@ -113,12 +120,12 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             const SubsetNear near{&scene, p};
             walkers.clear();
             walkers.reserve(kBatch);
-            if (sc.planned[size_t(p)]) {
+            if (share == Share::Plans) {
                 for (size_t k = 0; k < n; ++k)
                     walkers.emplace_back(rp.model, rp.placement.invert(samples[k].X),
                                          sc.plans[size_t(p * blocksPerTile + samples[k].block)],
                                          bounds[size_t(p)], metric, settings.ray, near);
-            } else if (sc.haveCorners[size_t(p)]) {
+            } else if (share == Share::Starts) {
                 // Straight rays on a Bezier surface: one inverse a ray, started
                 // from the tile's corners (bilinear), else solved from scratch.
                 const auto& q = sc.nearCorners[size_t(p)];
@@ -191,11 +198,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     // - straight rays on a Bezier surface: the inverse at the near depth at the
     //   corners, to start every ray's Newton from (other surfaces have closed forms).
     auto shareTile = [&](Scratch& sc, int i0, int i1, int j0, int j1) {
+        sc.share.assign(size_t(P), Share::None);
         sc.plans.resize(size_t(P) * size_t(blocksPerTile));
-        sc.planned.assign(size_t(P), 0);
-        sc.culled.assign(size_t(P), 0);
         sc.nearCorners.resize(size_t(P));
-        sc.haveCorners.assign(size_t(P), 0);
         for (int p = 0; p < P; ++p) {
             const Projection& model = rs.projections[size_t(p)].model;
             const double z0 = ranges[size_t(p)][0], z1 = ranges[size_t(p)][1];
@@ -209,7 +214,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                              z1, bounds[size_t(p)], metric, settings.ray, SubsetNear{&scene, p},
                              sc.plans[size_t(p * blocksPerTile + b)]);
                 }
-                sc.planned[size_t(p)] = 1;
+                sc.share[size_t(p)] = Share::Plans;
             } else if (settings.planTiles && plane && z1 > z0) {
                 const auto X = cornersOf(p, i0, i1, j0, j1);
                 Vec3 lo(kInf), hi(-kInf);
@@ -221,7 +226,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     }
                 }
                 const Vec3 pad = 1e-9 * (glm::abs(lo) + glm::abs(hi));
-                sc.culled[size_t(p)] = boxClear(bounds[size_t(p)], lo - pad, hi + pad);
+                if (boxClear(bounds[size_t(p)], lo - pad, hi + pad)) sc.share[size_t(p)] = Share::Culled;
             } else if (model.raysAreStraight() && model.n[0] != 0.0 &&
                        std::holds_alternative<BezierSurface>(model.surface)) {
                 const auto X = cornersOf(p, i0, i1, j0, j1);
@@ -231,7 +236,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     ok = inv.ok();
                     sc.nearCorners[size_t(p)][k] = inv.s;
                 }
-                sc.haveCorners[size_t(p)] = ok;
+                if (ok) sc.share[size_t(p)] = Share::Starts;
             }
         }
     };

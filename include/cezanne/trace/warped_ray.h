@@ -54,6 +54,9 @@ struct PixelMetric {
 // Axis-aligned box in eye space (a subset's geometry).
 struct EyeBox {
     Vec3 lo{-kInf}, hi{kInf};
+    // Whether a ball of this radius is small against the box (a quarter of its
+    // half-diagonal): then one point query may drop what lies in the ball.
+    bool smallAgainst(double radius) const { return radius < 0.125 * glm::length(hi - lo); }
 };
 
 // A slab of depth [za, zb] that a tile's warped rays must walk. `trusted`: the
@@ -115,7 +118,6 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
             err = std::max(err, metric.pixels(proj.planeForward(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
         return err;
     };
-    const double sceneRadius = 0.5 * glm::length(bounds.hi - bounds.lo);
     const int maxDepth = std::min(set.maxSplitDepth, 16);
     // A slab within tol is still split a few levels to drop its empty parts; where
     // nothing is dropped, its pieces are merged back into one chord.
@@ -131,7 +133,7 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
         }
         if (boxClear(bounds, lo - pad, hi + pad)) return;
         const double radius = 0.5 * glm::length(hi - lo) + pad;
-        const bool small = radius < 0.25 * sceneRadius;
+        const bool small = bounds.smallAgainst(radius);
         if (small && !near(0.5 * (lo + hi), radius)) return;
         const bool trusted = chordError(a, b) <= set.tol;
         if (trusted && trustedAt < 0) trustedAt = depth;
@@ -181,8 +183,7 @@ public:
                     const WarpedRaySettings& set, Near near, const Inverse* atZ0 = nullptr)
         : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
           straight_(proj.raysAreStraight()),
-          sceneRadius_(0.5 * glm::length(bounds.hi - bounds.lo)) {
-        warmStart_ = !straight_ && !std::holds_alternative<PlaneSurface>(proj.surface);
+          warmStart_(!straight_ && !std::holds_alternative<PlaneSurface>(proj.surface)) {
         if (!(z1 > z0)) {
             out_.flags |= kFlagNoInverse;
             state_ = State::Done;
@@ -202,7 +203,7 @@ public:
                     const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
                     Near near)
         : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
-          straight_(false), sceneRadius_(0.5 * glm::length(bounds.hi - bounds.lo)),
+          straight_(false),
           plan_(plan.data()), planLeft_(plan.size()) {
         anyInverse_ = true;  // a plane's inverse exists at every depth
     }
@@ -309,7 +310,7 @@ private:
         if (boxClear(bounds_, glm::min(glm::min(a, b), m) - pad, glm::max(glm::max(a, b), m) + pad))
             return true;
         const double radius = std::max(glm::length(b - mid), glm::length(m - mid)) + pad;
-        return radius < 0.25 * sceneRadius_ && !near_(mid, radius);
+        return bounds_.smallAgainst(radius) && !near_(mid, radius);
     }
 
     bool chordClear(const Vec3& a, const Vec3& b) const {
@@ -420,7 +421,6 @@ private:
     Near near_;
     bool straight_;
     bool warmStart_ = false;  // inverses are numeric: start them from known points
-    double sceneRadius_;
     WarpedRayHit out_;
     bool anyInverse_ = false;
     State state_ = State::Search;
