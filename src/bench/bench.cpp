@@ -79,49 +79,46 @@ double bestOf(int minRuns, double budget, const std::function<double()>& f) {
     return best;
 }
 
-struct TraceRun {
-    Image image;
-    RenderStats stats;
-    double seconds = 0.0;
+template <class Stats>
+struct Run {
+    Image image;  // of the first run
+    Stats stats;
+    double seconds = 0.0;  // the best run's
 };
+using TraceRun = Run<RenderStats>;
+using RasterRun = Run<RasterStats>;
 
-TraceRun traceRun(const Mode& mode, const BenchWorld& w, double tol, bool shade, int minRuns, double budget) {
-    TraceRun r;
-    RenderSettings set;
-    set.planTiles = mode.tilePlans;
-    set.ray.tol = tol;
-    set.shade = shade;
-    set.quiet = true;
+// bestOf over `render(stats)`, which returns its image and fills its stats.
+template <class Stats, class Render>
+Run<Stats> timedRun(int minRuns, double budget, Render&& render) {
+    Run<Stats> r;
     bool have = false;
     r.seconds = bestOf(minRuns, budget, [&] {
-        RenderStats st;
-        Image img = renderImage(w.rs, *w.embree, set, &st);
+        Stats st;
+        Image img = render(st);
         if (!have) r.image = std::move(img), r.stats = st, have = true;
         return st.seconds;
     });
     return r;
 }
 
-struct RasterRun {
-    Image image;
-    RasterStats stats;
-    double seconds = 0.0;
-};
+TraceRun traceRun(const Mode& mode, const BenchWorld& w, double tol, bool shade, int minRuns, double budget) {
+    RenderSettings set;
+    set.planTiles = mode.tilePlans;
+    set.ray.tol = tol;
+    set.shade = shade;
+    set.quiet = true;
+    return timedRun<RenderStats>(minRuns, budget,
+                                 [&](RenderStats& st) { return renderImage(w.rs, *w.embree, set, &st); });
+}
 
 RasterRun rasterRun(const BenchWorld& w, double tol, bool shade, int minRuns, double budget) {
-    RasterRun r;
     RasterSettings set;
     set.tol = tol;
     set.shade = shade;
     set.quiet = true;
-    bool have = false;
-    r.seconds = bestOf(minRuns, budget, [&] {
-        RasterStats st;
-        Image img = rasterImage(w.rs, *w.embree, set, &st);
-        if (!have) r.image = std::move(img), r.stats = st, have = true;
-        return st.seconds;
-    });
-    return r;
+    return timedRun<RasterStats>(minRuns, budget,
+                                 [&](RasterStats& st) { return rasterImage(w.rs, *w.embree, set, &st); });
 }
 
 class Bench {

@@ -26,7 +26,7 @@ Command addBenchCommand(CLI::App& app) {
     sub->add_flag("--quick", opt->quick, "reduced sweep: 160x120, tol 1, 0.1, 0.01 (under a minute)");
     sub->add_flag("--no-raster", opt->noRaster, "leave out the rasterizer's runs");
     sub->add_flag("--no-tile-plans", opt->noTilePlans,
-                  "every warped ray plans its own slabs (the ablation of shared tile plans)");
+                  "every warped ray plans its own slabs, and no subset is culled per tile (the ablation of tile sharing)");
     sub->add_option("--sections", opt->sections,
                     "only these: triangles sweep baseline embree pixels subsets (default: all)")
         ->delimiter(',');
