@@ -24,7 +24,8 @@ struct Rendered {
     RenderStats stats;
 };
 
-std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05, bool planTiles = true) {
+std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05, bool planTiles = true,
+                                 bool chordStreams = true) {
     auto r = std::make_unique<Rendered>();
     r->scene = parseScene(toml, "test.toml", ".");
     r->rs = resolveScene(r->scene);
@@ -33,6 +34,7 @@ std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05, boo
     settings.ray.tol = tol;
     settings.quiet = true;
     settings.planTiles = planTiles;
+    settings.chordStreams = chordStreams;
     r->image = renderImage(r->rs, scene, settings, &r->stats);
     return r;
 }
@@ -338,4 +340,30 @@ TEST(Trace, SubsetCullingKeepsThePicture) {
     EXPECT_GT(a->stats.culledRays, a->stats.subsetRays / 4);  // most tiles see one or two subsets
     EXPECT_EQ(b->stats.culledRays, 0);
     EXPECT_EQ(a->stats.chords, b->stats.chords);  // culled rays had no chord to trace either
+}
+
+// The lean path (ChordStream) ends every ray as the walker would: the same
+// picture, byte for byte, and the same chords, for straight rays on every
+// surface (a Bezier one started from tile corners), bent rays over tile plans,
+// bent rays on curved surfaces (walkers only), and with the plans off.
+TEST(Trace, ChordStreamsKeepThePicture) {
+    for (const std::string proj :
+         {"preset = \"perspective\"", "preset = \"orthographic\"", "preset = \"oblique\"",
+          "preset = \"spherical\"", "preset = \"cylindrical\"",
+          "n = -1\nsurface = { kind = \"bezier\", depths = [[5,5,5,5],[5,4,4,5],[5,4,4,5],[5,5,5,5]] }",
+          "preset = \"inverse\"", "preset = \"accelerated\"", "n = [1, 0, -1, -1]",
+          "n = 0\ncenter = [[0,0],[0.2,0],[0.4,0.1],[0.5,0.2]]",
+          "preset = \"inverse\"\nsurface = { kind = \"sphere\" }"}) {
+        for (bool plans : {true, false}) {
+            auto a = render(sphereScene(proj, 80, 60), 0.05, plans, true);
+            auto b = render(sphereScene(proj, 80, 60), 0.05, plans, false);
+            ASSERT_EQ(a->image.pixels.size(), b->image.pixels.size());
+            EXPECT_EQ(0, std::memcmp(a->image.pixels.data(), b->image.pixels.data(),
+                                     a->image.pixels.size() * sizeof(Pixel)))
+                << proj << (plans ? " (plans)" : "");
+            EXPECT_EQ(a->stats.chords, b->stats.chords) << proj;
+            EXPECT_EQ(a->stats.segments, b->stats.segments) << proj;
+            EXPECT_GT(a->stats.hits, 500) << proj;
+        }
+    }
 }

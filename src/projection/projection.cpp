@@ -144,7 +144,7 @@ Inverse Projection::inverse(const Vec2& X, double z) const {
 Projection::PlaneTerms Projection::planeTerms(double z) const {
     const double nz = nAt(z);
     const double d = std::get<PlaneSurface>(surface).distance;
-    return {centerAt(z), nz == 0.0 ? 1.0 : scaleFactor(nz, z, d)};
+    return {centerAt(z), nz == 0.0 ? 1.0 : scaleFactor(nz, z, d), nz == 0.0};
 }
 
 Inverse Projection::inverseNear(const Vec2& X, double z, const Vec2& guess) const {

@@ -3,6 +3,7 @@
 
 #include "cezanne/common/progress.h"
 #include "cezanne/composite/composite.h"
+#include "cezanne/trace/chord_stream.h"
 #include "cezanne/trace/sampler.h"
 #include "cezanne/trace/shade.h"
 
@@ -97,6 +98,18 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::vector<Share> share;                     // per subset, for this tile
         std::vector<std::vector<PlannedSlab>> plans;  // per subset and block (Share::Plans)
         std::vector<std::array<Vec2, 4>> nearCorners; // per subset: T_z0^-1 at the corners (Share::Starts)
+        // The lean path (ChordStream): per subset, the trusted plans' slabs with
+        // their plane terms, and per subset and block, where its plan's slabs are
+        // in them (not lean: some slab is not trusted, so walkers).
+        struct BlockSlabs {
+            uint32_t first = 0, count = 0;
+            bool lean = false;
+        };
+        std::vector<std::vector<SlabEnds>> slabEnds;
+        std::vector<BlockSlabs> blockSlabs;
+        ChordStream chords;
+        std::vector<uint32_t> toWalker;     // batch samples that walk
+        std::vector<WarpedRayHit> subsetHits;  // per batch sample, this subset's
     };
     tbb::enumerable_thread_specific<Scratch> scratch;
     auto traceBatch = [&](Scratch& sc, const Sample* samples, size_t n, SampleResult* results, TileStats& ts) {
@@ -118,40 +131,80 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             }
             const ResolvedProjection& rp = rs.projections[size_t(p)];
             const SubsetNear near{&scene, p};
-            walkers.clear();
-            walkers.reserve(kBatch);
-            if (share == Share::Plans) {
-                for (size_t k = 0; k < n; ++k)
-                    walkers.emplace_back(rp.model, rp.placement.invert(samples[k].X),
-                                         sc.plans[size_t(p * blocksPerTile + samples[k].block)],
-                                         bounds[size_t(p)], metric, settings.ray, near);
-            } else if (share == Share::Starts) {
-                // Straight rays on a Bezier surface: one inverse a ray, started
-                // from the tile's corners (bilinear), else solved from scratch.
+            const double z0 = ranges[size_t(p)][0], z1 = ranges[size_t(p)][1];
+            auto& hits = sc.subsetHits;
+            auto& toWalker = sc.toWalker;
+            hits.resize(n);
+            toWalker.clear();
+            // Straight rays on a Bezier surface: one inverse a ray, started from
+            // the tile's corners (bilinear), else solved from scratch.
+            const bool plane = std::holds_alternative<PlaneSurface>(rp.model.surface);
+            const Projection::PlaneTerms nearTerms = plane ? rp.model.planeTerms(z0) : Projection::PlaneTerms{};
+            auto nearInverse = [&](size_t k, const Vec2& X) {
+                if (plane) {  // the same bits as inverse(), with the terms once
+                    const Vec2 s = rp.model.planeSkewed(nearTerms, X);
+                    return Inverse{InverseStatus::Ok, s, rp.model.unskew(s, z0)};
+                }
+                if (share != Share::Starts) return rp.model.inverse(X, z0);
                 const auto& q = sc.nearCorners[size_t(p)];
-                const double z0 = ranges[size_t(p)][0];
+                const Vec2 t = samples[k].inTile;
+                const Vec2 guess = (1.0 - t.y) * ((1.0 - t.x) * q[0] + t.x * q[1]) +
+                                   t.y * ((1.0 - t.x) * q[2] + t.x * q[3]);
+                const Inverse a = rp.model.inverseNear(X, z0, guess);
+                return a.ok() ? a : rp.model.inverse(X, z0);
+            };
+
+            // The lean path first, for the rays whose chords are known; the
+            // others, and lean rays whose hit needs refining, walk.
+            const bool straight = rp.model.raysAreStraight();
+            if (settings.chordStreams && z1 > z0 && (straight || share == Share::Plans)) {
+                ChordStream& cs = sc.chords;
+                cs.clear();
                 for (size_t k = 0; k < n; ++k) {
                     const Vec2 X = rp.placement.invert(samples[k].X);
-                    const Vec2 t = samples[k].inTile;
-                    const Vec2 guess = (1.0 - t.y) * ((1.0 - t.x) * q[0] + t.x * q[1]) +
-                                       t.y * ((1.0 - t.x) * q[2] + t.x * q[3]);
-                    Inverse a = rp.model.inverseNear(X, z0, guess);
-                    if (!a.ok()) a = rp.model.inverse(X, z0);
-                    walkers.emplace_back(rp.model, X, z0, ranges[size_t(p)][1], bounds[size_t(p)], metric,
-                                         settings.ray, near, &a);
+                    if (share == Share::Plans) {
+                        const auto& bs = sc.blockSlabs[size_t(p * blocksPerTile + samples[k].block)];
+                        if (!bs.lean) toWalker.push_back(uint32_t(k));
+                        else cs.addPlanned(uint32_t(k), X, bs.first, bs.count);
+                        continue;
+                    }
+                    const Inverse a = nearInverse(k, X);
+                    if (a.ok()) {
+                        cs.addChord(uint32_t(k), X, a.p, rp.model.alongStraightRay(a, z0, z1).p);
+                    } else {  // as the walker ends it: no curve
+                        hits[k] = WarpedRayHit{};
+                        hits[k].flags = kFlagNoInverse | (a.status == InverseStatus::Fold ? kFlagFold : 0u);
+                    }
                 }
+                const ChordStream::Subset sub{&scene, p, &rp.model, &bounds[size_t(p)], &metric,
+                                              settings.ray.tol, tfar};
+                cs.trace(sub, sc.slabEnds[size_t(p)], hits.data(), toWalker);
             } else {
-                for (size_t k = 0; k < n; ++k)
-                    walkers.emplace_back(rp.model, rp.placement.invert(samples[k].X), ranges[size_t(p)][0],
-                                         ranges[size_t(p)][1], bounds[size_t(p)], metric, settings.ray, near);
+                for (size_t k = 0; k < n; ++k) toWalker.push_back(uint32_t(k));
             }
+
+            walkers.clear();
+            walkers.reserve(kBatch);
+            for (uint32_t k : toWalker) {
+                const Vec2 X = rp.placement.invert(samples[k].X);
+                if (share == Share::Plans) {
+                    walkers.emplace_back(rp.model, X, sc.plans[size_t(p * blocksPerTile + samples[k].block)],
+                                         bounds[size_t(p)], metric, settings.ray, near);
+                } else if (share == Share::Starts) {
+                    const Inverse a = nearInverse(k, X);
+                    walkers.emplace_back(rp.model, X, z0, z1, bounds[size_t(p)], metric, settings.ray, near, &a);
+                } else {
+                    walkers.emplace_back(rp.model, X, z0, z1, bounds[size_t(p)], metric, settings.ray, near);
+                }
+            }
+            const size_t nw = walkers.size();
             for (;;) {
                 size_t count = 0;
                 Vec3 org, dir;
-                for (size_t k = 0; k < n; ++k) {
-                    if (walkers[k].done() || !walkers[k].next(org, dir)) continue;
+                for (size_t w = 0; w < nw; ++w) {
+                    if (walkers[w].done() || !walkers[w].next(org, dir)) continue;
                     EmbreeScene::setSegment(stream[count], org, dir, tfar);
-                    owner[count++] = uint32_t(k);
+                    owner[count++] = uint32_t(w);
                 }
                 if (count == 0) break;
                 scene.intersectStream(p, stream.data(), count);
@@ -161,8 +214,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     walkers[owner[c]].report(h, hit);
                 }
             }
+            for (size_t w = 0; w < nw; ++w) hits[toWalker[w]] = walkers[w].result();
             for (size_t k = 0; k < n; ++k) {
-                const WarpedRayHit& h = walkers[k].result();
+                const WarpedRayHit& h = hits[k];
                 ++ts.subsetRays;
                 if (!(h.flags & kFlagNoInverse)) ++ts.tracedRays;
                 ts.chords += h.chords;
@@ -201,6 +255,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         sc.share.assign(size_t(P), Share::None);
         sc.plans.resize(size_t(P) * size_t(blocksPerTile));
         sc.nearCorners.resize(size_t(P));
+        sc.slabEnds.resize(size_t(P));
+        sc.blockSlabs.assign(size_t(P) * size_t(blocksPerTile), {});
+        for (auto& ends : sc.slabEnds) ends.clear();
         for (int p = 0; p < P; ++p) {
             const Projection& model = rs.projections[size_t(p)].model;
             const double z0 = ranges[size_t(p)][0], z1 = ranges[size_t(p)][1];
@@ -210,9 +267,16 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 for (int b = 0; b < blocksPerTile; ++b) {
                     const int bi0 = i0 + (b % blocksAcross) * B, bj0 = j0 + (b / blocksAcross) * B;
                     if (bi0 >= i1 || bj0 >= j1) continue;
+                    auto& plan = sc.plans[size_t(p * blocksPerTile + b)];
                     planTile(model, cornersOf(p, bi0, std::min(i1, bi0 + B), bj0, std::min(j1, bj0 + B)), z0,
-                             z1, bounds[size_t(p)], metric, settings.ray, SubsetNear{&scene, p},
-                             sc.plans[size_t(p * blocksPerTile + b)]);
+                             z1, bounds[size_t(p)], metric, settings.ray, SubsetNear{&scene, p}, plan);
+                    // A plan trusted throughout is walked by the lean path.
+                    if (!std::all_of(plan.begin(), plan.end(), [](const PlannedSlab& ps) { return ps.trusted; }))
+                        continue;
+                    auto& ends = sc.slabEnds[size_t(p)];
+                    sc.blockSlabs[size_t(p * blocksPerTile + b)] = {uint32_t(ends.size()), uint32_t(plan.size()), true};
+                    for (const PlannedSlab& ps : plan)
+                        ends.push_back({ps.za, ps.zb, model.planeTerms(ps.za), model.planeTerms(ps.zb)});
                 }
                 sc.share[size_t(p)] = Share::Plans;
             } else if (settings.planTiles && plane && z1 > z0) {

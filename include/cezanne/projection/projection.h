@@ -82,17 +82,22 @@ struct Projection {
     // On a plane surface g depends on z alone, so T and T_z^-1 at one depth are a
     // scaling about C(z) shared by every ray: the terms once, then any number of
     // points (planTile's bundles). g = 1 where n = 0.
+    // Both give the same bits as inverse() and forward() at that depth.
     struct PlaneTerms {
         Vec2 c;
         double g;
+        bool identity;  // n = 0 there: s = X
     };
     PlaneTerms planeTerms(double z) const;  // requires a PlaneSurface
+    Vec2 planeSkewed(const PlaneTerms& t, const Vec2& X) const {  // s of T_z^-1(X)
+        return t.identity ? X : t.c + (X - t.c) / t.g;
+    }
     Vec3 planeInverse(const PlaneTerms& t, const Vec2& X, double z) const {
-        return unskew(t.c + (X - t.c) / t.g, z);
+        return unskew(planeSkewed(t, X), z);
     }
     Vec2 planeForward(const PlaneTerms& t, const Vec3& p) const {
         const Vec2 s = skew(p);
-        return t.c + t.g * (s - t.c);
+        return t.identity ? s : t.c + t.g * (s - t.c);
     }
 
     // T_z^-1(X) by Newton along the half-line from C, started at the skewed point

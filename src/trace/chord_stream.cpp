@@ -1,0 +1,77 @@
+// The lean path of the tracer: rays whose chords are known in advance, as streams.
+#include "cezanne/trace/chord_stream.h"
+
+namespace cz {
+
+void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b) {
+    rays_.push_back({a, b, X, sample, 0, 0, 0, true});
+}
+
+void ChordStream::addPlanned(uint32_t sample, const Vec2& X, uint32_t first, uint32_t count) {
+    rays_.push_back({Vec3(0.0), Vec3(0.0), X, sample, first, first + count, 0, false});
+}
+
+void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
+                        std::vector<uint32_t>& toWalker) {
+    const Projection& proj = *s.proj;
+    active_.resize(rays_.size());
+    for (size_t k = 0; k < rays_.size(); ++k) active_[k] = uint32_t(k);
+    stream_.resize(rays_.size());
+    while (!active_.empty()) {
+        // Each ray's next chord that can reach the subset's box (as the walker's
+        // nextChord: one clear of it cannot hit).
+        still_.clear();
+        for (uint32_t r : active_) {
+            Ray& ray = rays_[r];
+            for (;;) {
+                if (!ray.loaded) {
+                    if (ray.next == ray.end) break;
+                    const SlabEnds& e = slabs[ray.next++];
+                    ray.a = proj.planeInverse(e.ta, ray.X, e.za);
+                    ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
+                    ray.loaded = true;
+                }
+                if (!boxClear(*s.bounds, glm::min(ray.a, ray.b), glm::max(ray.a, ray.b))) break;
+                ray.loaded = false;
+            }
+            if (!ray.loaded) {  // walked to the end: a miss
+                WarpedRayHit& h = out[ray.sample];
+                h = WarpedRayHit{};
+                h.chords = h.rays = ray.chords;
+                continue;
+            }
+            EmbreeScene::setSegment(stream_[still_.size()], ray.a, ray.b - ray.a, s.tfar);
+            ++ray.chords;
+            still_.push_back(r);
+        }
+        if (still_.empty()) break;
+        s.scene->intersectStream(s.index, stream_.data(), still_.size());
+        active_.clear();
+        for (size_t c = 0; c < still_.size(); ++c) {
+            Ray& ray = rays_[still_[c]];
+            SegmentHit hit;
+            if (!s.scene->decode(s.index, stream_[c], hit)) {
+                ray.loaded = false;
+                active_.push_back(still_[c]);
+                continue;
+            }
+            // The walker's acceptance test (refineStep): within tol, or refine.
+            const Vec3 H = ray.a + double(hit.t) * (ray.b - ray.a);
+            const double r = s.metric->pixels(proj.forward(H) - ray.X);
+            if (!(r <= s.tol)) {
+                toWalker.push_back(ray.sample);
+                continue;
+            }
+            WarpedRayHit& h = out[ray.sample];
+            h = WarpedRayHit{};
+            h.hit = true;
+            h.segment = hit;
+            h.p = H;
+            h.direction = glm::normalize(ray.b - ray.a);
+            h.residual = r;
+            h.chords = h.rays = ray.chords;
+        }
+    }
+}
+
+}  // namespace cz
