@@ -36,6 +36,8 @@ struct Mode {
     std::vector<std::string> subsetScenes{"still-life", "workshop"};
     long knotTriangles = 1'000'000;         // the mesh scene: >= 1M triangles
     bool tilePlans = true;                  // RenderSettings::planTiles (off: the ablation)
+    bool chordStreams = true;               // RenderSettings::chordStreams (off: the ablation)
+    int planBlock = RenderSettings{}.planBlock;
 };
 
 Mode modeFor(const BenchOptions& o) {
@@ -53,6 +55,8 @@ Mode modeFor(const BenchOptions& o) {
     }
     if (o.knotTriangles > 0) m.knotTriangles = o.knotTriangles;
     m.tilePlans = o.tilePlans;
+    m.chordStreams = o.chordStreams;
+    if (o.planBlock > 0) m.planBlock = o.planBlock;
     if (o.width > 0) m.width = o.width;
     if (o.height > 0) m.height = o.height;
     return m;
@@ -105,6 +109,8 @@ Run<Stats> timedRun(int minRuns, double budget, Render&& render) {
 TraceRun traceRun(const Mode& mode, const BenchWorld& w, double tol, bool shade, int minRuns, double budget) {
     RenderSettings set;
     set.planTiles = mode.tilePlans;
+    set.chordStreams = mode.chordStreams;
+    set.planBlock = mode.planBlock;
     set.ray.tol = tol;
     set.shade = shade;
     set.quiet = true;
@@ -178,6 +184,8 @@ private:
         kv("embree", RTC_VERSION_STRING);
         kv("mode", opt_.quick ? "quick" : "full");
         kv("tile_plans", mode_.tilePlans ? "on" : "off");
+        kv("chord_streams", mode_.chordStreams ? "on" : "off");
+        kv("plan_block", std::to_string(mode_.planBlock));
         kv("sweep_resolution", std::to_string(mode_.width) + "x" + std::to_string(mode_.height));
         kv("embree_resolution",
            std::to_string(mode_.embreeWidth) + "x" + std::to_string(mode_.embreeHeight));

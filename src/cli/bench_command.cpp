@@ -13,6 +13,8 @@ Command addBenchCommand(CLI::App& app) {
         bool quick = false;
         bool noRaster = false;
         bool noTilePlans = false;
+        bool noChordStreams = false;
+        int planBlock = 0;
         std::vector<std::string> sections, scenes;
         int width = 0, height = 0;
         long knot = 0;
@@ -27,6 +29,11 @@ Command addBenchCommand(CLI::App& app) {
     sub->add_flag("--no-raster", opt->noRaster, "leave out the rasterizer's runs");
     sub->add_flag("--no-tile-plans", opt->noTilePlans,
                   "every warped ray plans its own slabs, and no subset is culled per tile (the ablation of tile sharing)");
+    sub->add_flag("--no-chord-streams", opt->noChordStreams,
+                  "every warped ray walks, none takes the lean path (the ablation of chord streams)");
+    sub->add_option("--plan-block", opt->planBlock,
+                    "pixels a side of a block of rays that share a slab plan (default: the renderer's; at most the 16-pixel tile)")
+        ->check(CLI::Range(1, 16));
     sub->add_option("--sections", opt->sections,
                     "only these: triangles sweep baseline embree pixels subsets (default: all)")
         ->delimiter(',');
@@ -46,6 +53,8 @@ Command addBenchCommand(CLI::App& app) {
         o.out = opt->out.empty() ? (opt->quick ? "results/bench/quick" : "results/bench") : opt->out;
         o.raster = !opt->noRaster;
         o.tilePlans = !opt->noTilePlans;
+        o.chordStreams = !opt->noChordStreams;
+        o.planBlock = opt->planBlock;
         o.quiet = common->quiet;
         o.sections = opt->sections;
         o.scenes = opt->scenes;

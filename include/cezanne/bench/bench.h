@@ -30,6 +30,8 @@ struct BenchOptions {
     int width = 0, height = 0;          // 0: by mode (full 320x240, quick 160x120)
     long knotTriangles = 0;             // the knot scene's mesh; 0: full 1M, quick 200k
     bool tilePlans = true;              // false: every warped ray plans its own slabs
+    bool chordStreams = true;           // false: every ray walks (RenderSettings::chordStreams)
+    int planBlock = 0;                  // pixels a side of a shared plan; 0: RenderSettings' default
 };
 
 // Runs the chosen sections; returns 0. Throws RenderError when a CSV cannot be

@@ -20,7 +20,7 @@ struct RenderSettings {
     int tileSize = 16;
     bool planTiles = true;   // slab plans shared by blocks of rays where the projection allows
                              // (planTile), and subsets culled per tile for straight rays on planes
-    int planBlock = 8;       // pixels on a side of a block that shares one plan (at most tileSize)
+    int planBlock = 16;      // pixels on a side of a block that shares one plan (at most tileSize)
     bool chordStreams = true;  // rays whose chords are known (straight, or a trusted plan) skip
                                // the walker (ChordStream); the same picture either way
 };
