@@ -3,12 +3,18 @@
 
 namespace cz {
 
+// Field by field into the grown array: a braced temporary copied in stalls on
+// store forwarding.
 void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b) {
-    rays_.push_back({a, b, X, sample, 0, 0, 0, true});
+    Ray& r = rays_.emplace_back();
+    r.a = a, r.b = b, r.X = X;
+    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = true;
 }
 
 void ChordStream::addPlanned(uint32_t sample, const Vec2& X, uint32_t first, uint32_t count) {
-    rays_.push_back({Vec3(0.0), Vec3(0.0), X, sample, first, first + count, 0, false});
+    Ray& r = rays_.emplace_back();
+    r.X = X;
+    r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = false;
 }
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
@@ -31,7 +37,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
                     ray.loaded = true;
                 }
-                if (!boxClear(*s.bounds, glm::min(ray.a, ray.b), glm::max(ray.a, ray.b))) break;
+                if (!boxClear(*s.bounds, minOf(ray.a, ray.b), maxOf(ray.a, ray.b))) break;
                 ray.loaded = false;
             }
             if (!ray.loaded) {  // walked to the end: a miss

@@ -286,7 +286,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     const Projection::PlaneTerms t = model.planeTerms(z);
                     for (const Vec2& x : X) {
                         const Vec3 q = model.planeInverse(t, x, z);
-                        lo = glm::min(lo, q), hi = glm::max(hi, q);
+                        lo = minOf(lo, q), hi = maxOf(hi, q);
                     }
                 }
                 const Vec3 pad = 1e-9 * (glm::abs(lo) + glm::abs(hi));
@@ -312,15 +312,17 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         const int j0 = ty * T, j1 = std::min(H, (ty + 1) * T);
         Scratch& sc = scratch.local();
         std::vector<Sample>& samples = sc.samples;
-        samples.clear();
+        samples.resize(size_t(i1 - i0) * size_t(j1 - j0) * size_t(spp));
+        Sample* sm = samples.data();
         for (int j = j0; j < j1; ++j)
             for (int i = i0; i < i1; ++i)
-                for (int s = 0; s < spp; ++s) {
+                for (int s = 0; s < spp; ++s, ++sm) {  // field by field: no temporary to copy
                     const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
                     const Vec2 o = samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed);
-                    samples.push_back({i, j, o, rs.window.screenPoint(i + o.x, j + o.y, W, H),
-                                       ((j - j0) / B) * blocksAcross + (i - i0) / B,
-                                       Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0))});
+                    sm->i = i, sm->j = j, sm->offset = o;
+                    sm->X = rs.window.screenPoint(i + o.x, j + o.y, W, H);
+                    sm->block = ((j - j0) / B) * blocksAcross + (i - i0) / B;
+                    sm->inTile = Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0));
                 }
         shareTile(sc, i0, i1, j0, j1);
         std::vector<SampleResult>& results = sc.results;

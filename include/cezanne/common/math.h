@@ -2,6 +2,7 @@
 // (SPEC 2-4), floats only at the Embree and image boundaries.
 #pragma once
 
+#include <algorithm>
 #include <glm/glm.hpp>
 
 #include <array>
@@ -19,6 +20,15 @@ using Mat2 = glm::dmat2;
 
 inline constexpr double kInf = std::numeric_limits<double>::infinity();
 inline constexpr double kPi = 3.14159265358979323846;
+
+// Component-wise min and max with glm::min's rule ((b < a) ? b : a), written out:
+// glm's own go through a function pointer that the compiler does not inline.
+inline Vec3 minOf(const Vec3& a, const Vec3& b) {
+    return {std::min(a.x, b.x), std::min(a.y, b.y), std::min(a.z, b.z)};
+}
+inline Vec3 maxOf(const Vec3& a, const Vec3& b) {
+    return {std::max(a.x, b.x), std::max(a.y, b.y), std::max(a.z, b.z)};
+}
 
 inline bool isFinite(double v) { return std::isfinite(v); }
 inline bool isFinite(const Vec2& v) { return std::isfinite(v.x) && std::isfinite(v.y); }

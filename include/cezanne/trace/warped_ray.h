@@ -127,8 +127,8 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
         Vec3 lo(kInf), hi(-kInf);
         double pad = 0.0;
         for (size_t k = 0; k < 4; ++k) {
-            lo = glm::min(glm::min(lo, a.p[k]), glm::min(b.p[k], m.p[k]));
-            hi = glm::max(glm::max(hi, a.p[k]), glm::max(b.p[k], m.p[k]));
+            lo = minOf(minOf(lo, a.p[k]), minOf(b.p[k], m.p[k]));
+            hi = maxOf(maxOf(hi, a.p[k]), maxOf(b.p[k], m.p[k]));
             pad = std::max(pad, 2.0 * glm::length(m.p[k] - 0.5 * (a.p[k] + b.p[k])));
         }
         if (boxClear(bounds, lo - pad, hi + pad)) return;
@@ -307,14 +307,14 @@ private:
     bool clearOf(const Vec3& a, const Vec3& b, const Vec3& m) {
         const Vec3 mid = 0.5 * (a + b);
         const double pad = 2.0 * glm::length(m - mid);
-        if (boxClear(bounds_, glm::min(glm::min(a, b), m) - pad, glm::max(glm::max(a, b), m) + pad))
+        if (boxClear(bounds_, minOf(minOf(a, b), m) - pad, maxOf(maxOf(a, b), m) + pad))
             return true;
         const double radius = std::max(glm::length(b - mid), glm::length(m - mid)) + pad;
         return bounds_.smallAgainst(radius) && !near_(mid, radius);
     }
 
     bool chordClear(const Vec3& a, const Vec3& b) const {
-        return boxClear(bounds_, glm::min(a, b), glm::max(a, b));
+        return boxClear(bounds_, minOf(a, b), maxOf(a, b));
     }
 
     void push(const CurvePoint& a, const CurvePoint& b, int depth) { stack_[top_++] = {a, b, depth, false}; }
