@@ -8,13 +8,13 @@ namespace cz {
 void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b) {
     Ray& r = rays_.emplace_back();
     r.a = a, r.b = b, r.X = X;
-    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = true;
+    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = true;
 }
 
 void ChordStream::addPlanned(uint32_t sample, const Vec2& X, uint32_t first, uint32_t count) {
     Ray& r = rays_.emplace_back();
     r.X = X;
-    r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = false;
+    r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = r.hasB = false;
 }
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
@@ -32,9 +32,12 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
             for (;;) {
                 if (!ray.loaded) {
                     if (ray.next == ray.end) break;
-                    const SlabEnds& e = slabs[ray.next++];
-                    ray.a = proj.planeInverse(e.ta, ray.X, e.za);
+                    const SlabEnds& e = slabs[ray.next];
+                    // Where slabs meet, the last chord's far end is this one's near end.
+                    ray.a = ray.hasB && slabs[ray.next - 1].zb == e.za ? ray.b : proj.planeInverse(e.ta, ray.X, e.za);
                     ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
+                    ray.hasB = true;
+                    ++ray.next;
                     ray.loaded = true;
                 }
                 if (!boxClear(*s.bounds, minOf(ray.a, ray.b), maxOf(ray.a, ray.b))) break;

@@ -54,7 +54,8 @@ private:
         uint32_t sample;
         uint32_t next, end;  // slabs still to walk
         int chords;
-        bool loaded;
+        bool loaded;  // a, b are the chord to trace next
+        bool hasB;    // b is the far end of the last chord loaded
     };
     std::vector<Ray> rays_;
     std::vector<uint32_t> active_, still_;
