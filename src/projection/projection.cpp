@@ -51,7 +51,7 @@ Vec3 Projection::unskew(const Vec2& s, double z) const {
 double Projection::logG(const Vec2& s, double z) const {
     const double nz = nAt(z);
     if (nz == 0.0) return 0.0;
-    const double zs = sampleSurface(surface, s, z).zs;
+    const double zs = surfaceDepthAt(surface, s, z);
     return std::clamp(nz * (std::log(z) - std::log(zs)), -kLogGMax, kLogGMax);
 }
 
@@ -60,13 +60,13 @@ Vec2 Projection::forward(const Vec3& p) const {
     const Vec2 c = centerAt(p.z);
     const double nz = nAt(p.z);
     if (nz == 0.0) return s;
-    const double g = scaleFactor(nz, p.z, sampleSurface(surface, s, p.z).zs);
+    const double g = scaleFactor(nz, p.z, surfaceDepthAt(surface, s, p.z));
     return c + g * (s - c);
 }
 
 double Projection::g(const Vec2& s, double z) const {
     const double nz = nAt(z);
-    return nz == 0.0 ? 1.0 : scaleFactor(nz, z, sampleSurface(surface, s, z).zs);
+    return nz == 0.0 ? 1.0 : scaleFactor(nz, z, surfaceDepthAt(surface, s, z));
 }
 
 Mat2 Projection::jacobian(const Vec2& s, double z) const {
@@ -169,6 +169,22 @@ Inverse Projection::inverseNear(const Vec2& X, double z, const Vec2& guess) cons
         u -= H / dH;
     }
     return refused;
+}
+
+Projection::NearPoint Projection::pointNear(const Vec2& X, double z, const Vec2& guess) const {
+    const double nz = nAt(z);
+    const Vec2 c = centerAt(z);
+    const Vec2 d = X - c;
+    const double dist = glm::length(d);
+    if (nz == 0.0 || !(dist > 0.0)) return {inverse(X, z), Vec2(0.0)};  // closed forms
+    const Vec2 e = d / dist;
+    const double rho = glm::dot(guess - c, e);
+    if (!(rho > 0.0)) return {};
+    const Vec2 s = c + rho * e;
+    const SurfaceSample ss = sampleSurface(surface, s, z);
+    if (!(1.0 - nz * rho * glm::dot(ss.grad, e) / ss.zs > 0.25)) return {};
+    // T(s) = C + g rho e: on the half-line, off X by rho g - |X - C|.
+    return {finish(s, z), (rho * scaleFactor(nz, z, ss.zs) - dist) * e};
 }
 
 Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,

@@ -6,6 +6,9 @@
 namespace cz {
 namespace {
 
+// atan2(x, z): for z > 0 there is no quadrant to resolve, and atan is the cheaper.
+double angle(double x, double z) { return z > 0.0 ? std::atan(x / z) : std::atan2(x, z); }
+
 struct Sampler {
     Vec2 s;
     double z;
@@ -28,7 +31,7 @@ struct Sampler {
 
     // Tensor-product cubic in (p, q); da/ds_x = z / (z^2 + s_x^2), db/ds_y likewise.
     SurfaceSample operator()(const BezierSurface& bz) const {
-        const double a = std::atan2(s.x, z), b = std::atan2(s.y, z);
+        const double a = angle(s.x, z), b = angle(s.y, z);
         const double pRaw = (a + bz.halfA) / (2.0 * bz.halfA);
         const double qRaw = (bz.halfB - b) / (2.0 * bz.halfB);
         const double p = std::clamp(pRaw, 0.0, 1.0), q = std::clamp(qRaw, 0.0, 1.0);
@@ -50,7 +53,32 @@ struct Sampler {
     }
 };
 
+// zs alone (T itself needs no gradient): the same value as Sampler's.
+struct DepthSampler {
+    Vec2 s;
+    double z;
+    double operator()(const PlaneSurface& p) const { return p.distance; }
+    double operator()(const SphereSurface& sp) const {
+        return sp.radius * z / std::sqrt(z * z + s.x * s.x + s.y * s.y);
+    }
+    double operator()(const CylinderSurface& c) const { return c.radius * z / std::sqrt(z * z + s.x * s.x); }
+    double operator()(const BezierSurface& bz) const {
+        const double a = angle(s.x, z), b = angle(s.y, z);
+        const double p = std::clamp((a + bz.halfA) / (2.0 * bz.halfA), 0.0, 1.0);
+        const double q = std::clamp((bz.halfB - b) / (2.0 * bz.halfB), 0.0, 1.0);
+        const auto bp = bernstein3(p), bq = bernstein3(q);
+        double zs = 0.0;
+        for (int j = 0; j < 4; ++j)
+            for (int i = 0; i < 4; ++i) zs += bp[i] * bq[j] * bz.depths[j][i];
+        return zs;
+    }
+};
+
 }  // namespace
+
+double surfaceDepthAt(const Surface& surface, const Vec2& s, double z) {
+    return std::visit(DepthSampler{s, z}, surface);
+}
 
 SurfaceSample sampleSurface(const Surface& surface, const Vec2& s, double z) {
     return std::visit(Sampler{s, z}, surface);

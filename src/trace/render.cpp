@@ -25,8 +25,15 @@ enum class Share {
     None,    // every ray walks on its own
     Plans,   // one slab plan per block (planTile)
     Culled,  // no ray of the tile can reach the subset
-    Starts,  // the Newton starts of straight rays on a Bezier surface
+    Starts,  // the near ends of straight rays on a Bezier surface, to interpolate
 };
+
+// Straight rays on a Bezier surface: a kGrid x kGrid grid of cells a tile, whose
+// nodes are solved exactly; a ray's near end interpolated in its cell is kept
+// where it lands within kGuessBudget tol of X.
+constexpr int kGrid = 4;
+constexpr size_t kGridNodes = size_t(kGrid + 1) * size_t(kGrid + 1);
+constexpr double kGuessBudget = 0.25;
 
 // The proximity query of one subset's walkers (WarpedRayWalker's `near`).
 struct SubsetNear {
@@ -97,7 +104,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::vector<SampleResult> results;
         std::vector<Share> share;                     // per subset, for this tile
         std::vector<std::vector<PlannedSlab>> plans;  // per subset and block (Share::Plans)
-        std::vector<std::array<Vec2, 4>> nearCorners; // per subset: T_z0^-1 at the corners (Share::Starts)
+        std::vector<std::array<Vec2, kGridNodes>> nearGrid;  // per subset: s of T_z0^-1 at the grid nodes (Share::Starts)
         // The lean path (ChordStream): per subset, the trusted plans' slabs with
         // their plane terms, and per subset and block, where its plan's slabs are
         // in them (not lean: some slab is not trusted, so walkers).
@@ -136,8 +143,10 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             auto& toWalker = sc.toWalker;
             hits.resize(n);
             toWalker.clear();
-            // Straight rays on a Bezier surface: one inverse a ray, started from
-            // the tile's corners (bilinear), else solved from scratch.
+            // Straight rays on a Bezier surface: the near end interpolated in the
+            // tile's grid of solved inverses and accepted when it lands within a
+            // quarter of tol of X (then so does the whole straight chord); else
+            // Newton from there; else solved from scratch.
             const bool plane = std::holds_alternative<PlaneSurface>(rp.model.surface);
             const Projection::PlaneTerms nearTerms = plane ? rp.model.planeTerms(z0) : Projection::PlaneTerms{};
             auto nearInverse = [&](size_t k, const Vec2& X) {
@@ -146,10 +155,15 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     return Inverse{InverseStatus::Ok, s, rp.model.unskew(s, z0)};
                 }
                 if (share != Share::Starts) return rp.model.inverse(X, z0);
-                const auto& q = sc.nearCorners[size_t(p)];
-                const Vec2 t = samples[k].inTile;
-                const Vec2 guess = (1.0 - t.y) * ((1.0 - t.x) * q[0] + t.x * q[1]) +
-                                   t.y * ((1.0 - t.x) * q[2] + t.x * q[3]);
+                const auto& q = sc.nearGrid[size_t(p)];
+                const Vec2 t = samples[k].inTile * double(kGrid);
+                const int ca = std::min(kGrid - 1, int(t.x)), cb = std::min(kGrid - 1, int(t.y));
+                const Vec2 f = t - Vec2(ca, cb);
+                const size_t n00 = size_t(cb * (kGrid + 1) + ca), n01 = n00 + kGrid + 1;
+                const Vec2 guess = (1.0 - f.y) * ((1.0 - f.x) * q[n00] + f.x * q[n00 + 1]) +
+                                   f.y * ((1.0 - f.x) * q[n01] + f.x * q[n01 + 1]);
+                const Projection::NearPoint np = rp.model.pointNear(X, z0, guess);
+                if (np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * settings.ray.tol) return np.inv;
                 const Inverse a = rp.model.inverseNear(X, z0, guess);
                 return a.ok() ? a : rp.model.inverse(X, z0);
             };
@@ -254,7 +268,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     auto shareTile = [&](Scratch& sc, int i0, int i1, int j0, int j1) {
         sc.share.assign(size_t(P), Share::None);
         sc.plans.resize(size_t(P) * size_t(blocksPerTile));
-        sc.nearCorners.resize(size_t(P));
+        sc.nearGrid.resize(size_t(P));
         sc.slabEnds.resize(size_t(P));
         sc.blockSlabs.assign(size_t(P) * size_t(blocksPerTile), {});
         for (auto& ends : sc.slabEnds) ends.clear();
@@ -293,13 +307,32 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 if (boxClear(bounds[size_t(p)], lo - pad, hi + pad)) sc.share[size_t(p)] = Share::Culled;
             } else if (model.raysAreStraight() && model.n[0] != 0.0 &&
                        std::holds_alternative<BezierSurface>(model.surface)) {
-                const auto X = cornersOf(p, i0, i1, j0, j1);
+                // The grid's corners solved from scratch, the other nodes by
+                // Newton from the corners' bilinear guess.
+                auto node = [&](int a, int b) {
+                    return rs.projections[size_t(p)].placement.invert(
+                        rs.window.screenPoint(i0 + (i1 - i0) * double(a) / kGrid,
+                                              j0 + (j1 - j0) * double(b) / kGrid, W, H));
+                };
+                auto& q = sc.nearGrid[size_t(p)];
                 bool ok = true;
-                for (size_t k = 0; k < 4 && ok; ++k) {
-                    const Inverse inv = model.inverse(X[k], z0);
+                std::array<Vec2, 4> corner;
+                for (int k = 0; k < 4 && ok; ++k) {
+                    const Inverse inv = model.inverse(node((k % 2) * kGrid, (k / 2) * kGrid), z0);
                     ok = inv.ok();
-                    sc.nearCorners[size_t(p)][k] = inv.s;
+                    corner[size_t(k)] = inv.s;
                 }
+                for (int b = 0; b <= kGrid && ok; ++b)
+                    for (int a = 0; a <= kGrid && ok; ++a) {
+                        const double u = double(a) / kGrid, v = double(b) / kGrid;
+                        const Vec2 guess = (1.0 - v) * ((1.0 - u) * corner[0] + u * corner[1]) +
+                                           v * ((1.0 - u) * corner[2] + u * corner[3]);
+                        const Vec2 X = node(a, b);
+                        Inverse inv = model.inverseNear(X, z0, guess);
+                        if (!inv.ok()) inv = model.inverse(X, z0);
+                        ok = inv.ok();
+                        q[size_t(b * (kGrid + 1) + a)] = inv.s;
+                    }
                 if (ok) sc.share[size_t(p)] = Share::Starts;
             }
         }

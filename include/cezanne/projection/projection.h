@@ -107,6 +107,17 @@ struct Projection {
     // caller falls back to inverse(). For rays whose neighbours are already solved.
     Inverse inverseNear(const Vec2& X, double z, const Vec2& guess) const;
 
+    // Cheaper still, where the guess is close: the point s at depth z on the
+    // half-line from C through X nearest `guess`, with `miss` = T(s) - X, a
+    // screen vector along the half-line, from one surface sample and no solve.
+    // NoPreimage where that point is not beyond C or H' <= 0.25 there (as
+    // inverseNear refuses). The caller accepts it for a miss within its budget.
+    struct NearPoint {
+        Inverse inv;
+        Vec2 miss{0.0};
+    };
+    NearPoint pointNear(const Vec2& X, double z, const Vec2& guess) const;
+
     // Where a straight warped ray (raysAreStraight()) whose point at depth z0 is
     // `at0` passes depth z: s(z) = C + (s(z0) - C) (z / z0)^-n, n being 0 or -1.
     // One inverse then serves a whole chord.

@@ -48,6 +48,8 @@ using Surface = std::variant<PlaneSurface, SphereSurface, CylinderSurface, Bezie
 
 // zs(a, b) and its gradient with respect to s = (s_x, s_y) at depth z > 0.
 SurfaceSample sampleSurface(const Surface& surface, const Vec2& s, double z);
+// zs alone, the same value: for T, which needs no gradient.
+double surfaceDepthAt(const Surface& surface, const Vec2& s, double z);
 
 // zs in the direction (a, b) given as (tan a, tan b).
 double surfaceDepth(const Surface& surface, double tanA, double tanB);
