@@ -295,6 +295,37 @@ TEST(Projection, InverseNearAgreesOrRefuses) {
     }
 }
 
+// pointNear: its point lies on the half-line from C through X, its miss is
+// T(point) - X (one sample, no solve), the exact root misses by ~0, and a guess
+// behind C is refused.
+TEST(Projection, PointNearMeasuresItsMiss) {
+    std::mt19937_64 rng(9);
+    std::uniform_real_distribution<double> U(-0.6, 0.6), Z(1.0, 12.0), J(-1e-2, 1e-2);
+    for (const std::array<double, 4>& n : {std::array<double, 4>{-1, -1, -1, -1}, {1, 0.5, -0.5, -1}}) {
+        const Projection P = makeProjection(testBezier(), n, {Vec2(0.05, -0.02)});
+        int accepted = 0;
+        for (int k = 0; k < 300; ++k) {
+            const Vec2 X(U(rng), U(rng));
+            const double z = Z(rng);
+            const Inverse exact = P.inverse(X, z);
+            if (!exact.ok()) continue;
+            const Projection::NearPoint at = P.pointNear(X, z, exact.s);
+            ASSERT_TRUE(at.inv.ok());
+            EXPECT_LT(glm::length(at.miss), 1e-9);
+            const Projection::NearPoint np = P.pointNear(X, z, exact.s + Vec2(J(rng), J(rng)) * z);
+            if (!np.inv.ok()) continue;
+            ++accepted;
+            const Vec2 image = P.forward(np.inv.p);
+            EXPECT_LT(glm::length(image - X - np.miss), 1e-12 * (1.0 + glm::length(X)));
+            const Vec2 c = P.centerAt(z), e = glm::normalize(X - c);
+            EXPECT_LT(std::abs(e.x * (np.inv.s - c).y - e.y * (np.inv.s - c).x), 1e-12 * (1.0 + z));
+            const Projection::NearPoint behind = P.pointNear(X, z, c - (exact.s - c));
+            EXPECT_FALSE(behind.inv.ok());
+        }
+        EXPECT_GT(accepted, 200) << n[0];
+    }
+}
+
 // The ray tangent is the direction of the warped ray: T is constant along it.
 TEST(Projection, RayTangentFollowsTheWarpedRay) {
     for (const Surface& surf : allSurfaces()) {
