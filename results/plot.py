@@ -256,7 +256,9 @@ def embree_plot(d, emb, lines):
     if not emb:
         return
     scenes = [r["scene"] for r in emb]
-    series = [("cezanne visibility", "cezanne_visibility_s"), ("bare rtcIntersect8", "bare8_s"),
+    series = [("cezanne visibility", "cezanne_visibility_s"),
+              ("bare rtcIntersect16, cezanne's two-level scene", "bare16_two_level_s"),
+              ("bare rtcIntersect8", "bare8_s"),
               ("bare rtcIntersect1", "bare1_s"), ("rtcIntersect1 via EmbreeScene", "embree_scene_rtc1_s")]
     fig, ax = plt.subplots(figsize=(8, 4))
     w = 0.8 / len(series)
@@ -279,12 +281,15 @@ def embree_plot(d, emb, lines):
     fig.tight_layout()
     fig.savefig(os.path.join(d, "embree.png"), dpi=80)
     plt.close(fig)
-    lines.append("cezanne visibility throughput / bare rtcIntersect16 (and Mrays/s):")
+    lines.append("cezanne visibility throughput / bare rtcIntersect16 over the flat scene, and over the faster of the "
+                 "flat and cezanne's two-level scene (and Mrays/s):")
     for r in emb:
-        lines.append("  %-12s %.3f  (cezanne %.2f, bare16 %.2f, bare1 %.2f, via EmbreeScene %.2f Mrays/s; "
-                     "ids agree %.4f; native ray16 %s)" % (
-                         r["scene"], num(r["cezanne_throughput_over_bare16"]), num(r["cezanne_mrays_per_s"]),
-                         num(r["bare16_mrays_per_s"]),
+        mp = num(r["width"]) * num(r["height"]) / 1e6
+        lines.append("  %-12s %.3f / %.3f  (cezanne %.2f, bare16 %.2f flat, %.2f two-level, bare1 %.2f, "
+                     "via EmbreeScene %.2f Mrays/s; ids agree %.4f; native ray16 %s)" % (
+                         r["scene"], num(r["cezanne_throughput_over_bare16"]),
+                         num(r["cezanne_throughput_over_best_bare16"]), num(r["cezanne_mrays_per_s"]),
+                         num(r["bare16_mrays_per_s"]), mp / num(r["bare16_two_level_s"]),
                          num(r["width"]) * num(r["height"]) / 1e6 / num(r["bare1_s"]),
                          num(r["width"]) * num(r["height"]) / 1e6 / num(r["embree_scene_rtc1_s"]),
                          num(r["id_agreement"]), r["native_ray16"]))

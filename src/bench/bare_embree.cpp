@@ -128,7 +128,9 @@ bool BareEmbreeScene::nativePacket16() const {
     return rtcGetDeviceProperty(device_, RTC_DEVICE_PROPERTY_NATIVE_RAY16_SUPPORTED) != 0;
 }
 
-BareTrace BareEmbreeScene::trace(int packet, double z0, double z1, bool keepIds) const {
+BareTrace BareEmbreeScene::trace(int packet, double z0, double z1, bool keepIds, RTCScene over) const {
+    const RTCScene target = over ? over : scene_;
+    if (over) keepIds = false;
     const int W = rs_.width, H = rs_.height;
     const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile;
     BareTrace out;
@@ -173,7 +175,7 @@ BareTrace BareEmbreeScene::trace(int packet, double z0, double z1, bool keepIds)
                         rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
                         rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
                     }
-                    P::intersect(valid, scene_, &ctx, &rh);
+                    P::intersect(valid, target, &ctx, &rh);
                     for (int k = 0; k < N; ++k)
                         if (valid[k]) record(bx + k % P::w, by + k / P::w, rh.hit.geomID[k], rh.hit.primID[k], hits);
                 }
@@ -201,7 +203,7 @@ BareTrace BareEmbreeScene::trace(int packet, double z0, double z1, bool keepIds)
                     rh.ray.mask = 0xFFFFFFFFu, rh.ray.id = 0, rh.ray.flags = 0;
                     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
                     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-                    rtcIntersect1(scene_, &ctx, &rh);
+                    rtcIntersect1(target, &ctx, &rh);
                     record(i, j, rh.hit.geomID, rh.hit.primID, hits);
                 }
             tileHits[size_t(tile)] = hits;

@@ -334,7 +334,8 @@ private:
         Csv csv(opt_.out / "embree.csv",
                 {"scene", "width", "height", "threads", "scene_triangles", "scene_spheres",
                  "cezanne_visibility_s", "cezanne_shaded_s", "bare16_s", "bare8_s", "bare1_s",
-                 "embree_scene_rtc1_s", "cezanne_throughput_over_bare16", "bare16_mrays_per_s",
+                 "embree_scene_rtc1_s", "bare16_two_level_s", "cezanne_throughput_over_bare16",
+                 "cezanne_throughput_over_best_bare16", "bare16_mrays_per_s",
                  "cezanne_mrays_per_s", "id_agreement", "native_ray16", "bare_scene_bytes",
                  "cezanne_scene_bytes"});
         for (const std::string& name : scenes_) {
@@ -345,14 +346,22 @@ private:
             const auto range = w->embree->subsetDepthRange(0);
             const double z0 = std::max(range[0], w->rs.nearClip), z1 = range[1];
             BareTrace ids;
-            auto bareBest = [&](int packet) {
+            long hitsFlat = -1, hitsTwoLevel = -1;
+            auto bareBest = [&](int packet, RTCScene over = nullptr) {
                 return bestOf(mode_.repeats, 0.0, [&] {
-                    BareTrace t = bare.trace(packet, z0, z1, packet == 16 && ids.ids.empty());
+                    BareTrace t = bare.trace(packet, z0, z1, packet == 16 && ids.ids.empty(), over);
+                    if (packet == 16) (over ? hitsTwoLevel : hitsFlat) = t.hits;
                     if (!t.ids.empty()) ids = std::move(t);
                     return t.seconds;
                 });
             };
             const double b16 = bareBest(16), b8 = bareBest(8), b1 = bareBest(1);
+            // The same packets over cezanne's own two-level scene: the layout the
+            // renderer traces, so the faster of the two is the limit to compare with.
+            const double b16two = bareBest(16, w->embree->subsetScene(0));
+            if (hitsTwoLevel != hitsFlat)
+                throw RenderError("bench: the flat and two-level bare loops disagree on " + name);
+            const double bestBare = std::min(b16, b16two);
             const double thru = bestOf(mode_.repeats, 0.0, [&] {
                 return traceThroughEmbreeScene(w->rs, *w->embree, z0, z1).seconds;
             });
@@ -370,13 +379,15 @@ private:
             const double mrays = double(img.pixels.size()) / 1e6;
             csv << name << w->rs.width << w->rs.height << threadsNow() << sceneTriangles(w->scene)
                 << sceneSpheres(w->scene) << vis.seconds << shaded.seconds << b16 << b8 << b1 << thru
-                << b16 / vis.seconds << mrays / b16 << mrays / vis.seconds << agree
+                << b16two << b16 / vis.seconds << bestBare / vis.seconds << mrays / b16 << mrays / vis.seconds
+                << agree
                 << std::string(bare.nativePacket16() ? "yes" : "no") << bare.memoryBytes()
                 << w->embree->memoryBytes();
             csv.end();
             say("embree: %-11s cezanne visibility %.4f s, bare16 %.4f s (cezanne at %.2fx of bare), "
-                "bare8 %.4f, bare1 %.4f, through EmbreeScene %.4f s, ids agree %.5f\n",
-                name.c_str(), vis.seconds, b16, b16 / vis.seconds, b8, b1, thru, agree);
+                "over the two-level scene %.4f s, bare8 %.4f, bare1 %.4f, through EmbreeScene %.4f s, "
+                "ids agree %.5f\n",
+                name.c_str(), vis.seconds, b16, b16 / vis.seconds, b16two, b8, b1, thru, agree);
         }
     }
 

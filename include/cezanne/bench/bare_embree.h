@@ -37,8 +37,10 @@ public:
     // Primary visibility of every pixel center of rs (the default projection must
     // have straight rays through the eye: perspective, any surface, n = -1, C = 0),
     // for eye depths [z0, z1]. `packet` is 16, 8, 4 or 1 (rtcIntersect1). TBB over
-    // 16x16 tiles, like the renderer.
-    BareTrace trace(int packet, double z0, double z1, bool keepIds) const;
+    // 16x16 tiles, like the renderer. `over`: trace that scene instead of the
+    // flat one (cezanne's own two-level subset scene, EmbreeScene::subsetScene),
+    // for the same loop over another layout; then no ids are kept.
+    BareTrace trace(int packet, double z0, double z1, bool keepIds, RTCScene over = nullptr) const;
 
     size_t memoryBytes() const;
     bool nativePacket16() const;

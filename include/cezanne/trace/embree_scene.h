@@ -65,6 +65,9 @@ public:
     // Whether anything blocks org + t dir for t in [tnear, tfar] (world scene).
     bool occluded(const Vec3& org, const Vec3& dir, float tnear, float tfar) const;
 
+    // Subset p's top-level Embree scene (the bench's bare loops trace it too).
+    RTCScene subsetScene(int p) const { return subsets_[size_t(p)].scene; }
+
     // Memory held by Embree (bytes), for the reports.
     size_t memoryBytes() const { return memory_->load(); }
 
