@@ -307,7 +307,7 @@ private:
         Csv csv(opt_.out / "baseline.csv",
                 {"scene", "projection", "width", "height", "spp", "threads", "tol_px", "seconds",
                  "ratio_to_perspective", "seconds_visibility", "ratio_visibility",
-                 "chords_per_ray", "segments_per_pixel", "straight_rays"});
+                 "chords_per_ray", "segments_per_pixel", "straight_rays", "walked_fraction"});
         for (const std::string& name : scenes_) {
             auto w = world(name, mode_.width, mode_.height);
             double base = 0, baseVis = 0;
@@ -320,7 +320,8 @@ private:
                     << mode_.baselineTol << shaded.seconds << shaded.seconds / base << vis.seconds
                     << vis.seconds / baseVis << shaded.stats.chordsPerRay()
                     << shaded.stats.segmentsPerPixel()
-                    << std::string(w->rs.projections[0].model.raysAreStraight() ? "yes" : "no");
+                    << std::string(w->rs.projections[0].model.raysAreStraight() ? "yes" : "no")
+                    << double(shaded.stats.walkedRays) / double(std::max(1L, shaded.stats.subsetRays));
                 csv.end();
                 say("baseline: %-11s %-11s %.4f s (x%.2f), visibility %.4f s (x%.2f), %.2f chords/ray\n",
                     name.c_str(), proj.name.c_str(), shaded.seconds, shaded.seconds / base,

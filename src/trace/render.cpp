@@ -43,7 +43,7 @@ struct SubsetNear {
 };
 
 struct TileStats {
-    long subsetRays = 0, tracedRays = 0, culledRays = 0, chords = 0, segments = 0, hits = 0;
+    long subsetRays = 0, tracedRays = 0, culledRays = 0, walkedRays = 0, chords = 0, segments = 0, hits = 0;
     int maxChords = 0;
     long fold = 0, unrefined = 0, noInverse = 0;
     double residualMax = 0.0, residualSum = 0.0;
@@ -212,6 +212,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 }
             }
             const size_t nw = walkers.size();
+            ts.walkedRays += long(nw);
             for (;;) {
                 size_t count = 0;
                 Vec3 org, dir;
@@ -416,6 +417,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         double residualSum = 0.0;
         for (const TileStats& ts : tileStats) {  // fixed order: deterministic sums
             st.subsetRays += ts.subsetRays, st.tracedRays += ts.tracedRays, st.culledRays += ts.culledRays;
+            st.walkedRays += ts.walkedRays;
             st.chords += ts.chords, st.segments += ts.segments, st.hits += ts.hits;
             st.maxChords = std::max(st.maxChords, ts.maxChords);
             st.foldPixels += ts.fold, st.unrefinedPixels += ts.unrefined;

@@ -32,6 +32,7 @@ struct RenderStats {
     long subsetRays = 0;     // warped rays traced (samples x non-empty subsets)
     long tracedRays = 0;     // of which had a non-empty curve
     long culledRays = 0;     // of which were dropped with their tile (they miss the subset)
+    long walkedRays = 0;     // of which went through the walker (not the lean ChordStream path)
     long chords = 0;         // slab chords (refinement excluded)
     int maxChords = 0;       // the most chords one warped ray needed
     long segments = 0;       // all primary segments, refinement included
