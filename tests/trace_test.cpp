@@ -367,3 +367,22 @@ TEST(Trace, ChordStreamsKeepThePicture) {
         }
     }
 }
+
+// Straight rays on a Bezier surface start from near ends interpolated in each
+// tile's grid of solved inverses, kept only within a quarter of tol of X: on a
+// straight ray every point of the chord lands where its near end does, so no
+// hit's residual exceeds tol / 4 (at any tol).
+TEST(Trace, BezierGridKeepsResidualsWithinAQuarterOfTol) {
+    const std::string proj =
+        "n = -1\nsurface = { kind = \"bezier\", depths = [[5,6,6,5],[5,3,3,5],[5,3,3,5],[5,6,6,5]] }";
+    for (double tol : {0.2, 0.05, 0.01}) {
+        auto r = render(sphereScene(proj, 96, 72), tol);
+        EXPECT_GT(r->stats.hits, 1500) << tol;
+        EXPECT_LE(r->stats.residualMax, 0.25 * tol + 1e-4) << tol;
+        // Interpolated ends were kept where the grid is fine enough (solved ones
+        // land within ~1e-12 px); at 96x72 a cell's error exceeds 0.01 / 4 px.
+        if (tol >= 0.05) EXPECT_GT(r->stats.residualMean, 1e-7) << tol;
+        EXPECT_EQ(r->stats.unrefinedPixels, 0) << tol;
+        EXPECT_EQ(r->stats.maxChords, 1) << tol;
+    }
+}
