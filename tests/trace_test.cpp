@@ -381,7 +381,9 @@ TEST(Trace, BezierGridKeepsResidualsWithinAQuarterOfTol) {
         EXPECT_LE(r->stats.residualMax, 0.25 * tol + 1e-4) << tol;
         // Interpolated ends were kept where the grid is fine enough (solved ones
         // land within ~1e-12 px); at 96x72 a cell's error exceeds 0.01 / 4 px.
-        if (tol >= 0.05) EXPECT_GT(r->stats.residualMean, 1e-7) << tol;
+        if (tol >= 0.05) {
+            EXPECT_GT(r->stats.residualMean, 1e-7) << tol;
+        }
         EXPECT_EQ(r->stats.unrefinedPixels, 0) << tol;
         EXPECT_EQ(r->stats.maxChords, 1) << tol;
     }
