@@ -231,27 +231,25 @@ bool EmbreeScene::intersect(int p, const Vec3& org, const Vec3& dir, float tnear
 
 namespace {
 
-// Squared distance from p to triangle abc (Ericson, Real-Time Collision Detection 5.1.5).
-double triangleDistance2(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+// The point of triangle abc closest to p (Ericson, Real-Time Collision Detection 5.1.5).
+Vec3 closestOnTriangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
     const Vec3 ab = b - a, ac = c - a, ap = p - a;
     const double d1 = glm::dot(ab, ap), d2 = glm::dot(ac, ap);
-    auto d2of = [&](const Vec3& q) { return glm::dot(p - q, p - q); };
-    if (d1 <= 0.0 && d2 <= 0.0) return d2of(a);
+    if (d1 <= 0.0 && d2 <= 0.0) return a;
     const Vec3 bp = p - b;
     const double d3 = glm::dot(ab, bp), d4 = glm::dot(ac, bp);
-    if (d3 >= 0.0 && d4 <= d3) return d2of(b);
+    if (d3 >= 0.0 && d4 <= d3) return b;
     const double vc = d1 * d4 - d3 * d2;
-    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return d2of(a + d1 / (d1 - d3) * ab);
+    if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return a + d1 / (d1 - d3) * ab;
     const Vec3 cp = p - c;
     const double d5 = glm::dot(ab, cp), d6 = glm::dot(ac, cp);
-    if (d6 >= 0.0 && d5 <= d6) return d2of(c);
+    if (d6 >= 0.0 && d5 <= d6) return c;
     const double vb = d5 * d2 - d1 * d6;
-    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return d2of(a + d2 / (d2 - d6) * ac);
+    if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return a + d2 / (d2 - d6) * ac;
     const double va = d3 * d6 - d5 * d4;
-    if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0)
-        return d2of(b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b));
+    if (va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0) return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b);
     const double denom = 1.0 / (va + vb + vc);
-    return d2of(a + ab * (vb * denom) + ac * (vc * denom));
+    return a + ab * (vb * denom) + ac * (vc * denom);
 }
 
 }  // namespace
@@ -262,17 +260,22 @@ struct PointQueryAccess {
     Vec3 center;
     double radius2;
     bool found = false;
+    Vec3 witness{0.0};  // a point of the geometry within the ball, once found
 
     static bool callback(RTCPointQueryFunctionArguments* args) {
         auto* self = static_cast<PointQueryAccess*>(args->userPtr);
         if (self->found) return false;
         double d2;
+        Vec3 q;  // the closest point of the primitive
         if (args->context->instStackSize == 0) {
             // A sphere of the subset's proxy scene: distance to its surface (objects
             // are surfaces, so a ball wholly inside a sphere is empty too).
             const auto& sp = self->subset->spheres[args->primID];
-            const double d = std::abs(glm::length(self->center - sp.center) - sp.radius);
+            const Vec3 v = self->center - sp.center;
+            const double len = glm::length(v);
+            const double d = std::abs(len - sp.radius);
             d2 = d * d;
+            q = sp.center + sp.radius * (len > 0.0 ? v / len : Vec3(1.0, 0.0, 0.0));
         } else {
             const InstanceInfo& info = self->subset->instances[args->context->instID[0]];
             const auto& proto = self->scene->prototypes_[size_t(info.objectId)];
@@ -281,16 +284,19 @@ struct PointQueryAccess {
             const float* v = proto.vertices;
             const uint32_t* t = proto.indices + 3 * size_t(args->primID);
             auto vert = [&](uint32_t k) { return Vec3(v[3 * k], v[3 * k + 1], v[3 * k + 2]); };
-            d2 = triangleDistance2(p, vert(t[0]), vert(t[1]), vert(t[2]));
+            const Vec3 c = closestOnTriangle(p, vert(t[0]), vert(t[1]), vert(t[2]));
+            d2 = glm::dot(p - c, p - c);
+            q = c + info.offset;
         }
         if (d2 > self->radius2) return false;
         self->found = true;
+        self->witness = q;
         args->query->radius = 0.0f;  // shrink the search: nothing more to learn
         return true;
     }
 };
 
-bool EmbreeScene::anyWithin(int p, const Vec3& center, double radius) const {
+bool EmbreeScene::anyWithin(int p, const Vec3& center, double radius, Vec3* witness) const {
     const Subset& s = subsets_[size_t(p)];
     PointQueryAccess access{this, &s, center, radius * radius};
     RTCPointQuery q;
@@ -305,6 +311,7 @@ bool EmbreeScene::anyWithin(int p, const Vec3& center, double radius) const {
         rtcInitPointQueryContext(&ctx);
         rtcPointQuery(s.sphereProxy, &q, &ctx, &PointQueryAccess::callback, &access);
     }
+    if (access.found && witness) *witness = access.witness;
     return access.found;
 }
 

@@ -39,7 +39,9 @@ constexpr double kGuessBudget = 0.25;
 struct SubsetNear {
     const EmbreeScene* scene;
     int subset;
-    bool operator()(const Vec3& c, double r) const { return scene->anyWithin(subset, c, r); }
+    bool operator()(const Vec3& c, double r, Vec3* witness = nullptr) const {
+        return scene->anyWithin(subset, c, r, witness);
+    }
 };
 
 struct TileStats {

@@ -59,8 +59,9 @@ public:
     }
 
     // Whether any geometry of subset `p` comes within `radius` of `center`
-    // (an Embree point query with exact triangle and sphere distances).
-    bool anyWithin(int p, const Vec3& center, double radius) const;
+    // (an Embree point query with exact triangle and sphere distances); where it
+    // does, `witness` gets such a point of the geometry.
+    bool anyWithin(int p, const Vec3& center, double radius, Vec3* witness = nullptr) const;
 
     // Whether anything blocks org + t dir for t in [tnear, tfar] (world scene).
     bool occluded(const Vec3& org, const Vec3& dir, float tnear, float tfar) const;

@@ -22,6 +22,7 @@
 
 #include <algorithm>
 #include <array>
+#include <type_traits>
 #include <vector>
 
 namespace cz {
@@ -122,7 +123,21 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
     // A slab within tol is still split a few levels to drop its empty parts; where
     // nothing is dropped, its pieces are merged back into one chord.
     constexpr int kPruneLevels = 2;
-    auto node = [&](auto& self, const Ends& a, const Ends& b, int depth, int trustedAt) -> void {
+    // Whether geometry lies in a ball. A point of the geometry found for a
+    // bigger ball (`witness`) answers for the balls below it that still hold it
+    // (most balls near a surface do): one point query fewer each. Near answers
+    // with a witness where it takes a third argument.
+    auto occupied = [&](const Vec3& c, double r, const Vec3* witness, Vec3& found, bool& haveFound) {
+        if (witness && glm::length(*witness - c) <= r) return true;
+        if constexpr (std::is_invocable_v<const Near&, const Vec3&, double, Vec3*>) {
+            haveFound = near(c, r, &found);
+            return haveFound;
+        } else {
+            return bool(near(c, r));
+        }
+    };
+    auto node = [&](auto& self, const Ends& a, const Ends& b, int depth, int trustedAt,
+                    const Vec3* witness) -> void {
         const Ends m = at(splitDepth(a.z, b.z));
         Vec3 lo(kInf), hi(-kInf);
         double pad = 0.0;
@@ -134,7 +149,10 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
         if (boxClear(bounds, lo - pad, hi + pad)) return;
         const double radius = 0.5 * glm::length(hi - lo) + pad;
         const bool small = bounds.smallAgainst(radius);
-        if (small && !near(0.5 * (lo + hi), radius)) return;
+        Vec3 found;
+        bool haveFound = false;
+        if (small && !occupied(0.5 * (lo + hi), radius, witness, found, haveFound)) return;
+        if (haveFound) witness = &found;
         const bool trusted = chordError(a, b) <= set.tol;
         if (trusted && trustedAt < 0) trustedAt = depth;
         if (depth >= maxDepth || (trusted && (depth - trustedAt >= kPruneLevels || !small))) {
@@ -142,8 +160,8 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
             return;
         }
         const size_t first = out.size();
-        self(self, a, m, depth + 1, trustedAt);
-        self(self, m, b, depth + 1, trustedAt);
+        self(self, a, m, depth + 1, trustedAt, witness);
+        self(self, m, b, depth + 1, trustedAt, witness);
         // Nothing dropped: one chord for the whole slab.
         if (trusted && out.size() > first + 1 && out[first].za == a.z && out.back().zb == b.z) {
             bool whole = true;
@@ -155,7 +173,7 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
             }
         }
     };
-    node(node, at(z0), at(z1), 0, -1);
+    node(node, at(z0), at(z1), 0, -1, nullptr);
 
     // Consecutive trusted slabs become one where that one chord is still within
     // tol at every corner (across a dropped gap too: nothing there to hit).
