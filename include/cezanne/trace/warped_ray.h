@@ -328,7 +328,21 @@ private:
         if (boxClear(bounds_, minOf(minOf(a, b), m) - pad, maxOf(maxOf(a, b), m) + pad))
             return true;
         const double radius = std::max(glm::length(b - mid), glm::length(m - mid)) + pad;
-        return bounds_.smallAgainst(radius) && !near_(mid, radius);
+        return bounds_.smallAgainst(radius) && !occupied(mid, radius);
+    }
+
+    // Whether geometry lies in the ball: the last point of the geometry found
+    // answers while the ball still holds it (as in planTile), else a query.
+    bool occupied(const Vec3& c, double r) {
+        if (haveWitness_ && glm::length(witness_ - c) <= r) return true;
+        if constexpr (std::is_invocable_v<Near&, const Vec3&, double, Vec3*>) {
+            Vec3 w;
+            if (!near_(c, r, &w)) return false;
+            witness_ = w, haveWitness_ = true;
+            return true;
+        } else {
+            return bool(near_(c, r));
+        }
     }
 
     bool chordClear(const Vec3& a, const Vec3& b) const {
@@ -451,6 +465,8 @@ private:
     size_t planLeft_ = 0;
     CurvePoint planEnd_;
     bool havePlanEnd_ = false;
+    Vec3 witness_;  // a point of the geometry that a proximity query found
+    bool haveWitness_ = false;
 };
 
 // Runs a walk with one intersector call, bool(const Vec3& org, const Vec3& dir,
