@@ -298,14 +298,42 @@ private:
     // chord between them (Projection::inverseNear), solved afresh where refused.
     // The principal sheet is continuous in z, so a root next to the chord is the
     // principal one. (Planes have a closed form: no need.)
+    //
+    // The start: s - C(z) lies along X - C(z), at the distance rho with
+    // rho g = |X - C|, g = (z / zs)^n(z) (SPEC 2). Each end's own rho gives the
+    // surface depth zs it saw; log zs is interpolated in log z between the ends,
+    // and n(z), C(z) are taken at z itself, so the guess is exact on a plane and
+    // off only by the surface's change along the curve. (The chord's own point,
+    // linear in z, is further off where the curve bends, and Newton then
+    // refuses it.)
     CurvePoint curveBetween(const CurvePoint& a, const CurvePoint& b, double z) {
-        if (warmStart_ && a.ok && b.ok && b.z > a.z) {
-            const double t = (z - a.z) / (b.z - a.z);
-            const Vec2 guess = proj_.skew(a.p + t * (b.p - a.p));
+        if (warmStart_ && a.ok && b.ok && b.z > a.z && a.z > 0.0) {
+            const Vec2 guess = startBetween(a, b, z);
             const Inverse inv = proj_.inverseNear(X_, z, guess);
             if (inv.ok()) return point(inv, z);
         }
         return curve(z);
+    }
+    // log zs at curve point e, from rho g = |X - C| (NaN where n = 0 there).
+    double logSurfaceAt(const CurvePoint& e) const {
+        const Vec2 c = proj_.centerAt(e.z);
+        const double nz = proj_.nAt(e.z);
+        const double logG = std::log(glm::length(X_ - c) / glm::length(proj_.skew(e.p) - c));
+        return nz != 0.0 ? std::log(e.z) - logG / nz : std::nan("");
+    }
+    Vec2 startBetween(const CurvePoint& a, const CurvePoint& b, double z) const {
+        const double la = logSurfaceAt(a), lb = logSurfaceAt(b);
+        const Vec2 c = proj_.centerAt(z), d = X_ - c;
+        const double nz = proj_.nAt(z);
+        if (std::isfinite(la) && std::isfinite(lb) && nz != 0.0) {
+            const double w = std::log(z / a.z) / std::log(b.z / a.z);
+            const double logZs = la + w * (lb - la);
+            const double g = std::exp(std::clamp(nz * (std::log(z) - logZs), -700.0, 700.0));
+            const Vec2 guess = c + d / g;
+            if (isFinite(guess)) return guess;
+        }
+        const double t = (z - a.z) / (b.z - a.z);  // the chord's point
+        return proj_.skew(a.p + t * (b.p - a.p));
     }
     CurvePoint point(const Inverse& inv, double z) {
         if (inv.status == InverseStatus::Fold) out_.flags |= kFlagFold;
