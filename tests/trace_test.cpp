@@ -388,3 +388,50 @@ TEST(Trace, BezierGridKeepsResidualsWithinAQuarterOfTol) {
         EXPECT_EQ(r->stats.maxChords, 1) << tol;
     }
 }
+
+// A point of the geometry that a point query found answers for the smaller balls
+// that still hold it (planTile's witness): the plans are the same as with a
+// query for every ball, and fewer queries are made.
+TEST(Trace, PlanWitnessesKeepThePlans) {
+    for (const std::string proj : {"preset = \"inverse\"", "n = [1, 0, -1, -1]", "preset = \"accelerated\""}) {
+        const Scene scene = parseScene(sphereScene(proj, 96, 72), "test.toml", ".");
+        const ResolvedScene rs = resolveScene(scene);
+        const EmbreeScene es(rs);
+        const Projection& model = rs.projections[0].model;
+        const PixelMetric metric{rs.window, rs.width, rs.height};
+        const WarpedRaySettings set;
+        const auto range = es.subsetDepthRange(0);
+        const auto b = es.subsetBounds(0);
+        const EyeBox box{b[0], b[1]};
+        const double z0 = std::max(range[0], rs.nearClip);
+        long plain = 0, witnessed = 0, witnessesGiven = 0;
+        auto nearPlain = [&](const Vec3& c, double r) { ++plain; return es.anyWithin(0, c, r); };
+        auto nearWitness = [&](const Vec3& c, double r, Vec3* w) {
+            ++witnessed;
+            const bool found = es.anyWithin(0, c, r, w);
+            if (found && w) {
+                ++witnessesGiven;
+                EXPECT_LE(glm::length(*w - c), r * (1.0 + 1e-9)) << proj;  // the witness is in the ball
+            }
+            return found;
+        };
+        std::vector<PlannedSlab> a, c;
+        for (int j0 = 0; j0 < rs.height; j0 += 16)
+            for (int i0 = 0; i0 < rs.width; i0 += 16) {
+                const int i1 = std::min(rs.width, i0 + 16), j1 = std::min(rs.height, j0 + 16);
+                const std::array<Vec2, 4> corners{
+                    rs.window.screenPoint(i0, j0, rs.width, rs.height), rs.window.screenPoint(i1, j0, rs.width, rs.height),
+                    rs.window.screenPoint(i0, j1, rs.width, rs.height), rs.window.screenPoint(i1, j1, rs.width, rs.height)};
+                planTile(model, corners, z0, range[1], box, metric, set, nearPlain, a);
+                planTile(model, corners, z0, range[1], box, metric, set, nearWitness, c);
+                ASSERT_EQ(a.size(), c.size()) << proj;
+                for (size_t k = 0; k < a.size(); ++k) {
+                    EXPECT_EQ(a[k].za, c[k].za) << proj;
+                    EXPECT_EQ(a[k].zb, c[k].zb) << proj;
+                    EXPECT_EQ(a[k].trusted, c[k].trusted) << proj;
+                }
+            }
+        EXPECT_GT(witnessesGiven, 10) << proj;
+        EXPECT_LT(witnessed, plain) << proj;
+    }
+}
