@@ -145,8 +145,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             auto& toWalker = sc.toWalker;
             hits.resize(n);
             toWalker.clear();
-            // Straight rays on a Bezier surface: the near end interpolated in the
-            // tile's grid of solved inverses and accepted when it lands within a
+            // The near end T_z0^-1(X) of a straight ray. On a plane, from terms
+            // computed once. On a Bezier surface (Share::Starts), interpolated in
+            // the tile's grid of solved inverses and kept where it lands within a
             // quarter of tol of X (then so does the whole straight chord); else
             // Newton from there; else solved from scratch.
             const bool plane = std::holds_alternative<PlaneSurface>(rp.model.surface);
