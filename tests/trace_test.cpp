@@ -239,23 +239,48 @@ TEST(Trace, ProximitySkippingChangesNoHit) {
     EXPECT_LT(chordsWith, chordsWithout);  // and it does skip work
 }
 
+// One subset's scene with what planTile and a walk take, and the 16x16 tiles
+// of its picture (their pixel ranges and corner screen points, planTile's order).
+struct PlanWorld {
+    Scene scene;
+    ResolvedScene rs;
+    EmbreeScene es;
+    const Projection& model;
+    PixelMetric metric;
+    WarpedRaySettings set;
+    EyeBox box;
+    double z0, z1;
+
+    explicit PlanWorld(const std::string& toml)
+        : scene(parseScene(toml, "test.toml", ".")), rs(resolveScene(scene)), es(rs),
+          model(rs.projections[0].model), metric{rs.window, rs.width, rs.height},
+          box{es.subsetBounds(0)[0], es.subsetBounds(0)[1]},
+          z0(std::max(es.subsetDepthRange(0)[0], rs.nearClip)), z1(es.subsetDepthRange(0)[1]) {}
+
+    template <class F>  // f(i0, i1, j0, j1, corners)
+    void forEachTile(F&& f) const {
+        for (int j0 = 0; j0 < rs.height; j0 += 16)
+            for (int i0 = 0; i0 < rs.width; i0 += 16) {
+                const int i1 = std::min(rs.width, i0 + 16), j1 = std::min(rs.height, j0 + 16);
+                auto X = [&](int i, int j) { return rs.window.screenPoint(i, j, rs.width, rs.height); };
+                f(i0, i1, j0, j1, std::array<Vec2, 4>{X(i0, j0), X(i1, j0), X(i0, j1), X(i1, j1)});
+            }
+    }
+};
+
 // A tile plan (planTile) is exact where it applies: every trusted slab's chord
 // error is within tol for rays anywhere in the tile, and a walk over the plan
 // finds the hit that the ray's own walk finds.
 TEST(Trace, TilePlanMatchesPerRayWalks) {
     for (const std::string proj : {"preset = \"inverse\"", "n = [1, 0, -1, -1]\nskew = [0.2, 0.1, 1]",
                                    "center = [[0,0],[0.2,0],[0.5,0.2],[0.9,0.3]]", "preset = \"accelerated\""}) {
-        const Scene scene = parseScene(sphereScene(proj), "test.toml", ".");
-        const ResolvedScene rs = resolveScene(scene);
-        const EmbreeScene es(rs);
-        const Projection& model = rs.projections[0].model;
+        const PlanWorld w(sphereScene(proj));
+        const EmbreeScene& es = w.es;
+        const Projection& model = w.model;
+        const PixelMetric& metric = w.metric;
+        const WarpedRaySettings& set = w.set;
+        const EyeBox& box = w.box;
         ASSERT_TRUE(tilePlannable(model)) << proj;
-        const PixelMetric metric{rs.window, rs.width, rs.height};
-        const WarpedRaySettings set;
-        const auto range = es.subsetDepthRange(0);
-        const auto b = es.subsetBounds(0);
-        const EyeBox box{b[0], b[1]};
-        const double z0 = std::max(range[0], rs.nearClip);
         auto intersect = [&](const Vec3& o, const Vec3& d, SegmentHit& h) {
             return es.intersect(0, o, d, 0.0f, 1.0f + set.chordOverlap, h);
         };
@@ -264,38 +289,32 @@ TEST(Trace, TilePlanMatchesPerRayWalks) {
         uint32_t state = 12345u;
         auto uniform = [&] { return double((state = state * 1664525u + 1013904223u) >> 8) / double(1u << 24); };
         int trusted = 0, hits = 0, differ = 0, rays = 0;
-        for (int j0 = 0; j0 < rs.height; j0 += 16) {
-            for (int i0 = 0; i0 < rs.width; i0 += 16) {
-                const int i1 = std::min(rs.width, i0 + 16), j1 = std::min(rs.height, j0 + 16);
-                const std::array<Vec2, 4> corners{
-                    rs.window.screenPoint(i0, j0, rs.width, rs.height), rs.window.screenPoint(i1, j0, rs.width, rs.height),
-                    rs.window.screenPoint(i0, j1, rs.width, rs.height), rs.window.screenPoint(i1, j1, rs.width, rs.height)};
-                planTile(model, corners, z0, range[1], box, metric, set, near, plan);
-                for (size_t k = 1; k < plan.size(); ++k) ASSERT_LE(plan[k - 1].zb, plan[k].za) << proj;
-                for (int r = 0; r < 24; ++r) {
-                    const Vec2 X = rs.window.screenPoint(i0 + uniform() * (i1 - i0), j0 + uniform() * (j1 - j0),
-                                                         rs.width, rs.height);
-                    for (const PlannedSlab& s : plan) {
-                        if (!s.trusted) continue;
-                        ++trusted;
-                        const Vec3 a = model.inverse(X, s.za).p, c = model.inverse(X, s.zb).p;
-                        ASSERT_LE(metric.pixels(model.forward(0.5 * (a + c)) - X), set.tol * (1.0 + 1e-9)) << proj;
-                    }
-                    const WarpedRayHit planned = traceWarpedRay(model, X, plan, box, metric, set, intersect, near);
-                    const WarpedRayHit own = traceWarpedRay(model, X, z0, range[1], box, metric, set, intersect, near);
-                    ++rays;
-                    EXPECT_LE(planned.residual, set.tol) << proj;
-                    EXPECT_EQ(planned.flags & kFlagNoInverse, own.flags & kFlagNoInverse) << proj;
-                    if (planned.hit != own.hit || (own.hit && planned.segment.objectId != own.segment.objectId)) {
-                        ++differ;  // chords of different slabs may graze a silhouette differently
-                        continue;
-                    }
-                    if (!own.hit) continue;
-                    ++hits;
-                    EXPECT_NEAR(planned.p.z, own.p.z, 1e-2 * own.p.z) << proj;  // both within tol of X
+        w.forEachTile([&](int i0, int i1, int j0, int j1, const std::array<Vec2, 4>& corners) {
+            planTile(model, corners, w.z0, w.z1, box, metric, set, near, plan);
+            for (size_t k = 1; k < plan.size(); ++k) ASSERT_LE(plan[k - 1].zb, plan[k].za) << proj;
+            for (int r = 0; r < 24; ++r) {
+                const Vec2 X = w.rs.window.screenPoint(i0 + uniform() * (i1 - i0), j0 + uniform() * (j1 - j0),
+                                                       w.rs.width, w.rs.height);
+                for (const PlannedSlab& s : plan) {
+                    if (!s.trusted) continue;
+                    ++trusted;
+                    const Vec3 a = model.inverse(X, s.za).p, c = model.inverse(X, s.zb).p;
+                    ASSERT_LE(metric.pixels(model.forward(0.5 * (a + c)) - X), set.tol * (1.0 + 1e-9)) << proj;
                 }
+                const WarpedRayHit planned = traceWarpedRay(model, X, plan, box, metric, set, intersect, near);
+                const WarpedRayHit own = traceWarpedRay(model, X, w.z0, w.z1, box, metric, set, intersect, near);
+                ++rays;
+                EXPECT_LE(planned.residual, set.tol) << proj;
+                EXPECT_EQ(planned.flags & kFlagNoInverse, own.flags & kFlagNoInverse) << proj;
+                if (planned.hit != own.hit || (own.hit && planned.segment.objectId != own.segment.objectId)) {
+                    ++differ;  // chords of different slabs may graze a silhouette differently
+                    continue;
+                }
+                if (!own.hit) continue;
+                ++hits;
+                EXPECT_NEAR(planned.p.z, own.p.z, 1e-2 * own.p.z) << proj;  // both within tol of X
             }
-        }
+        });
         EXPECT_GT(trusted, 100) << proj;
         EXPECT_GT(hits, 50) << proj;
         EXPECT_LE(differ, rays / 200 + 1) << proj;
@@ -394,16 +413,8 @@ TEST(Trace, BezierGridKeepsResidualsWithinAQuarterOfTol) {
 // query for every ball, and fewer queries are made.
 TEST(Trace, PlanWitnessesKeepThePlans) {
     for (const std::string proj : {"preset = \"inverse\"", "n = [1, 0, -1, -1]", "preset = \"accelerated\""}) {
-        const Scene scene = parseScene(sphereScene(proj, 96, 72), "test.toml", ".");
-        const ResolvedScene rs = resolveScene(scene);
-        const EmbreeScene es(rs);
-        const Projection& model = rs.projections[0].model;
-        const PixelMetric metric{rs.window, rs.width, rs.height};
-        const WarpedRaySettings set;
-        const auto range = es.subsetDepthRange(0);
-        const auto b = es.subsetBounds(0);
-        const EyeBox box{b[0], b[1]};
-        const double z0 = std::max(range[0], rs.nearClip);
+        const PlanWorld w(sphereScene(proj, 96, 72));
+        const EmbreeScene& es = w.es;
         long plain = 0, witnessed = 0, witnessesGiven = 0;
         auto nearPlain = [&](const Vec3& c, double r) { ++plain; return es.anyWithin(0, c, r); };
         auto nearWitness = [&](const Vec3& c, double r, Vec3* w) {
@@ -416,21 +427,16 @@ TEST(Trace, PlanWitnessesKeepThePlans) {
             return found;
         };
         std::vector<PlannedSlab> a, c;
-        for (int j0 = 0; j0 < rs.height; j0 += 16)
-            for (int i0 = 0; i0 < rs.width; i0 += 16) {
-                const int i1 = std::min(rs.width, i0 + 16), j1 = std::min(rs.height, j0 + 16);
-                const std::array<Vec2, 4> corners{
-                    rs.window.screenPoint(i0, j0, rs.width, rs.height), rs.window.screenPoint(i1, j0, rs.width, rs.height),
-                    rs.window.screenPoint(i0, j1, rs.width, rs.height), rs.window.screenPoint(i1, j1, rs.width, rs.height)};
-                planTile(model, corners, z0, range[1], box, metric, set, nearPlain, a);
-                planTile(model, corners, z0, range[1], box, metric, set, nearWitness, c);
-                ASSERT_EQ(a.size(), c.size()) << proj;
-                for (size_t k = 0; k < a.size(); ++k) {
-                    EXPECT_EQ(a[k].za, c[k].za) << proj;
-                    EXPECT_EQ(a[k].zb, c[k].zb) << proj;
-                    EXPECT_EQ(a[k].trusted, c[k].trusted) << proj;
-                }
+        w.forEachTile([&](int, int, int, int, const std::array<Vec2, 4>& corners) {
+            planTile(w.model, corners, w.z0, w.z1, w.box, w.metric, w.set, nearPlain, a);
+            planTile(w.model, corners, w.z0, w.z1, w.box, w.metric, w.set, nearWitness, c);
+            ASSERT_EQ(a.size(), c.size()) << proj;
+            for (size_t k = 0; k < a.size(); ++k) {
+                EXPECT_EQ(a[k].za, c[k].za) << proj;
+                EXPECT_EQ(a[k].zb, c[k].zb) << proj;
+                EXPECT_EQ(a[k].trusted, c[k].trusted) << proj;
             }
+        });
         EXPECT_GT(witnessesGiven, 10) << proj;
         EXPECT_LT(witnessed, plain) << proj;
     }

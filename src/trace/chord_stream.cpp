@@ -40,7 +40,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     ++ray.next;
                     ray.loaded = true;
                 }
-                if (!boxClear(*s.bounds, minOf(ray.a, ray.b), maxOf(ray.a, ray.b))) break;
+                if (!chordClear(*s.bounds, ray.a, ray.b)) break;
                 ray.loaded = false;
             }
             if (!ray.loaded) {  // walked to the end: a miss

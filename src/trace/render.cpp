@@ -35,6 +35,11 @@ constexpr int kGrid = 4;
 constexpr size_t kGridNodes = size_t(kGrid + 1) * size_t(kGrid + 1);
 constexpr double kGuessBudget = 0.25;
 
+// Bilinear in (u, v) in [0, 1]^2 over corners q00, q10 (u = 1), q01 and q11.
+Vec2 bilinear(const Vec2& q00, const Vec2& q10, const Vec2& q01, const Vec2& q11, double u, double v) {
+    return (1.0 - v) * ((1.0 - u) * q00 + u * q10) + v * ((1.0 - u) * q01 + u * q11);
+}
+
 // The proximity query of one subset's walkers (WarpedRayWalker's `near`).
 struct SubsetNear {
     const EmbreeScene* scene;
@@ -163,8 +168,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 const int ca = std::min(kGrid - 1, int(t.x)), cb = std::min(kGrid - 1, int(t.y));
                 const Vec2 f = t - Vec2(ca, cb);
                 const size_t n00 = size_t(cb * (kGrid + 1) + ca), n01 = n00 + kGrid + 1;
-                const Vec2 guess = (1.0 - f.y) * ((1.0 - f.x) * q[n00] + f.x * q[n00 + 1]) +
-                                   f.y * ((1.0 - f.x) * q[n01] + f.x * q[n01 + 1]);
+                const Vec2 guess = bilinear(q[n00], q[n00 + 1], q[n01], q[n01 + 1], f.x, f.y);
                 const Projection::NearPoint np = rp.model.pointNear(X, z0, guess);
                 if (np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * settings.ray.tol) return np.inv;
                 const Inverse a = rp.model.inverseNear(X, z0, guess);
@@ -267,8 +271,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     // - bent rays on a plane: one slab plan per block (planTile);
     // - straight rays on a plane: the chords lie in the box of the corner rays'
     //   ends (affine in X), so a box that misses the subset's drops the subset;
-    // - straight rays on a Bezier surface: the inverse at the near depth at the
-    //   corners, to start every ray's Newton from (other surfaces have closed forms).
+    // - straight rays on a Bezier surface: a kGrid x kGrid grid of solved inverses
+    //   at the near depth, to interpolate each ray's near end in (other surfaces
+    //   have closed forms).
     auto shareTile = [&](Scratch& sc, int i0, int i1, int j0, int j1) {
         sc.share.assign(size_t(P), Share::None);
         sc.plans.resize(size_t(P) * size_t(blocksPerTile));
@@ -328,9 +333,12 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 }
                 for (int b = 0; b <= kGrid && ok; ++b)
                     for (int a = 0; a <= kGrid && ok; ++a) {
-                        const double u = double(a) / kGrid, v = double(b) / kGrid;
-                        const Vec2 guess = (1.0 - v) * ((1.0 - u) * corner[0] + u * corner[1]) +
-                                           v * ((1.0 - u) * corner[2] + u * corner[3]);
+                        if ((a == 0 || a == kGrid) && (b == 0 || b == kGrid)) {  // solved above
+                            q[size_t(b * (kGrid + 1) + a)] = corner[size_t((a / kGrid) + 2 * (b / kGrid))];
+                            continue;
+                        }
+                        const Vec2 guess = bilinear(corner[0], corner[1], corner[2], corner[3],
+                                                    double(a) / kGrid, double(b) / kGrid);
                         const Vec2 X = node(a, b);
                         Inverse inv = model.inverseNear(X, z0, guess);
                         if (!inv.ok()) inv = model.inverse(X, z0);

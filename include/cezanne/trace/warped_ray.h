@@ -22,6 +22,7 @@
 
 #include <algorithm>
 #include <array>
+#include <optional>
 #include <type_traits>
 #include <vector>
 
@@ -79,6 +80,29 @@ inline bool boxClear(const EyeBox& bounds, const Vec3& lo, const Vec3& hi) {
     return lo.x > bounds.hi.x || hi.x < bounds.lo.x || lo.y > bounds.hi.y || hi.y < bounds.lo.y;
 }
 
+// Whether the chord from a to b misses `bounds` (then it cannot hit).
+inline bool chordClear(const EyeBox& bounds, const Vec3& a, const Vec3& b) {
+    return boxClear(bounds, minOf(a, b), maxOf(a, b));
+}
+
+// Whether geometry lies within r of c. `known`, a point of the geometry found
+// for an earlier ball, answers where this ball still holds it (most balls near a
+// surface do): one point query fewer. Otherwise `near` is asked; where it takes a
+// third argument it gives the point it found, kept in `found` for later balls.
+template <class Near>
+bool ballOccupied(const Near& near, const Vec3& c, double r, const std::optional<Vec3>& known,
+                  std::optional<Vec3>& found) {
+    if (known && glm::length(*known - c) <= r) return true;
+    if constexpr (std::is_invocable_v<const Near&, const Vec3&, double, Vec3*>) {
+        Vec3 w;
+        if (!near(c, r, &w)) return false;
+        found = w;
+        return true;
+    } else {
+        return bool(near(c, r));
+    }
+}
+
 // Whether a tile's rays can share one plan (planTile): on a plane surface, the
 // eye point T_z^-1(X) at each depth is affine in X (s = C + (X - C) / g(z), then
 // the skew), so the points of the tile's corners bound those of every ray in it,
@@ -123,21 +147,9 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
     // A slab within tol is still split a few levels to drop its empty parts; where
     // nothing is dropped, its pieces are merged back into one chord.
     constexpr int kPruneLevels = 2;
-    // Whether geometry lies in a ball. A point of the geometry found for a
-    // bigger ball (`witness`) answers for the balls below it that still hold it
-    // (most balls near a surface do): one point query fewer each. Near answers
-    // with a witness where it takes a third argument.
-    auto occupied = [&](const Vec3& c, double r, const Vec3* witness, Vec3& found, bool& haveFound) {
-        if (witness && glm::length(*witness - c) <= r) return true;
-        if constexpr (std::is_invocable_v<const Near&, const Vec3&, double, Vec3*>) {
-            haveFound = near(c, r, &found);
-            return haveFound;
-        } else {
-            return bool(near(c, r));
-        }
-    };
+    // `witness`: a point of the geometry inside an enclosing ball (ballOccupied).
     auto node = [&](auto& self, const Ends& a, const Ends& b, int depth, int trustedAt,
-                    const Vec3* witness) -> void {
+                    const std::optional<Vec3>& witness) -> void {
         const Ends m = at(splitDepth(a.z, b.z));
         Vec3 lo(kInf), hi(-kInf);
         double pad = 0.0;
@@ -149,10 +161,9 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
         if (boxClear(bounds, lo - pad, hi + pad)) return;
         const double radius = 0.5 * glm::length(hi - lo) + pad;
         const bool small = bounds.smallAgainst(radius);
-        Vec3 found;
-        bool haveFound = false;
-        if (small && !occupied(0.5 * (lo + hi), radius, witness, found, haveFound)) return;
-        if (haveFound) witness = &found;
+        std::optional<Vec3> found;
+        if (small && !ballOccupied(near, 0.5 * (lo + hi), radius, witness, found)) return;
+        const std::optional<Vec3>& inside = found ? found : witness;
         const bool trusted = chordError(a, b) <= set.tol;
         if (trusted && trustedAt < 0) trustedAt = depth;
         if (depth >= maxDepth || (trusted && (depth - trustedAt >= kPruneLevels || !small))) {
@@ -160,8 +171,8 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
             return;
         }
         const size_t first = out.size();
-        self(self, a, m, depth + 1, trustedAt, witness);
-        self(self, m, b, depth + 1, trustedAt, witness);
+        self(self, a, m, depth + 1, trustedAt, inside);
+        self(self, m, b, depth + 1, trustedAt, inside);
         // Nothing dropped: one chord for the whole slab.
         if (trusted && out.size() > first + 1 && out[first].za == a.z && out.back().zb == b.z) {
             bool whole = true;
@@ -173,7 +184,7 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
             }
         }
     };
-    node(node, at(z0), at(z1), 0, -1, nullptr);
+    node(node, at(z0), at(z1), 0, -1, std::nullopt);
 
     // Consecutive trusted slabs become one where that one chord is still within
     // tol at every corner (across a dropped gap too: nothing there to hit).
@@ -356,25 +367,7 @@ private:
         if (boxClear(bounds_, minOf(minOf(a, b), m) - pad, maxOf(maxOf(a, b), m) + pad))
             return true;
         const double radius = std::max(glm::length(b - mid), glm::length(m - mid)) + pad;
-        return bounds_.smallAgainst(radius) && !occupied(mid, radius);
-    }
-
-    // Whether geometry lies in the ball: the last point of the geometry found
-    // answers while the ball still holds it (as in planTile), else a query.
-    bool occupied(const Vec3& c, double r) {
-        if (haveWitness_ && glm::length(witness_ - c) <= r) return true;
-        if constexpr (std::is_invocable_v<Near&, const Vec3&, double, Vec3*>) {
-            Vec3 w;
-            if (!near_(c, r, &w)) return false;
-            witness_ = w, haveWitness_ = true;
-            return true;
-        } else {
-            return bool(near_(c, r));
-        }
-    }
-
-    bool chordClear(const Vec3& a, const Vec3& b) const {
-        return boxClear(bounds_, minOf(a, b), maxOf(a, b));
+        return bounds_.smallAgainst(radius) && !ballOccupied(near_, mid, radius, witness_, witness_);
     }
 
     void push(const CurvePoint& a, const CurvePoint& b, int depth) { stack_[top_++] = {a, b, depth, false}; }
@@ -427,7 +420,7 @@ private:
             }
             // A chord clear of the subset's box cannot hit (and may be far beyond
             // what Embree accepts: a sphere's curve outside its disk runs to 1e18).
-            if (chordClear(s.a.p, s.b.p)) continue;
+            if (chordClear(bounds_, s.a.p, s.b.p)) continue;
             chordA_ = s.a;
             chordB_ = s.b;
             return true;
@@ -493,8 +486,7 @@ private:
     size_t planLeft_ = 0;
     CurvePoint planEnd_;
     bool havePlanEnd_ = false;
-    Vec3 witness_;  // a point of the geometry that a proximity query found
-    bool haveWitness_ = false;
+    std::optional<Vec3> witness_;  // the last point of the geometry a proximity query found
 };
 
 // Runs a walk with one intersector call, bool(const Vec3& org, const Vec3& dir,
