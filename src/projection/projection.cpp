@@ -18,6 +18,27 @@ double scaleFactor(double nz, double z, double zs) {
     return std::exp(std::clamp(nz * (std::log(z) - std::log(zs)), -kLogGMax, kLogGMax));
 }
 
+// H'(u) = 1 - n rho (grad zs . e) / zs at s = C + rho e, from the surface there.
+double slopeH(double nz, double rho, const SurfaceSample& ss, const Vec2& e) {
+    return 1.0 - nz * rho * glm::dot(ss.grad, e) / ss.zs;
+}
+
+// H(u) and H'(u) of projection.h on the half-line s = c + e^u e from C through X
+// at depth z (logZ = log z, logDist = log |X - C|).
+struct HalfLine {
+    const Surface& surface;
+    Vec2 c, e;
+    double nz, z, logZ, logDist;
+    struct Eval {
+        double H, dH;
+    };
+    Eval operator()(double u) const {
+        const double rho = std::exp(u);
+        const SurfaceSample ss = sampleSurface(surface, c + rho * e, z);
+        return {u + nz * (logZ - std::log(ss.zs)) - logDist, slopeH(nz, rho, ss, e)};
+    }
+};
+
 }  // namespace
 
 double Projection::depthParameter(double z) const {
@@ -157,16 +178,14 @@ Inverse Projection::inverseNear(const Vec2& X, double z, const Vec2& guess) cons
     const Vec2 e = d / dist;
     const double rho0 = glm::dot(guess - c, e);
     if (!(rho0 > 0.0)) return refused;
-    const double logDist = std::log(dist), logZ = std::log(z), u0 = std::log(rho0);
+    const HalfLine eval{surface, c, e, nz, z, std::log(z), std::log(dist)};
+    const double u0 = std::log(rho0);
     double u = u0;
     for (int iter = 0; iter < 6; ++iter) {
-        const double rho = std::exp(u);
-        const SurfaceSample ss = sampleSurface(surface, c + rho * e, z);
-        const double H = u + nz * (logZ - std::log(ss.zs)) - logDist;
-        const double dH = 1.0 - nz * rho * glm::dot(ss.grad, e) / ss.zs;
-        if (!(dH > 0.25) || std::abs(u - u0) > 0.02) return refused;
-        if (std::abs(H) <= 1e-12) return finish(c + rho * e, z);
-        u -= H / dH;
+        const HalfLine::Eval f = eval(u);
+        if (!(f.dH > 0.25) || std::abs(u - u0) > 0.02) return refused;
+        if (std::abs(f.H) <= 1e-12) return finish(c + std::exp(u) * e, z);
+        u -= f.H / f.dH;
     }
     return refused;
 }
@@ -182,7 +201,7 @@ Projection::NearPoint Projection::pointNear(const Vec2& X, double z, const Vec2&
     if (!(rho > 0.0)) return {};
     const Vec2 s = c + rho * e;
     const SurfaceSample ss = sampleSurface(surface, s, z);
-    if (!(1.0 - nz * rho * glm::dot(ss.grad, e) / ss.zs > 0.25)) return {};
+    if (!(slopeH(nz, rho, ss, e) > 0.25)) return {};
     // T(s) = C + g rho e: on the half-line, off X by rho g - |X - C|.
     return {finish(s, z), (rho * scaleFactor(nz, z, ss.zs) - dist) * e};
 }
@@ -195,17 +214,8 @@ Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
     const double logDist = std::log(dist);
     const double logZ = std::log(z);
 
-    // H(u) and H'(u) of projection.h.
-    struct Eval {
-        double H, dH;
-    };
-    auto eval = [&](double u) {
-        const double rho = std::exp(u);
-        const SurfaceSample ss = sampleSurface(surface, c + rho * e, z);
-        const double H = u + nz * (logZ - std::log(ss.zs)) - logDist;
-        const double dH = 1.0 - nz * rho * glm::dot(ss.grad, e) / ss.zs;
-        return Eval{H, dH};
-    };
+    const HalfLine eval{surface, c, e, nz, z, logZ, logDist};
+    using Eval = HalfLine::Eval;
 
     // Start well toward C from where the surface depth at C would put the root
     // (exact for a plane): near C, H ~ u + const with H' -> 1, so that start is on
