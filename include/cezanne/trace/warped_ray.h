@@ -296,6 +296,7 @@ private:
         double z;
         Vec3 p;
         bool ok;
+        double logZs;  // log of the surface depth it saw (curveBetween's start); NaN unless warmStart_
     };
     struct Slab {
         CurvePoint a, b;
@@ -325,15 +326,17 @@ private:
         }
         return curve(z);
     }
-    // log zs at curve point e, from rho g = |X - C| (NaN where n = 0 there).
-    double logSurfaceAt(const CurvePoint& e) const {
-        const Vec2 c = proj_.centerAt(e.z);
-        const double nz = proj_.nAt(e.z);
-        const double logG = std::log(glm::length(X_ - c) / glm::length(proj_.skew(e.p) - c));
-        return nz != 0.0 ? std::log(e.z) - logG / nz : std::nan("");
+    // log zs at the curve's point p at depth z, from rho g = |X - C| (NaN where
+    // n = 0 there): once a point, as it is made, since each split point is an
+    // end of two slabs.
+    double logSurfaceAt(double z, const Vec3& p) const {
+        const Vec2 c = proj_.centerAt(z);
+        const double nz = proj_.nAt(z);
+        const double logG = std::log(glm::length(X_ - c) / glm::length(proj_.skew(p) - c));
+        return nz != 0.0 ? std::log(z) - logG / nz : std::nan("");
     }
     Vec2 startBetween(const CurvePoint& a, const CurvePoint& b, double z) const {
-        const double la = logSurfaceAt(a), lb = logSurfaceAt(b);
+        const double la = a.logZs, lb = b.logZs;
         const Vec2 c = proj_.centerAt(z), d = X_ - c;
         const double nz = proj_.nAt(z);
         if (std::isfinite(la) && std::isfinite(lb) && nz != 0.0) {
@@ -349,7 +352,7 @@ private:
     CurvePoint point(const Inverse& inv, double z) {
         if (inv.status == InverseStatus::Fold) out_.flags |= kFlagFold;
         anyInverse_ |= inv.ok();
-        return {z, inv.p, inv.ok()};
+        return {z, inv.p, inv.ok(), warmStart_ && inv.ok() ? logSurfaceAt(z, inv.p) : std::nan("")};
     }
 
     // The error of a chord (SPEC 4): where its midpoint lands, in pixels from X.
