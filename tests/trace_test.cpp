@@ -374,6 +374,9 @@ TEST(Trace, ChordStreamsKeepThePicture) {
           "n = 0\ncenter = [[0,0],[0.2,0],[0.4,0.1],[0.5,0.2]]",
           "preset = \"inverse\"\nsurface = { kind = \"sphere\" }"}) {
         for (bool plans : {true, false}) {
+            // On a curved surface a planned ray's chords are the plan's where
+            // they check out, and the walker's own otherwise (CurvedPlansKeepThePicture).
+            if (plans && proj.find("sphere") != std::string::npos) continue;
             auto a = render(sphereScene(proj, 80, 60), 0.05, plans, true);
             auto b = render(sphereScene(proj, 80, 60), 0.05, plans, false);
             ASSERT_EQ(a->image.pixels.size(), b->image.pixels.size());
@@ -384,6 +387,54 @@ TEST(Trace, ChordStreamsKeepThePicture) {
             EXPECT_EQ(a->stats.segments, b->stats.segments) << proj;
             EXPECT_GT(a->stats.hits, 500) << proj;
         }
+    }
+}
+
+// On a curved surface a block's plan is a guide (tilePlannable): each ray guesses
+// its ends from the surface depths the plan's bundle saw, and checks them and
+// its chords. The picture is the walkers' own to within tol: the same objects
+// but at silhouettes, depths within a small fraction, every residual within
+// tol; and the plans are used (few rays walk).
+TEST(Trace, CurvedPlansKeepThePicture) {
+    const std::string bezier = "surface = { kind = \"bezier\", depths = [[5,6,6,5],[5,3,3,5],[5,3,3,5],[5,6,6,5]] }";
+    for (const std::string& proj : std::vector<std::string>{
+             "preset = \"inverse\"\nsurface = { kind = \"sphere\" }", "preset = \"spherical\"\nn = [1, 0, -1, -1]",
+          "preset = \"spherical\"\ncenter = [[0, 0], [0.1, 0], [0.2, 0.05], [0.3, 0.1]]",
+          "preset = \"cylindrical\"\ncenter = [[0, 0], [0.3, 0], [0.6, 0.2], [0.9, 0.4]]", "n = [1, 0, -1, -1]\n" + bezier}) {
+        const int W = 160, H = 120;
+        auto a = render(sphereScene(proj, W, H), 0.05, true);
+        auto b = render(sphereScene(proj, W, H), 0.05, false);
+        EXPECT_GT(b->stats.maxChords, 1) << proj << ": bent rays";
+        EXPECT_LT(a->stats.walkedRays, a->stats.subsetRays / 20) << proj;
+        for (const auto* r : {a.get(), b.get()}) {
+            EXPECT_LE(r->stats.residualMax, 0.05) << proj;
+            EXPECT_EQ(r->stats.unrefinedPixels, 0) << proj;
+            EXPECT_FALSE(anyNaN(r->image)) << proj;
+        }
+        auto id = [&](const Image& im, int i, int j) {
+            return im.at(std::clamp(i, 0, W - 1), std::clamp(j, 0, H - 1)).objectId;
+        };
+        int mismatches = 0, inner = 0, same = 0;
+        double depthErr = 0.0;
+        for (int j = 0; j < H; ++j)
+            for (int i = 0; i < W; ++i) {
+                const Pixel &pa = a->image.at(i, j), &pb = b->image.at(i, j);
+                if (pa.objectId != pb.objectId) {
+                    ++mismatches;
+                    bool edge = false;  // the walkers' picture changes id next to it
+                    for (int dj = -1; dj <= 1; ++dj)
+                        for (int di = -1; di <= 1; ++di) edge |= id(b->image, i + di, j + dj) != pb.objectId;
+                    inner += !edge;
+                    continue;
+                }
+                if (pa.objectId < 0.0f || std::isnan(pa.objectId) || pb.z == 0.0f) continue;
+                ++same;
+                depthErr += std::abs(pa.z - pb.z) / pb.z;
+            }
+        EXPECT_GT(same, W * H / 4) << proj;
+        EXPECT_EQ(inner, 0) << proj;
+        EXPECT_LE(mismatches, W * H / 100) << proj;
+        EXPECT_LE(depthErr / std::max(same, 1), 1e-3) << proj;
     }
 }
 

@@ -206,6 +206,21 @@ Projection::NearPoint Projection::pointNear(const Vec2& X, double z, const Vec2&
     return {finish(s, z), (rho * scaleFactor(nz, z, ss.zs) - dist) * e};
 }
 
+Projection::DepthTerms Projection::depthTerms(double z) const {
+    return {z, std::log(z), nAt(z), centerAt(z)};
+}
+
+double Projection::logSurfaceDepth(const DepthTerms& t, const Vec2& X, const Vec3& p) const {
+    const double logG = std::log(glm::length(X - t.c) / glm::length(skew(p) - t.c));
+    return t.n != 0.0 ? t.logZ - logG / t.n : std::nan("");
+}
+
+Vec2 Projection::guessFromSurfaceDepth(const DepthTerms& t, const Vec2& X, double logZs) const {
+    if (t.n == 0.0 || !std::isfinite(logZs)) return Vec2(std::nan(""));
+    const double g = std::exp(std::clamp(t.n * (t.logZ - logZs), -kLogGMax, kLogGMax));
+    return t.c + (X - t.c) / g;
+}
+
 Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
                                        double z) const {
     const Vec2 d = X - c;

@@ -11,15 +11,36 @@ void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const 
     r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = true;
 }
 
-void ChordStream::addPlanned(uint32_t sample, const Vec2& X, uint32_t first, uint32_t count) {
+void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first,
+                             uint32_t count) {
     Ray& r = rays_.emplace_back();
-    r.X = X;
+    r.X = X, r.uv = uv;
     r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = r.hasB = false;
 }
+
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
                         std::vector<uint32_t>& toWalker) {
     const Projection& proj = *s.proj;
+    // A planned ray's point at one end of a slab on a curved surface, guessed
+    // from the bundle's surface depths and checked; false: the ray walks.
+    auto curvePoint = [&](const Ray& ray, const Projection::DepthTerms& t, const std::array<double, kBundle>& l,
+                          Vec3& p) {
+        if (t.n == 0.0) {  // closed form
+            p = proj.inverse(ray.X, t.z).p;
+            return true;
+        }
+        const Vec2 guess = proj.guessFromSurfaceDepth(t, ray.X, bundleInterpolate(l, ray.uv));
+        if (!isFinite(guess)) return false;
+        const Projection::NearPoint np = proj.pointNear(ray.X, t.z, guess);
+        if (np.inv.ok() && s.metric->pixels(np.miss) <= kGuessBudget * s.tol) {
+            p = np.inv.p;
+            return true;
+        }
+        const Inverse inv = proj.inverseNear(ray.X, t.z, guess);
+        p = inv.p;
+        return inv.ok();
+    };
     active_.resize(rays_.size());
     for (size_t k = 0; k < rays_.size(); ++k) active_[k] = uint32_t(k);
     stream_.resize(rays_.size());
@@ -29,19 +50,36 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
         still_.clear();
         for (uint32_t r : active_) {
             Ray& ray = rays_[r];
+            bool walks = false;
             for (;;) {
                 if (!ray.loaded) {
                     if (ray.next == ray.end) break;
                     const SlabEnds& e = slabs[ray.next];
                     // Where slabs meet, the last chord's far end is this one's near end.
-                    ray.a = ray.hasB && slabs[ray.next - 1].zb == e.za ? ray.b : proj.planeInverse(e.ta, ray.X, e.za);
-                    ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
+                    const bool shared = ray.hasB && slabs[ray.next - 1].zb == e.za;
+                    if (!s.curved) {
+                        ray.a = shared ? ray.b : proj.planeInverse(e.ta, ray.X, e.za);
+                        ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
+                    } else {
+                        if (shared) ray.a = ray.b;
+                        walks = (!shared && !curvePoint(ray, e.da, e.la, ray.a)) || !curvePoint(ray, e.db, e.lb, ray.b);
+                        if (walks) break;
+                    }
                     ray.hasB = true;
                     ++ray.next;
                     ray.loaded = true;
                 }
-                if (!chordClear(*s.bounds, ray.a, ray.b)) break;
+                if (!chordClear(*s.bounds, ray.a, ray.b)) {
+                    // On a curved surface the plan's trust is the bundle's: check
+                    // this ray's chord (SPEC 4's chord error).
+                    walks = s.curved && s.metric->pixels(proj.forward(0.5 * (ray.a + ray.b)) - ray.X) > s.tol;
+                    break;
+                }
                 ray.loaded = false;
+            }
+            if (walks) {
+                toWalker.push_back(ray.sample);
+                continue;
             }
             if (!ray.loaded) {  // walked to the end: a miss
                 WarpedRayHit& h = out[ray.sample];

@@ -30,10 +30,9 @@ enum class Share {
 
 // Straight rays on a Bezier surface: a kGrid x kGrid grid of cells a tile, whose
 // nodes are solved exactly; a ray's near end interpolated in its cell is kept
-// where it lands within kGuessBudget tol of X.
+// where it lands within kGuessBudget tol of X (warped_ray.h).
 constexpr int kGrid = 4;
 constexpr size_t kGridNodes = size_t(kGrid + 1) * size_t(kGrid + 1);
-constexpr double kGuessBudget = 0.25;
 
 // Bilinear in (u, v) in [0, 1]^2 over corners q00, q10 (u = 1), q01 and q11.
 Vec2 bilinear(const Vec2& q00, const Vec2& q10, const Vec2& q01, const Vec2& q11, double u, double v) {
@@ -93,6 +92,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         Vec2 X;       // screen point
         int block;    // its block of the tile's plans
         Vec2 inTile;  // where in the tile, [0, 1]^2
+        Vec2 inBlock; // where in its block, [0, 1]^2
     };
     constexpr size_t kBatch = 256;
     // Tiles are planned in square blocks (planTile): smaller blocks give tighter
@@ -113,11 +113,13 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::vector<std::vector<PlannedSlab>> plans;  // per subset and block (Share::Plans)
         std::vector<std::array<Vec2, kGridNodes>> nearGrid;  // per subset: s of T_z0^-1 at the grid nodes (Share::Starts)
         // The lean path (ChordStream): per subset, the trusted plans' slabs with
-        // their plane terms, and per subset and block, where its plan's slabs are
-        // in them (not lean: some slab is not trusted, so walkers).
+        // their terms, and per subset and block, where its plan's slabs are in
+        // them (not lean: some slab is not trusted, so walkers: over the plan on
+        // a plane, on their own on a curved surface or where there is no plan).
         struct BlockSlabs {
             uint32_t first = 0, count = 0;
             bool lean = false;
+            bool walkPlan = false;
         };
         std::vector<std::vector<SlabEnds>> slabEnds;
         std::vector<BlockSlabs> blockSlabs;
@@ -186,7 +188,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     if (share == Share::Plans) {
                         const auto& bs = sc.blockSlabs[size_t(p * blocksPerTile + samples[k].block)];
                         if (!bs.lean) toWalker.push_back(uint32_t(k));
-                        else cs.addPlanned(uint32_t(k), X, bs.first, bs.count);
+                        else cs.addPlanned(uint32_t(k), X, samples[k].inBlock, bs.first, bs.count);
                         continue;
                     }
                     const Inverse a = nearInverse(k, X);
@@ -197,8 +199,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                         hits[k].flags = kFlagNoInverse | (a.status == InverseStatus::Fold ? kFlagFold : 0u);
                     }
                 }
-                const ChordStream::Subset sub{&scene, p, &rp.model, &bounds[size_t(p)], &metric,
-                                              settings.ray.tol, tfar};
+                const ChordStream::Subset sub{&scene,         p,    &rp.model,
+                                              &bounds[size_t(p)], &metric, settings.ray.tol,
+                                              tfar,           share == Share::Plans && !plane};
                 cs.trace(sub, sc.slabEnds[size_t(p)], hits.data(), toWalker);
             } else {
                 for (size_t k = 0; k < n; ++k) toWalker.push_back(uint32_t(k));
@@ -208,9 +211,10 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             walkers.reserve(kBatch);
             for (uint32_t k : toWalker) {
                 const Vec2 X = rp.placement.invert(samples[k].X);
-                if (share == Share::Plans) {
-                    walkers.emplace_back(rp.model, X, sc.plans[size_t(p * blocksPerTile + samples[k].block)],
-                                         bounds[size_t(p)], metric, settings.ray, near);
+                const size_t block = size_t(p * blocksPerTile + samples[k].block);
+                if (share == Share::Plans && sc.blockSlabs[block].walkPlan) {
+                    walkers.emplace_back(rp.model, X, sc.plans[block], bounds[size_t(p)], metric, settings.ray,
+                                         near);
                 } else if (share == Share::Starts) {
                     const Inverse a = nearInverse(k, X);
                     walkers.emplace_back(rp.model, X, z0, z1, bounds[size_t(p)], metric, settings.ray, near, &a);
@@ -268,7 +272,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         return c;
     };
     // Work a tile's rays share, per subset, where its projection allows:
-    // - bent rays on a plane: one slab plan per block (planTile);
+    // - bent rays: one slab plan per block (planTile);
     // - straight rays on a plane: the chords lie in the box of the corner rays'
     //   ends (affine in X), so a box that misses the subset's drops the subset;
     // - straight rays on a Bezier surface: a kGrid x kGrid grid of solved inverses
@@ -291,15 +295,26 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     const int bi0 = i0 + (b % blocksAcross) * B, bj0 = j0 + (b / blocksAcross) * B;
                     if (bi0 >= i1 || bj0 >= j1) continue;
                     auto& plan = sc.plans[size_t(p * blocksPerTile + b)];
-                    planTile(model, cornersOf(p, bi0, std::min(i1, bi0 + B), bj0, std::min(j1, bj0 + B)), z0,
-                             z1, bounds[size_t(p)], metric, settings.ray, SubsetNear{&scene, p}, plan);
+                    auto& bs = sc.blockSlabs[size_t(p * blocksPerTile + b)];
+                    if (!planTile(model, cornersOf(p, bi0, std::min(i1, bi0 + B), bj0, std::min(j1, bj0 + B)),
+                                  z0, z1, bounds[size_t(p)], metric, settings.ray, SubsetNear{&scene, p}, plan))
+                        continue;  // no plan: its rays walk on their own
+                    bs.walkPlan = plane;
                     // A plan trusted throughout is walked by the lean path.
                     if (!std::all_of(plan.begin(), plan.end(), [](const PlannedSlab& ps) { return ps.trusted; }))
                         continue;
                     auto& ends = sc.slabEnds[size_t(p)];
-                    sc.blockSlabs[size_t(p * blocksPerTile + b)] = {uint32_t(ends.size()), uint32_t(plan.size()), true};
-                    for (const PlannedSlab& ps : plan)
-                        ends.push_back({ps.za, ps.zb, model.planeTerms(ps.za), model.planeTerms(ps.zb)});
+                    bs.first = uint32_t(ends.size()), bs.count = uint32_t(plan.size()), bs.lean = true;
+                    for (const PlannedSlab& ps : plan) {
+                        SlabEnds& e = ends.emplace_back();
+                        e.za = ps.za, e.zb = ps.zb;
+                        if (plane) {
+                            e.ta = model.planeTerms(ps.za), e.tb = model.planeTerms(ps.zb);
+                        } else {
+                            e.da = model.depthTerms(ps.za), e.db = model.depthTerms(ps.zb);
+                            e.la = ps.logZsA, e.lb = ps.logZsB;
+                        }
+                    }
                 }
                 sc.share[size_t(p)] = Share::Plans;
             } else if (settings.planTiles && plane && z1 > z0) {
@@ -368,6 +383,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     sm->X = rs.window.screenPoint(i + o.x, j + o.y, W, H);
                     sm->block = ((j - j0) / B) * blocksAcross + (i - i0) / B;
                     sm->inTile = Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0));
+                    const int bi0 = i0 + ((i - i0) / B) * B, bj0 = j0 + ((j - j0) / B) * B;
+                    sm->inBlock = Vec2((i + o.x - bi0) / (std::min(i1, bi0 + B) - bi0),
+                                       (j + o.y - bj0) / (std::min(j1, bj0 + B) - bj0));
                 }
         shareTile(sc, i0, i1, j0, j1);
         std::vector<SampleResult>& results = sc.results;

@@ -118,6 +118,22 @@ struct Projection {
     };
     NearPoint pointNear(const Vec2& X, double z, const Vec2& guess) const;
 
+    // Guesses for T_z^-1(X) from the surface depth zs that a neighbouring point
+    // saw. T_z^-1(X) lies on the half-line from C(z) through X at the distance
+    // rho with rho g = |X - C|, g = (z / zs)^n(z) (SPEC 2): exact where zs is
+    // known (a plane), close where the surface changes little between the
+    // points. The terms of one depth, once for every ray there:
+    struct DepthTerms {
+        double z, logZ, n;
+        Vec2 c;
+    };
+    DepthTerms depthTerms(double z) const;
+    // log zs at the eye point p = T_z^-1(X); NaN where n(z) = 0 or X = C(z).
+    double logSurfaceDepth(const DepthTerms& t, const Vec2& X, const Vec3& p) const;
+    // The skewed point that log zs = logZs puts on the half-line; not finite where
+    // there is no such point (n = 0, X = C, or g overflows).
+    Vec2 guessFromSurfaceDepth(const DepthTerms& t, const Vec2& X, double logZs) const;
+
     // Where a straight warped ray (raysAreStraight()) whose point at depth z0 is
     // `at0` passes depth z: s(z) = C + (s(z0) - C) (z / z0)^-n, n being 0 or -1.
     // One inverse then serves a whole chord.

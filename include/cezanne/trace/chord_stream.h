@@ -3,22 +3,30 @@
 // throughout, planTile), walked as one coherent stream of small ray records,
 // with no per-ray subdivision state. A ray whose hit is not within tol goes back
 // to the WarpedRayWalker, so every ray ends exactly as the walker would end it.
+// On a curved surface a planned ray also checks what the plan cannot promise
+// for it: its ends, guessed from the surface depths the plan's bundle saw, must
+// land within kGuessBudget tol of X (else Newton from the guess), and each chord
+// that can reach the geometry must be within tol; otherwise it walks.
 #pragma once
 
 #include "cezanne/projection/projection.h"
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/warped_ray.h"
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
 namespace cz {
 
-// A trusted slab of a plan with the plane terms at its two ends (shared by every
-// ray of the block).
+// A trusted slab of a plan with what its two ends share for every ray of the
+// block: on a plane the plane terms, on a curved surface the depth terms and
+// the surface depths seen by the bundle (PlannedSlab).
 struct SlabEnds {
     double za, zb;
     Projection::PlaneTerms ta, tb;
+    Projection::DepthTerms da, db;
+    std::array<double, kBundle> la, lb;
 };
 
 class ChordStream {
@@ -31,14 +39,16 @@ public:
         const EyeBox* bounds;
         const PixelMetric* metric;
         double tol;
-        float tfar;  // 1 + the chord overlap
+        float tfar;   // 1 + the chord overlap
+        bool curved;  // planned rays guess and check their ends (a curved surface)
     };
 
     void clear() { rays_.clear(); }
     // A straight warped ray: its one chord, from a to b.
     void addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b);
-    // A bent ray over slabs [first, first + count) of the `slabs` given to trace().
-    void addPlanned(uint32_t sample, const Vec2& X, uint32_t first, uint32_t count);
+    // A bent ray over slabs [first, first + count) of the `slabs` given to trace();
+    // uv: where it is in its block, [0, 1]^2 from corner 0 (planTile's order).
+    void addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first, uint32_t count);
     bool empty() const { return rays_.empty(); }
 
     // Traces every ray added, wave after wave, into out[sample]. Rays whose hit
@@ -50,7 +60,7 @@ public:
 private:
     struct Ray {
         Vec3 a, b;  // the current chord (when `loaded`)
-        Vec2 X;
+        Vec2 X, uv;
         uint32_t sample;
         uint32_t next, end;  // slabs still to walk
         int chords;

@@ -22,6 +22,7 @@
 
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <optional>
 #include <type_traits>
 #include <vector>
@@ -62,12 +63,40 @@ struct EyeBox {
 };
 
 // A slab of depth [za, zb] that a tile's warped rays must walk. `trusted`: the
-// chord error is within tol for every ray of the tile, so no ray splits it.
+// chord error is within tol at every point of the plan's bundle (on a plane,
+// then for every ray of the tile, so no ray splits it). On a curved surface,
+// logZsA and logZsB are the surface depths that the bundle's points saw at its
+// ends (planTile), for each ray's guesses there.
 struct PlannedSlab {
     double za, zb;
     bool trusted;
     int depth;  // subdivision level it came from
+    std::array<double, 9> logZsA, logZsB;
 };
+
+// Guesses of T_z^-1(X) from a neighbouring solution are kept where they land
+// within this fraction of tol of X (then so does the chord through them, to
+// within the rest of tol).
+constexpr double kGuessBudget = 0.25;
+
+// A curved surface's plan bundle (planTile): a block's corners (0, 0), (1, 0),
+// (0, 1), (1, 1), its center, and its edges' midpoints (1/2, 0), (0, 1/2),
+// (1, 1/2), (1/2, 1), in [0, 1]^2.
+constexpr size_t kBundle = 9;
+
+// Biquadratic interpolation at uv of values at the bundle's points.
+inline double bundleInterpolate(const std::array<double, kBundle>& f, const Vec2& uv) {
+    auto basis = [](double t) {
+        return std::array<double, 3>{2.0 * (t - 0.5) * (t - 1.0), -4.0 * t * (t - 1.0), 2.0 * t * (t - 0.5)};
+    };
+    const auto bu = basis(uv.x), bv = basis(uv.y);
+    // f at the grid node (i, j), i, j in {0, 1, 2} (halves).
+    const double g[3][3] = {{f[0], f[6], f[2]}, {f[5], f[4], f[8]}, {f[1], f[7], f[3]}};
+    double v = 0.0;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) v += bu[size_t(i)] * bv[size_t(j)] * g[i][j];
+    return v;
+}
 
 // Split in the middle of log z where a slab spans more than a factor 2 (the
 // curves are power laws in z near the eye), else in the middle.
@@ -103,57 +132,121 @@ bool ballOccupied(const Near& near, const Vec3& c, double r, const std::optional
     }
 }
 
-// Whether a tile's rays can share one plan (planTile): on a plane surface, the
-// eye point T_z^-1(X) at each depth is affine in X (s = C + (X - C) / g(z), then
-// the skew), so the points of the tile's corners bound those of every ray in it,
-// and the chord error, g(z_m) times an affine function of X, is greatest at a
-// corner.
-inline bool tilePlannable(const Projection& proj) {
-    return std::holds_alternative<PlaneSurface>(proj.surface) && !proj.raysAreStraight();
-}
+// Whether a tile's rays can share one plan (planTile): bent rays (a straight
+// ray is one chord already).
+//
+// On a plane surface the plan holds for every ray: the eye point T_z^-1(X) at
+// each depth is affine in X (s = C + (X - C) / g(z), then the skew), so the
+// points of the tile's corners bound those of every ray in it, and the chord
+// error, g(z_m) times an affine function of X, is greatest at a corner.
+//
+// On a curved surface T_z^-1 is only close to affine across a block. The plan
+// adds the block's center and edge midpoints to its bundle (kBundle), and pads
+// the bundle's boxes by twice how far the center strays from the corners' mean
+// (zero on a plane). It is a guide: each ray that walks it guesses its ends
+// from the surface depths the bundle saw (bundleInterpolate), checks them and
+// its chords (ChordStream), and walks on its own where they are not within tol.
+inline bool tilePlannable(const Projection& proj) { return !proj.raysAreStraight(); }
 
 // The slabs that the warped rays of a whole tile, the screen quadrilateral with
 // corners `X` (its rays lie inside), must walk over [z0, z1]: the subdivision of
 // WarpedRayWalker, done once for the bundle of rays instead of once a ray. Slabs
 // whose bundle surely misses the geometry are dropped; slabs are split until the
-// chord error at every corner is within tol (then `trusted`), or until
-// `maxDepth`; then neighbouring trusted slabs are merged while one chord does.
-// Only valid where tilePlannable().
+// chord error at every point of the bundle is within tol (then `trusted`), or
+// until `maxDepth`; then neighbouring trusted slabs are merged while one chord
+// does. False (and no plan) where a point of the bundle has no inverse at some
+// depth, on a curved surface: its rays walk on their own. Only valid where
+// tilePlannable().
 template <class Near>
-void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, double z1,
+bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1,
               const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
               const Near& near, std::vector<PlannedSlab>& out) {
     out.clear();
-    if (!(z1 > z0)) return;
+    if (!(z1 > z0)) return true;
+    const bool plane = std::holds_alternative<PlaneSurface>(proj.surface);
+    // The bundle: the corners, and on a curved surface the center and the edges'
+    // midpoints too (kBundle's order), whose surface depths interpolate.
+    const size_t np = plane ? 4 : kBundle;
+    const std::array<Vec2, kBundle> X{corners[0], corners[1], corners[2], corners[3],
+                                      0.25 * (corners[0] + corners[1] + corners[2] + corners[3]),
+                                      0.5 * (corners[0] + corners[1]), 0.5 * (corners[0] + corners[2]),
+                                      0.5 * (corners[1] + corners[3]), 0.5 * (corners[2] + corners[3])};
+    constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
     struct Ends {
         double z;
-        std::array<Vec3, 4> p;
+        std::array<Vec3, kBundle> p;
+        std::array<double, kBundle> logZs;  // curved surfaces: the surface depth each point saw
     };
-    auto at = [&](double z) {
-        Ends e{z, {}};
-        const Projection::PlaneTerms t = proj.planeTerms(z);
-        for (size_t k = 0; k < 4; ++k) e.p[k] = proj.planeInverse(t, X[k], z);
+    bool whole = true;  // every point of the bundle has its inverse so far
+    // The bundle's points at depth z; on a curved surface by Newton from where
+    // the surface depths seen at a and b (interpolated in log z) put them.
+    auto at = [&](double z, const Ends* a, const Ends* b) {
+        Ends e;
+        e.z = z;
+        e.logZs.fill(kNaN);
+        if (plane) {
+            const Projection::PlaneTerms t = proj.planeTerms(z);
+            for (size_t k = 0; k < 4; ++k) e.p[k] = proj.planeInverse(t, X[k], z);
+            return e;
+        }
+        const Projection::DepthTerms t = proj.depthTerms(z);
+        for (size_t k = 0; k < kBundle; ++k) {
+            Inverse inv;
+            if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
+                const double w = std::log(z / a->z) / std::log(b->z / a->z);
+                const Vec2 guess =
+                    proj.guessFromSurfaceDepth(t, X[k], a->logZs[k] + w * (b->logZs[k] - a->logZs[k]));
+                if (isFinite(guess)) {
+                    const Projection::NearPoint np = proj.pointNear(X[k], z, guess);
+                    inv = np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * set.tol
+                              ? np.inv
+                              : proj.inverseNear(X[k], z, guess);
+                }
+            }
+            if (!inv.ok()) inv = proj.inverse(X[k], z);
+            whole &= inv.ok();
+            e.p[k] = inv.p;
+            if (inv.ok()) e.logZs[k] = proj.logSurfaceDepth(t, X[k], inv.p);
+        }
         return e;
     };
-    // The chord error at the four corners of the chords between a and b.
+    // The chord error at the bundle's points of the chords between a and b.
     auto chordError = [&](const Ends& a, const Ends& b) {
-        const Projection::PlaneTerms t = proj.planeTerms(0.5 * (a.z + b.z));
         double err = 0.0;
-        for (size_t k = 0; k < 4; ++k)
-            err = std::max(err, metric.pixels(proj.planeForward(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
+        if (plane) {
+            const Projection::PlaneTerms t = proj.planeTerms(0.5 * (a.z + b.z));
+            for (size_t k = 0; k < 4; ++k)
+                err = std::max(err, metric.pixels(proj.planeForward(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
+            return err;
+        }
+        for (size_t k = 0; k < kBundle; ++k)
+            err = std::max(err, metric.pixels(proj.forward(0.5 * (a.p[k] + b.p[k])) - X[k]));
         return err;
     };
+    // How far the center strays from the corners' mean (0 on a plane).
+    auto stray = [&](const Ends& e) {
+        return plane ? 0.0 : glm::length(e.p[4] - 0.25 * (e.p[0] + e.p[1] + e.p[2] + e.p[3]));
+    };
+    struct Piece {
+        PlannedSlab slab;
+        Ends a, b;
+    };
+    thread_local std::vector<Piece> pieces;
+    pieces.clear();
     const int maxDepth = std::min(set.maxSplitDepth, 16);
     // A slab within tol is still split a few levels to drop its empty parts; where
-    // nothing is dropped, its pieces are merged back into one chord.
-    constexpr int kPruneLevels = 2;
+    // nothing is dropped, its pieces are merged back into one chord. Not on a
+    // curved surface, where each level's nine inverses cost more than it saves.
+    const int kPruneLevels = plane ? 2 : 0;
     // `witness`: a point of the geometry inside an enclosing ball (ballOccupied).
     auto node = [&](auto& self, const Ends& a, const Ends& b, int depth, int trustedAt,
                     const std::optional<Vec3>& witness) -> void {
-        const Ends m = at(splitDepth(a.z, b.z));
+        if (!whole) return;
+        const Ends m = at(splitDepth(a.z, b.z), &a, &b);
+        if (!whole) return;
         Vec3 lo(kInf), hi(-kInf);
-        double pad = 0.0;
-        for (size_t k = 0; k < 4; ++k) {
+        double pad = 2.0 * std::max({stray(a), stray(b), stray(m)});
+        for (size_t k = 0; k < np; ++k) {
             lo = minOf(minOf(lo, a.p[k]), minOf(b.p[k], m.p[k]));
             hi = maxOf(maxOf(hi, a.p[k]), maxOf(b.p[k], m.p[k]));
             pad = std::max(pad, 2.0 * glm::length(m.p[k] - 0.5 * (a.p[k] + b.p[k])));
@@ -167,38 +260,45 @@ void planTile(const Projection& proj, const std::array<Vec2, 4>& X, double z0, d
         const bool trusted = chordError(a, b) <= set.tol;
         if (trusted && trustedAt < 0) trustedAt = depth;
         if (depth >= maxDepth || (trusted && (depth - trustedAt >= kPruneLevels || !small))) {
-            out.push_back({a.z, b.z, trusted, depth});
+            pieces.push_back({{a.z, b.z, trusted, depth, a.logZs, b.logZs}, a, b});
             return;
         }
-        const size_t first = out.size();
+        const size_t first = pieces.size();
         self(self, a, m, depth + 1, trustedAt, inside);
         self(self, m, b, depth + 1, trustedAt, inside);
         // Nothing dropped: one chord for the whole slab.
-        if (trusted && out.size() > first + 1 && out[first].za == a.z && out.back().zb == b.z) {
-            bool whole = true;
-            for (size_t k = first; k < out.size(); ++k)
-                whole &= out[k].trusted && (k == first || out[k - 1].zb == out[k].za);
-            if (whole) {
-                out.resize(first);
-                out.push_back({a.z, b.z, true, depth});
+        if (trusted && pieces.size() > first + 1 && pieces[first].slab.za == a.z &&
+            pieces.back().slab.zb == b.z) {
+            bool all = true;
+            for (size_t k = first; k < pieces.size(); ++k)
+                all &= pieces[k].slab.trusted && (k == first || pieces[k - 1].slab.zb == pieces[k].slab.za);
+            if (all) {
+                pieces.resize(first);
+                pieces.push_back({{a.z, b.z, true, depth, a.logZs, b.logZs}, a, b});
             }
         }
     };
-    node(node, at(z0), at(z1), 0, -1, std::nullopt);
+    node(node, at(z0, nullptr, nullptr), at(z1, nullptr, nullptr), 0, -1, std::nullopt);
+    if (!whole) return false;
 
     // Consecutive trusted slabs become one where that one chord is still within
-    // tol at every corner (across a dropped gap too: nothing there to hit).
-    auto withinTol = [&](double za, double zb) { return chordError(at(za), at(zb)) <= set.tol; };
+    // tol at every point (across a dropped gap too: nothing there to hit).
     size_t kept = 0;
-    for (size_t k = 0; k < out.size(); ++k) {
-        if (kept > 0 && out[kept - 1].trusted && out[k].trusted && withinTol(out[kept - 1].za, out[k].zb)) {
-            out[kept - 1].zb = out[k].zb;
-            out[kept - 1].depth = std::min(out[kept - 1].depth, out[k].depth);
+    for (size_t k = 0; k < pieces.size(); ++k) {
+        Piece& last = pieces[kept > 0 ? kept - 1 : 0];
+        if (kept > 0 && last.slab.trusted && pieces[k].slab.trusted &&
+            chordError(last.a, pieces[k].b) <= set.tol) {
+            last.slab.zb = pieces[k].slab.zb;
+            last.slab.logZsB = pieces[k].slab.logZsB;
+            last.slab.depth = std::min(last.slab.depth, pieces[k].slab.depth);
+            last.b = pieces[k].b;
             continue;
         }
-        out[kept++] = out[k];
+        pieces[kept++] = pieces[k];
     }
-    out.resize(kept);
+    out.reserve(kept);
+    for (size_t k = 0; k < kept; ++k) out.push_back(pieces[k].slab);
+    return true;
 }
 
 template <class Near>
@@ -326,24 +426,16 @@ private:
         }
         return curve(z);
     }
-    // log zs at the curve's point p at depth z, from rho g = |X - C| (NaN where
-    // n = 0 there): once a point, as it is made, since each split point is an
-    // end of two slabs.
+    // log zs at the curve's point p at depth z (NaN where n = 0 there): once a
+    // point, as it is made, since each split point is an end of two slabs.
     double logSurfaceAt(double z, const Vec3& p) const {
-        const Vec2 c = proj_.centerAt(z);
-        const double nz = proj_.nAt(z);
-        const double logG = std::log(glm::length(X_ - c) / glm::length(proj_.skew(p) - c));
-        return nz != 0.0 ? std::log(z) - logG / nz : std::nan("");
+        return proj_.logSurfaceDepth(proj_.depthTerms(z), X_, p);
     }
     Vec2 startBetween(const CurvePoint& a, const CurvePoint& b, double z) const {
         const double la = a.logZs, lb = b.logZs;
-        const Vec2 c = proj_.centerAt(z), d = X_ - c;
-        const double nz = proj_.nAt(z);
-        if (std::isfinite(la) && std::isfinite(lb) && nz != 0.0) {
+        if (std::isfinite(la) && std::isfinite(lb)) {
             const double w = std::log(z / a.z) / std::log(b.z / a.z);
-            const double logZs = la + w * (lb - la);
-            const double g = std::exp(std::clamp(nz * (std::log(z) - logZs), -700.0, 700.0));
-            const Vec2 guess = c + d / g;
+            const Vec2 guess = proj_.guessFromSurfaceDepth(proj_.depthTerms(z), X_, la + w * (lb - la));
             if (isFinite(guess)) return guess;
         }
         const double t = (z - a.z) / (b.z - a.z);  // the chord's point
