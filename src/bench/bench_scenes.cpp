@@ -1,5 +1,5 @@
 // The bench scenes (TOML text parsed like a user's file, plus the torus knot made
-// in memory) and the six projections of the sweep.
+// in memory) and the eight projections of the sweep.
 #include "cezanne/bench/bench_scenes.h"
 
 #include "cezanne/common/error.h"
@@ -273,6 +273,14 @@ const std::vector<BenchProjection>& benchProjections() {
         ProjectionDesc curved = preset("curved-C", "perspective");
         curved.center = std::array<Vec2, 4>{Vec2(0, 0), Vec2(0.3, 0), Vec2(0.9, 0.4), Vec2(1.8, 1.0)};
         v.push_back({"curved-C", curved, false});
+        // Bent rays on a curved surface (SPEC 4): the same n blend and curved C on
+        // the spherical preset's sphere.
+        ProjectionDesc sphereBlend = preset("sphere-n-blend", "spherical");
+        sphereBlend.n = blend.n;
+        v.push_back({"sphere-n-blend", sphereBlend, false});
+        ProjectionDesc sphereCurved = preset("sphere-curved-C", "spherical");
+        sphereCurved.center = curved.center;
+        v.push_back({"sphere-curved-C", sphereCurved, false});
         ProjectionDesc bez = preset("bezier", "perspective");
         SurfaceDesc s;
         s.kind = "bezier";

@@ -221,6 +221,22 @@ Vec2 Projection::guessFromSurfaceDepth(const DepthTerms& t, const Vec2& X, doubl
     return t.c + (X - t.c) / g;
 }
 
+Projection::NearPoint Projection::pointFromSurfaceDepth(const DepthTerms& t, const Vec2& X,
+                                                        double logZs) const {
+    const Vec2 d = X - t.c;
+    const double dist = glm::length(d);
+    if (t.n == 0.0 || !(dist > 0.0)) return {inverse(X, t.z), Vec2(0.0)};  // closed forms
+    if (!std::isfinite(logZs)) return {};
+    const Vec2 e = d / dist;
+    const double rho = dist * std::exp(std::clamp(t.n * (logZs - t.logZ), -kLogGMax, kLogGMax));  // |X - C| / g
+    const Vec2 s = t.c + rho * e;
+    if (!isFinite(s)) return {};
+    const SurfaceSample ss = sampleSurface(surface, s, t.z);
+    if (!(slopeH(t.n, rho, ss, e) > 0.25)) return {};
+    const double m = std::expm1(std::clamp(t.n * (logZs - std::log(ss.zs)), -kLogGMax, kLogGMax));
+    return {finish(s, t.z), (dist * m) * e};
+}
+
 Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
                                        double z) const {
     const Vec2 d = X - c;

@@ -26,17 +26,14 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
     // from the bundle's surface depths and checked; false: the ray walks.
     auto curvePoint = [&](const Ray& ray, const Projection::DepthTerms& t, const std::array<double, kBundle>& l,
                           Vec3& p) {
-        if (t.n == 0.0) {  // closed form
-            p = proj.inverse(ray.X, t.z).p;
-            return true;
-        }
-        const Vec2 guess = proj.guessFromSurfaceDepth(t, ray.X, bundleInterpolate(l, ray.uv));
-        if (!isFinite(guess)) return false;
-        const Projection::NearPoint np = proj.pointNear(ray.X, t.z, guess);
+        const double logZs = bundleInterpolate(l, ray.uv);
+        const Projection::NearPoint np = proj.pointFromSurfaceDepth(t, ray.X, logZs);
         if (np.inv.ok() && s.metric->pixels(np.miss) <= kGuessBudget * s.tol) {
             p = np.inv.p;
             return true;
         }
+        const Vec2 guess = proj.guessFromSurfaceDepth(t, ray.X, logZs);
+        if (!isFinite(guess)) return false;
         const Inverse inv = proj.inverseNear(ray.X, t.z, guess);
         p = inv.p;
         return inv.ok();

@@ -1,7 +1,7 @@
 // The scenes and projections of `cezanne bench`, made in code so that nothing
 // large is committed: a still life (scenes/perspective.toml's), a grid of exact
 // spheres, a workshop-like room of boxes, and a torus knot of >= 1M triangles
-// tessellated in memory; and the six projections the sweep runs on each.
+// tessellated in memory; and the eight projections the sweep runs on each.
 #pragma once
 
 #include "cezanne/scene/scene.h"
@@ -21,8 +21,9 @@ struct BenchProjection {
 };
 
 // perspective, spherical, inverse, n-blend (n = [1, 0, -1, -1]), curved-C
-// (C = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]) and bezier (n = -1, C = 0 on a
-// Bezier surface whose middle is nearer than its rim).
+// (C = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]), sphere-n-blend and sphere-curved-C
+// (the same on the spherical preset's sphere: bent rays on a curved surface) and
+// bezier (n = -1, C = 0 on a Bezier surface whose middle is nearer than its rim).
 const std::vector<BenchProjection>& benchProjections();
 
 // still-life, sphere-grid, workshop, knot.

@@ -133,6 +133,9 @@ struct Projection {
     // The skewed point that log zs = logZs puts on the half-line; not finite where
     // there is no such point (n = 0, X = C, or g overflows).
     Vec2 guessFromSurfaceDepth(const DepthTerms& t, const Vec2& X, double logZs) const;
+    // pointNear at that guess, from one surface sample: miss = |X - C| ((zs' /
+    // zs)^n - 1) along the half-line, zs' = exp(logZs), zs the depth found there.
+    NearPoint pointFromSurfaceDepth(const DepthTerms& t, const Vec2& X, double logZs) const;
 
     // Where a straight warped ray (raysAreStraight()) whose point at depth z0 is
     // `at0` passes depth z: s(z) = C + (s(z0) - C) (z / z0)^-n, n being 0 or -1.

@@ -192,15 +192,23 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
         const Projection::DepthTerms t = proj.depthTerms(z);
         for (size_t k = 0; k < kBundle; ++k) {
             Inverse inv;
-            if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
+            // The guess: between a and b, kept where it lands within budget;
+            // else (the range's ends) the first point's surface depth (it was
+            // solved from scratch), for Newton.
+            const bool between = a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k]);
+            double logZs = e.logZs[0];
+            if (between) {
                 const double w = std::log(z / a->z) / std::log(b->z / a->z);
-                const Vec2 guess =
-                    proj.guessFromSurfaceDepth(t, X[k], a->logZs[k] + w * (b->logZs[k] - a->logZs[k]));
-                if (isFinite(guess)) {
-                    const Projection::NearPoint np = proj.pointNear(X[k], z, guess);
-                    inv = np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * set.tol
-                              ? np.inv
-                              : proj.inverseNear(X[k], z, guess);
+                logZs = a->logZs[k] + w * (b->logZs[k] - a->logZs[k]);
+            }
+            if (std::isfinite(logZs)) {
+                const Projection::NearPoint np =
+                    between ? proj.pointFromSurfaceDepth(t, X[k], logZs) : Projection::NearPoint{};
+                if (np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * set.tol) {
+                    inv = np.inv;
+                } else {
+                    const Vec2 guess = proj.guessFromSurfaceDepth(t, X[k], logZs);
+                    if (isFinite(guess)) inv = proj.inverseNear(X[k], z, guess);
                 }
             }
             if (!inv.ok()) inv = proj.inverse(X[k], z);
