@@ -210,6 +210,13 @@ Projection::DepthTerms Projection::depthTerms(double z) const {
     return {z, std::log(z), nAt(z), centerAt(z)};
 }
 
+Vec2 Projection::forwardAt(const DepthTerms& t, const Vec3& p) const {
+    const Vec2 s = skew(p);
+    if (t.n == 0.0) return s;
+    const double g = scaleFactor(t.n, t.z, surfaceDepthAt(surface, s, t.z));
+    return t.c + g * (s - t.c);
+}
+
 double Projection::logSurfaceDepth(const DepthTerms& t, const Vec2& X, const Vec3& p) const {
     const double logG = std::log(glm::length(X - t.c) / glm::length(skew(p) - t.c));
     return t.n != 0.0 ? t.logZ - logG / t.n : std::nan("");

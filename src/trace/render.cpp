@@ -312,6 +312,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                             e.ta = model.planeTerms(ps.za), e.tb = model.planeTerms(ps.zb);
                         } else {
                             e.da = model.depthTerms(ps.za), e.db = model.depthTerms(ps.zb);
+                            e.dm = model.depthTerms(0.5 * (ps.za + ps.zb));
                             e.la = ps.logZsA, e.lb = ps.logZsB;
                         }
                     }

@@ -128,6 +128,9 @@ struct Projection {
         Vec2 c;
     };
     DepthTerms depthTerms(double z) const;
+    // T(p) for an eye point at the terms' depth (p.z = t.z): the same bits as
+    // forward(p), with n(z), C(z) and log z once for every point there.
+    Vec2 forwardAt(const DepthTerms& t, const Vec3& p) const;
     // log zs at the eye point p = T_z^-1(X); NaN where n(z) = 0 or X = C(z).
     double logSurfaceDepth(const DepthTerms& t, const Vec2& X, const Vec3& p) const;
     // The skewed point that log zs = logZs puts on the half-line; not finite where

@@ -25,7 +25,7 @@ namespace cz {
 struct SlabEnds {
     double za, zb;
     Projection::PlaneTerms ta, tb;
-    Projection::DepthTerms da, db;
+    Projection::DepthTerms da, db, dm;  // dm: at the chords' midpoints, (za + zb) / 2
     std::array<double, kBundle> la, lb;
 };
 

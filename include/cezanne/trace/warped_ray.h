@@ -190,27 +190,26 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
             return e;
         }
         const Projection::DepthTerms t = proj.depthTerms(z);
-        for (size_t k = 0; k < kBundle; ++k) {
+        // Newton from the surface depth s saw (a guess of it), or nothing.
+        auto newton = [&](const Vec2& x, double logZs) {
+            const Vec2 guess = proj.guessFromSurfaceDepth(t, x, logZs);
+            return isFinite(guess) ? proj.inverseNear(x, z, guess) : Inverse{};
+        };
+        // A snake through the 3 x 3 points, each next to the one before.
+        constexpr std::array<size_t, kBundle> kOrder{0, 5, 1, 7, 4, 6, 2, 8, 3};
+        for (size_t o = 0; o < kBundle; ++o) {
+            const size_t k = kOrder[o];
             Inverse inv;
-            // The guess: between a and b, kept where it lands within budget;
-            // else (the range's ends) the first point's surface depth (it was
-            // solved from scratch), for Newton.
-            const bool between = a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k]);
-            double logZs = e.logZs[0];
-            if (between) {
+            // Between a and b: the surface depth interpolated in log z, kept
+            // where it lands within budget, else for Newton.
+            if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
                 const double w = std::log(z / a->z) / std::log(b->z / a->z);
-                logZs = a->logZs[k] + w * (b->logZs[k] - a->logZs[k]);
+                const double logZs = a->logZs[k] + w * (b->logZs[k] - a->logZs[k]);
+                const Projection::NearPoint np = proj.pointFromSurfaceDepth(t, X[k], logZs);
+                inv = np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * set.tol ? np.inv : newton(X[k], logZs);
             }
-            if (std::isfinite(logZs)) {
-                const Projection::NearPoint np =
-                    between ? proj.pointFromSurfaceDepth(t, X[k], logZs) : Projection::NearPoint{};
-                if (np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * set.tol) {
-                    inv = np.inv;
-                } else {
-                    const Vec2 guess = proj.guessFromSurfaceDepth(t, X[k], logZs);
-                    if (isFinite(guess)) inv = proj.inverseNear(X[k], z, guess);
-                }
-            }
+            // Then Newton from the surface depth of the point before; then from scratch.
+            if (!inv.ok() && o > 0) inv = newton(X[k], e.logZs[kOrder[o - 1]]);
             if (!inv.ok()) inv = proj.inverse(X[k], z);
             whole &= inv.ok();
             e.p[k] = inv.p;
@@ -227,8 +226,9 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
                 err = std::max(err, metric.pixels(proj.planeForward(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
             return err;
         }
+        const Projection::DepthTerms t = proj.depthTerms(0.5 * (a.z + b.z));
         for (size_t k = 0; k < kBundle; ++k)
-            err = std::max(err, metric.pixels(proj.forward(0.5 * (a.p[k] + b.p[k])) - X[k]));
+            err = std::max(err, metric.pixels(proj.forwardAt(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
         return err;
     };
     // How far the center strays from the corners' mean (0 on a plane).
