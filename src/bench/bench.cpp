@@ -29,6 +29,7 @@ struct Mode {
     double refTol = 0.001;                  // the reference render
     std::vector<double> rasterRefTols{0.001, 0.003};  // tried in order for the cross-check
     int repeats = 5;                        // best of, for the ratios (the machine is shared)
+    double budget = 0.3;                    // seconds: and more runs while they took less
     double baselineTol = 0.05;              // the target tol for bent rays
     int embreeWidth = 640, embreeHeight = 480;
     std::vector<double> megapixels{0.25, 0.5, 1, 2, 4, 8};
@@ -47,6 +48,7 @@ Mode modeFor(const BenchOptions& o) {
         m.tols = {1, 0.1, 0.01};
         m.rasterRefTols = {};  // the sweep's finest raster is the cross-check
         m.repeats = 2;
+        m.budget = 0.05;
         m.embreeWidth = 320, m.embreeHeight = 240;
         m.megapixels = {};
         m.triangleCounts = {100'000, 300'000};
@@ -71,10 +73,11 @@ double secondsSince(std::chrono::steady_clock::time_point t) {
 }
 
 // Runs `f` (which returns its own seconds) at least `minRuns` times, and again
-// (up to 5) while the runs so far took less than `budget` seconds; the best time.
+// (up to 50) while the runs so far took less than `budget` seconds; the best
+// time. A budget rides out the machine's bursts of noise on short renders.
 double bestOf(int minRuns, double budget, const std::function<double()>& f) {
     double best = kInf, total = 0.0;
-    for (int run = 0; run < 5; ++run) {
+    for (int run = 0; run < std::max(minRuns, 50); ++run) {
         if (run >= minRuns && total >= budget) break;
         const double s = f();
         best = std::min(best, s);
@@ -313,8 +316,8 @@ private:
             double base = 0, baseVis = 0;
             for (const BenchProjection& proj : benchProjections()) {
                 w->setProjections({projectionFor(w->scene, proj)});
-                const TraceRun shaded = traceRun(mode_, *w, mode_.baselineTol, true, mode_.repeats, 0.0);
-                const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, 0.0);
+                const TraceRun shaded = traceRun(mode_, *w, mode_.baselineTol, true, mode_.repeats, mode_.budget);
+                const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, mode_.budget);
                 if (proj.name == "perspective") base = shaded.seconds, baseVis = vis.seconds;
                 csv << name << proj.name << w->rs.width << w->rs.height << w->rs.spp << threadsNow()
                     << mode_.baselineTol << shaded.seconds << shaded.seconds / base << vis.seconds
@@ -341,15 +344,15 @@ private:
                  "cezanne_scene_bytes"});
         for (const std::string& name : scenes_) {
             auto w = world(name, mode_.embreeWidth, mode_.embreeHeight);
-            const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, 0.0);
-            const TraceRun shaded = traceRun(mode_, *w, mode_.baselineTol, true, mode_.repeats, 0.0);
+            const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, mode_.budget);
+            const TraceRun shaded = traceRun(mode_, *w, mode_.baselineTol, true, mode_.repeats, mode_.budget);
             const BareEmbreeScene bare(w->rs);
             const auto range = w->embree->subsetDepthRange(0);
             const double z0 = std::max(range[0], w->rs.nearClip), z1 = range[1];
             BareTrace ids;
             long hitsFlat = -1, hitsTwoLevel = -1;
             auto bareBest = [&](int packet, RTCScene over = nullptr) {
-                return bestOf(mode_.repeats, 0.0, [&] {
+                return bestOf(mode_.repeats, mode_.budget, [&] {
                     BareTrace t = bare.trace(packet, z0, z1, packet == 16 && ids.ids.empty(), over);
                     if (packet == 16) (over ? hitsTwoLevel : hitsFlat) = t.hits;
                     if (!t.ids.empty()) ids = std::move(t);
@@ -363,7 +366,7 @@ private:
             if (hitsTwoLevel != hitsFlat)
                 throw RenderError("bench: the flat and two-level bare loops disagree on " + name);
             const double bestBare = std::min(b16, b16two);
-            const double thru = bestOf(mode_.repeats, 0.0, [&] {
+            const double thru = bestOf(mode_.repeats, mode_.budget, [&] {
                 return traceThroughEmbreeScene(w->rs, *w->embree, z0, z1).seconds;
             });
             // Do the bare loop and cezanne see the same thing?
@@ -490,8 +493,8 @@ private:
                 std::vector<ProjectionDesc> ds(4, d);
                 for (int k = 0; k < 4; ++k) ds[size_t(k)].name = proj.name + std::to_string(k);
                 four->setProjections(ds);
-                const TraceRun a = traceRun(mode_, *one, mode_.baselineTol, true, mode_.repeats, 0.0);
-                const TraceRun b = traceRun(mode_, *four, mode_.baselineTol, true, mode_.repeats, 0.0);
+                const TraceRun a = traceRun(mode_, *one, mode_.baselineTol, true, mode_.repeats, mode_.budget);
+                const TraceRun b = traceRun(mode_, *four, mode_.baselineTol, true, mode_.repeats, mode_.budget);
                 for (const auto* r : {&a, &b}) {
                     const int n = r == &a ? 1 : 4;
                     csv << name << proj.name << n << mode_.width << mode_.height << threadsNow()

@@ -18,7 +18,6 @@ void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uin
     r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = r.hasB = false;
 }
 
-
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
                         std::vector<uint32_t>& toWalker) {
     const Projection& proj = *s.proj;
