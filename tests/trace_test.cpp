@@ -5,6 +5,7 @@
 #include "cezanne/scene/resolve.h"
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/render.h"
+#include "cezanne/trace/sampler.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -387,6 +388,39 @@ TEST(Trace, ChordStreamsKeepThePicture) {
             EXPECT_EQ(a->stats.segments, b->stats.segments) << proj;
             EXPECT_GT(a->stats.hits, 500) << proj;
         }
+    }
+}
+
+// The residual channel is the hit's own reprojection |T(P) - X| (SPEC 4), on
+// every path: straight rays report it from their near end (T is constant along
+// them), bent ones at the hit. Recomputed here from the P channel (float), at
+// the pixel's sample (spp 1).
+TEST(Trace, ResidualChannelIsTheHitsReprojection) {
+    const std::string bezier = "surface = { kind = \"bezier\", depths = [[5,6,6,5],[5,3,3,5],[5,3,3,5],[5,6,6,5]] }";
+    for (const std::string& proj : std::vector<std::string>{
+             "preset = \"perspective\"", "preset = \"oblique\"", "preset = \"spherical\"", "n = -1\n" + bezier,
+             "preset = \"inverse\"", "preset = \"spherical\"\nn = [1, 0, -1, -1]"}) {
+        const int W = 64, H = 48;
+        auto r = render(sphereScene(proj, W, H));
+        const ResolvedProjection& rp = r->rs.projections[0];
+        const PixelMetric metric{r->rs.window, W, H};
+        int hits = 0;
+        double worst = 0.0, largest = 0.0;
+        for (int j = 0; j < H; ++j)
+            for (int i = 0; i < W; ++i) {
+                const Pixel& px = r->image.at(i, j);
+                if (px.objectId < 0.0f) continue;
+                ++hits;
+                const Vec2 o = samplePosition(0, 1, uint32_t(j * W + i), 0);
+                const Vec2 X = rp.placement.invert(r->rs.window.screenPoint(i + o.x, j + o.y, W, H));
+                const Vec3 p = r->rs.camera.toEye(Vec3(px.px, px.py, px.pz));
+                const double measured = metric.pixels(rp.model.forward(p) - X);
+                worst = std::max(worst, std::abs(measured - double(px.residual)));
+                largest = std::max(largest, double(px.residual));
+            }
+        EXPECT_GT(hits, W * H / 4) << proj;
+        EXPECT_LE(worst, 2e-4) << proj;
+        EXPECT_LE(largest, 0.05) << proj;
     }
 }
 

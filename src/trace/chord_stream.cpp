@@ -5,16 +5,16 @@ namespace cz {
 
 // Field by field into the grown array: a braced temporary copied in stalls on
 // store forwarding.
-void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b) {
+void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b, double residual) {
     Ray& r = rays_.emplace_back();
-    r.a = a, r.b = b, r.X = X;
+    r.a = a, r.b = b, r.X = X, r.residual = residual;
     r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = true;
 }
 
 void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first,
                              uint32_t count) {
     Ray& r = rays_.emplace_back();
-    r.X = X, r.uv = uv;
+    r.X = X, r.uv = uv, r.residual = -1.0;
     r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = r.hasB = false;
 }
 
@@ -102,7 +102,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
             }
             // The walker's acceptance test (refineStep): within tol, or refine.
             const Vec3 H = ray.a + double(hit.t) * (ray.b - ray.a);
-            const double r = s.metric->pixels(proj.forward(H) - ray.X);
+            const double r = ray.residual >= 0.0 ? ray.residual : s.metric->pixels(proj.forward(H) - ray.X);
             if (!(r <= s.tol)) {
                 toWalker.push_back(ray.sample);
                 continue;

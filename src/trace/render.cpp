@@ -159,11 +159,16 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             // Newton from there; else solved from scratch.
             const bool plane = std::holds_alternative<PlaneSurface>(rp.model.surface);
             const Projection::PlaneTerms nearTerms = plane ? rp.model.planeTerms(z0) : Projection::PlaneTerms{};
-            auto nearInverse = [&](size_t k, const Vec2& X) {
-                if (plane) {  // the same bits as inverse(), with the terms once
+            // `miss`, where known at no cost: |T - X| there, in pixels, which
+            // T keeps along the whole straight ray (else negative).
+            auto nearInverse = [&](size_t k, const Vec2& X, double* miss = nullptr) {
+                if (plane) {  // the same bits as inverse() and forward(), with the terms once
                     const Vec2 s = rp.model.planeSkewed(nearTerms, X);
-                    return Inverse{InverseStatus::Ok, s, rp.model.unskew(s, z0)};
+                    const Inverse a{InverseStatus::Ok, s, rp.model.unskew(s, z0)};
+                    if (miss) *miss = metric.pixels(rp.model.planeForward(nearTerms, a.p) - X);
+                    return a;
                 }
+                if (miss) *miss = -1.0;
                 if (share != Share::Starts) return rp.model.inverse(X, z0);
                 const auto& q = sc.nearGrid[size_t(p)];
                 const Vec2 t = samples[k].inTile * double(kGrid);
@@ -172,7 +177,11 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 const size_t n00 = size_t(cb * (kGrid + 1) + ca), n01 = n00 + kGrid + 1;
                 const Vec2 guess = bilinear(q[n00], q[n00 + 1], q[n01], q[n01 + 1], f.x, f.y);
                 const Projection::NearPoint np = rp.model.pointNear(X, z0, guess);
-                if (np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * settings.ray.tol) return np.inv;
+                const double m = metric.pixels(np.miss);
+                if (np.inv.ok() && m <= kGuessBudget * settings.ray.tol) {
+                    if (miss) *miss = m;
+                    return np.inv;
+                }
                 const Inverse a = rp.model.inverseNear(X, z0, guess);
                 return a.ok() ? a : rp.model.inverse(X, z0);
             };
@@ -191,9 +200,10 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                         else cs.addPlanned(uint32_t(k), X, samples[k].inBlock, bs.first, bs.count);
                         continue;
                     }
-                    const Inverse a = nearInverse(k, X);
+                    double miss;
+                    const Inverse a = nearInverse(k, X, &miss);
                     if (a.ok()) {
-                        cs.addChord(uint32_t(k), X, a.p, rp.model.alongStraightRay(a, z0, z1).p);
+                        cs.addChord(uint32_t(k), X, a.p, rp.model.alongStraightRay(a, z0, z1).p, miss);
                     } else {  // as the walker ends it: no curve
                         hits[k] = WarpedRayHit{};
                         hits[k].flags = kFlagNoInverse | (a.status == InverseStatus::Fold ? kFlagFold : 0u);

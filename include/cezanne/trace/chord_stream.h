@@ -44,8 +44,11 @@ public:
     };
 
     void clear() { rays_.clear(); }
-    // A straight warped ray: its one chord, from a to b.
-    void addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b);
+    // A straight warped ray: its one chord, from a to b. T is constant along a
+    // straight warped ray, so every point of the chord lands where a does:
+    // `residual`, |T(a) - X| in pixels where the caller measured it, is its hit's
+    // residual (negative: measured at the hit).
+    void addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b, double residual = -1.0);
     // A bent ray over slabs [first, first + count) of the `slabs` given to trace();
     // uv: where it is in its block, [0, 1]^2 from corner 0 (planTile's order).
     void addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first, uint32_t count);
@@ -61,6 +64,7 @@ private:
     struct Ray {
         Vec3 a, b;  // the current chord (when `loaded`)
         Vec2 X, uv;
+        double residual;  // a straight ray's, where known (addChord)
         uint32_t sample;
         uint32_t next, end;  // slabs still to walk
         int chords;
