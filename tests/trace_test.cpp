@@ -365,7 +365,9 @@ TEST(Trace, SubsetCullingKeepsThePicture) {
 // The lean path (ChordStream) ends every ray as the walker would: the same
 // picture, byte for byte, and the same chords, for straight rays on every
 // surface (a Bezier one started from tile corners), bent rays over tile plans,
-// bent rays on curved surfaces (walkers only), and with the plans off.
+// bent rays on curved surfaces (walkers only), and with the plans off. Only the
+// residual of a straight ray is worked out elsewhere (at its near end, by the
+// lean path; at the hit, by the walker), so it agrees to rounding.
 TEST(Trace, ChordStreamsKeepThePicture) {
     for (const std::string proj :
          {"preset = \"perspective\"", "preset = \"orthographic\"", "preset = \"oblique\"",
@@ -381,6 +383,12 @@ TEST(Trace, ChordStreamsKeepThePicture) {
             auto a = render(sphereScene(proj, 80, 60), 0.05, plans, true);
             auto b = render(sphereScene(proj, 80, 60), 0.05, plans, false);
             ASSERT_EQ(a->image.pixels.size(), b->image.pixels.size());
+            float residualDiff = 0.0f;
+            for (size_t k = 0; k < a->image.pixels.size(); ++k) {
+                residualDiff = std::max(residualDiff, std::abs(a->image.pixels[k].residual - b->image.pixels[k].residual));
+                a->image.pixels[k].residual = b->image.pixels[k].residual;
+            }
+            EXPECT_LE(residualDiff, 1e-7f) << proj;
             EXPECT_EQ(0, std::memcmp(a->image.pixels.data(), b->image.pixels.data(),
                                      a->image.pixels.size() * sizeof(Pixel)))
                 << proj << (plans ? " (plans)" : "");
