@@ -19,7 +19,7 @@ void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uin
 }
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
-                        std::vector<uint32_t>& toWalker) {
+                        std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine) {
     const Projection& proj = *s.proj;
     // A planned ray's point at one end of a slab on a curved surface, guessed
     // from the bundle's surface depths and checked; false: the ray walks.
@@ -104,7 +104,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
             const Vec3 H = ray.a + double(hit.t) * (ray.b - ray.a);
             const double r = ray.residual >= 0.0 ? ray.residual : s.metric->pixels(proj.forward(H) - ray.X);
             if (!(r <= s.tol)) {
-                toWalker.push_back(ray.sample);
+                toRefine.push_back({ray.sample, ray.next, ray.end, ray.a, ray.b, hit, ray.chords});
                 continue;
             }
             WarpedRayHit& h = out[ray.sample];

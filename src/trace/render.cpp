@@ -125,6 +125,8 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::vector<BlockSlabs> blockSlabs;
         ChordStream chords;
         std::vector<uint32_t> toWalker;     // batch samples that walk
+        std::vector<ChordStream::Refine> toRefine;  // lean rays the walker picks up at a hit
+        std::vector<uint32_t> walked;       // each walker's batch sample
         std::vector<WarpedRayHit> subsetHits;  // per batch sample, this subset's
     };
     tbb::enumerable_thread_specific<Scratch> scratch;
@@ -150,8 +152,10 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             const double z0 = ranges[size_t(p)][0], z1 = ranges[size_t(p)][1];
             auto& hits = sc.subsetHits;
             auto& toWalker = sc.toWalker;
+            auto& toRefine = sc.toRefine;
             hits.resize(n);
             toWalker.clear();
+            toRefine.clear();
             // The near end T_z0^-1(X) of a straight ray. On a plane, from terms
             // computed once. On a Bezier surface (Share::Starts), interpolated in
             // the tile's grid of solved inverses and kept where it lands within a
@@ -212,14 +216,16 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 const ChordStream::Subset sub{&scene,         p,    &rp.model,
                                               &bounds[size_t(p)], &metric, settings.ray.tol,
                                               tfar,           share == Share::Plans && !plane};
-                cs.trace(sub, sc.slabEnds[size_t(p)], hits.data(), toWalker);
+                cs.trace(sub, sc.slabEnds[size_t(p)], hits.data(), toWalker, toRefine);
             } else {
                 for (size_t k = 0; k < n; ++k) toWalker.push_back(uint32_t(k));
             }
 
             walkers.clear();
             walkers.reserve(kBatch);
+            sc.walked.clear();
             for (uint32_t k : toWalker) {
+                sc.walked.push_back(k);
                 const Vec2 X = rp.placement.invert(samples[k].X);
                 const size_t block = size_t(p * blocksPerTile + samples[k].block);
                 if (share == Share::Plans && sc.blockSlabs[block].walkPlan) {
@@ -231,6 +237,16 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 } else {
                     walkers.emplace_back(rp.model, X, z0, z1, bounds[size_t(p)], metric, settings.ray, near);
                 }
+            }
+            for (const ChordStream::Refine& r : toRefine) {
+                sc.walked.push_back(r.sample);
+                const Vec2 X = rp.placement.invert(samples[r.sample].X);
+                const size_t block = size_t(p * blocksPerTile + samples[r.sample].block);
+                const PlannedSlab* rest = nullptr;  // on a plane, the rest of the ray's plan
+                if (share == Share::Plans && plane)
+                    rest = sc.plans[block].data() + (r.next - sc.blockSlabs[block].first);
+                walkers.emplace_back(rp.model, X, r.a, r.b, r.hit, r.chords, rest, size_t(r.end - r.next), z1,
+                                     bounds[size_t(p)], metric, settings.ray, near);
             }
             const size_t nw = walkers.size();
             ts.walkedRays += long(nw);
@@ -250,7 +266,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     walkers[owner[c]].report(h, hit);
                 }
             }
-            for (size_t w = 0; w < nw; ++w) hits[toWalker[w]] = walkers[w].result();
+            for (size_t w = 0; w < nw; ++w) hits[sc.walked[w]] = walkers[w].result();
             for (size_t k = 0; k < n; ++k) {
                 const WarpedRayHit& h = hits[k];
                 ++ts.subsetRays;

@@ -1,8 +1,8 @@
 // The tracer's lean path: warped rays whose chords are all known before any is
 // traced (straight rays: one chord; bent rays over a tile plan that is trusted
 // throughout, planTile), walked as one coherent stream of small ray records,
-// with no per-ray subdivision state. A ray whose hit is not within tol goes back
-// to the WarpedRayWalker, so every ray ends exactly as the walker would end it.
+// with no per-ray subdivision state. A ray whose hit is not within tol goes to
+// the WarpedRayWalker at that chord, so every ray ends as the walker would end it.
 // On a curved surface a planned ray also checks what the plan cannot promise
 // for it: its ends, guessed from the surface depths the plan's bundle saw, must
 // land within kGuessBudget tol of X (else Newton from the guess), and each chord
@@ -54,11 +54,21 @@ public:
     void addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first, uint32_t count);
     bool empty() const { return rays_.empty(); }
 
-    // Traces every ray added, wave after wave, into out[sample]. Rays whose hit
-    // would need refining are left to the walker: their samples are appended to
-    // `toWalker` and their out[] is untouched.
+    // A ray whose hit needs refining: the chord that hit, its slabs still to walk
+    // [next, end), and its chords so far (WarpedRayWalker picks it up there).
+    struct Refine {
+        uint32_t sample, next, end;
+        Vec3 a, b;
+        SegmentHit hit;
+        int chords;
+    };
+
+    // Traces every ray added, wave after wave, into out[sample]. Rays the lean
+    // path cannot finish are left to the walker, their out[] untouched: those
+    // whose ends or chords are not within tol (curved surfaces) by sample in
+    // `toWalker`, those whose hit needs refining in `toRefine`.
     void trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
-               std::vector<uint32_t>& toWalker);
+               std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine);
 
 private:
     struct Ray {

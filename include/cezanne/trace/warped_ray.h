@@ -345,6 +345,31 @@ public:
         anyInverse_ = true;  // a plane's inverse exists at every depth
     }
 
+    // The warped ray of X picked up at a chord from a to b, points of its curve,
+    // that hit `h` with a residual over tol after `chords` chords (ChordStream):
+    // the hit refined as the walk refines it; where it was not on the curve, the
+    // walk goes on over the plan's slabs `rest` (`restCount` of them, on a plane
+    // surface) or else, for a bent ray, over [b.z, z1].
+    WarpedRayWalker(const Projection& proj, const Vec2& X, const Vec3& a, const Vec3& b, const SegmentHit& h,
+                    int chords, const PlannedSlab* rest, size_t restCount, double z1, const EyeBox& bounds,
+                    const PixelMetric& metric, const WarpedRaySettings& set, Near near)
+        : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
+          straight_(proj.raysAreStraight()),
+          warmStart_(!straight_ && !std::holds_alternative<PlaneSurface>(proj.surface)),
+          plan_(rest), planLeft_(rest ? restCount : 0) {
+        anyInverse_ = true;
+        out_.chords = out_.rays = chords;
+        const CurvePoint ca = point(Inverse{InverseStatus::Ok, proj.skew(a), a}, a.z);
+        const CurvePoint cb = point(Inverse{InverseStatus::Ok, proj.skew(b), b}, b.z);
+        if (rest) {
+            planEnd_ = cb;
+            havePlanEnd_ = true;
+        } else if (!straight_ && z1 > b.z) {
+            stack_[top_++] = {cb, curve(z1), 0, false};
+        }
+        startRefine(ca, cb, h);
+    }
+
     // The next segment org + t dir (t in [0, 1 + overlap]) to intersect; false
     // when the walk is over (then result() is final).
     bool next(Vec3& org, Vec3& dir) {
