@@ -399,6 +399,23 @@ TEST(Trace, ChordStreamsKeepThePicture) {
     }
 }
 
+// The plan bundle's interpolation (bundleInterpolate) reproduces every
+// biquadratic in (u, v) from its values at the bundle's nine points.
+TEST(Trace, BundleInterpolationIsBiquadratic) {
+    const std::array<Vec2, kBundle> at{Vec2(0, 0), Vec2(1, 0), Vec2(0, 1), Vec2(1, 1), Vec2(0.5, 0.5),
+                                       Vec2(0.5, 0), Vec2(0, 0.5), Vec2(1, 0.5), Vec2(0.5, 1)};
+    auto f = [](const Vec2& q) {
+        const double u = q.x, v = q.y;
+        return 1.0 + 2.0 * u - 3.0 * v + 4.0 * u * v + 5.0 * u * u - 6.0 * v * v + 7.0 * u * u * v -
+               8.0 * u * v * v + 9.0 * u * u * v * v;
+    };
+    std::array<double, kBundle> values;
+    for (size_t k = 0; k < kBundle; ++k) values[k] = f(at[k]);
+    for (double u : {0.0, 0.13, 0.5, 0.77, 1.0})
+        for (double v : {0.0, 0.31, 0.5, 0.9, 1.0})
+            EXPECT_NEAR(bundleInterpolate(values, Vec2(u, v)), f(Vec2(u, v)), 1e-12) << u << " " << v;
+}
+
 // The residual channel is the hit's own reprojection |T(P) - X| (SPEC 4), on
 // every path: straight rays report it from their near end (T is constant along
 // them), bent ones at the hit. Recomputed here from the P channel (float), at

@@ -92,7 +92,6 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         Vec2 X;       // screen point
         int block;    // its block of the tile's plans
         Vec2 inTile;  // where in the tile, [0, 1]^2
-        Vec2 inBlock; // where in its block, [0, 1]^2
     };
     constexpr size_t kBatch = 256;
     // Tiles are planned in square blocks (planTile): smaller blocks give tighter
@@ -102,6 +101,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     const int blocksPerTile = blocksAcross * blocksAcross;
     using Walker = WarpedRayWalker<SubsetNear>;
     struct Scratch {  // one per thread, reused batch after batch
+        int i0, i1, j0, j1;  // the tile's pixels
         std::vector<LayeredHit> keys;
         std::vector<unsigned> missFlags;  // folds and empty curves of subsets that missed
         std::vector<RTCRayHit> stream;
@@ -130,6 +130,13 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::vector<WarpedRayHit> subsetHits;  // per batch sample, this subset's
     };
     tbb::enumerable_thread_specific<Scratch> scratch;
+    // Where a sample is in its block of the tile's plans, [0, 1]^2 from the
+    // block's corner 0 (cornersOf's).
+    auto inBlock = [&](const Scratch& sc, const Sample& sm) {
+        const int bi0 = sc.i0 + (sm.block % blocksAcross) * B, bj0 = sc.j0 + (sm.block / blocksAcross) * B;
+        return Vec2((sm.i + sm.offset.x - bi0) / (std::min(sc.i1, bi0 + B) - bi0),
+                    (sm.j + sm.offset.y - bj0) / (std::min(sc.j1, bj0 + B) - bj0));
+    };
     auto traceBatch = [&](Scratch& sc, const Sample* samples, size_t n, SampleResult* results, TileStats& ts) {
         sc.keys.assign(n, LayeredHit{});
         sc.missFlags.assign(n, 0u);
@@ -201,7 +208,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     if (share == Share::Plans) {
                         const auto& bs = sc.blockSlabs[size_t(p * blocksPerTile + samples[k].block)];
                         if (!bs.lean) toWalker.push_back(uint32_t(k));
-                        else cs.addPlanned(uint32_t(k), X, samples[k].inBlock, bs.first, bs.count);
+                        else cs.addPlanned(uint32_t(k), X, plane ? Vec2(0.0) : inBlock(sc, samples[k]), bs.first, bs.count);
                         continue;
                     }
                     double miss;
@@ -398,6 +405,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         const int i0 = tx * T, i1 = std::min(W, (tx + 1) * T);
         const int j0 = ty * T, j1 = std::min(H, (ty + 1) * T);
         Scratch& sc = scratch.local();
+        sc.i0 = i0, sc.i1 = i1, sc.j0 = j0, sc.j1 = j1;
         std::vector<Sample>& samples = sc.samples;
         samples.resize(size_t(i1 - i0) * size_t(j1 - j0) * size_t(spp));
         Sample* sm = samples.data();
@@ -410,9 +418,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     sm->X = rs.window.screenPoint(i + o.x, j + o.y, W, H);
                     sm->block = ((j - j0) / B) * blocksAcross + (i - i0) / B;
                     sm->inTile = Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0));
-                    const int bi0 = i0 + ((i - i0) / B) * B, bj0 = j0 + ((j - j0) / B) * B;
-                    sm->inBlock = Vec2((i + o.x - bi0) / (std::min(i1, bi0 + B) - bi0),
-                                       (j + o.y - bj0) / (std::min(j1, bj0 + B) - bj0));
+
                 }
         shareTile(sc, i0, i1, j0, j1);
         std::vector<SampleResult>& results = sc.results;

@@ -62,6 +62,11 @@ struct EyeBox {
     bool smallAgainst(double radius) const { return radius < 0.125 * glm::length(hi - lo); }
 };
 
+// A curved surface's plan bundle (planTile): a block's corners (0, 0), (1, 0),
+// (0, 1), (1, 1), its center, and its edges' midpoints (1/2, 0), (0, 1/2),
+// (1, 1/2), (1/2, 1), in [0, 1]^2.
+constexpr size_t kBundle = 9;
+
 // A slab of depth [za, zb] that a tile's warped rays must walk. `trusted`: the
 // chord error is within tol at every point of the plan's bundle (on a plane,
 // then for every ray of the tile, so no ray splits it). On a curved surface,
@@ -71,18 +76,13 @@ struct PlannedSlab {
     double za, zb;
     bool trusted;
     int depth;  // subdivision level it came from
-    std::array<double, 9> logZsA, logZsB;
+    std::array<double, kBundle> logZsA, logZsB;
 };
 
 // Guesses of T_z^-1(X) from a neighbouring solution are kept where they land
 // within this fraction of tol of X (then so does the chord through them, to
 // within the rest of tol).
 constexpr double kGuessBudget = 0.25;
-
-// A curved surface's plan bundle (planTile): a block's corners (0, 0), (1, 0),
-// (0, 1), (1, 1), its center, and its edges' midpoints (1/2, 0), (0, 1/2),
-// (1, 1/2), (1/2, 1), in [0, 1]^2.
-constexpr size_t kBundle = 9;
 
 // Biquadratic interpolation at uv of values at the bundle's points.
 inline double bundleInterpolate(const std::array<double, kBundle>& f, const Vec2& uv) {
@@ -148,34 +148,29 @@ bool ballOccupied(const Near& near, const Vec3& c, double r, const std::optional
 // its chords (ChordStream), and walks on its own where they are not within tol.
 inline bool tilePlannable(const Projection& proj) { return !proj.raysAreStraight(); }
 
-// The slabs that the warped rays of a whole tile, the screen quadrilateral with
-// corners `X` (its rays lie inside), must walk over [z0, z1]: the subdivision of
-// WarpedRayWalker, done once for the bundle of rays instead of once a ray. Slabs
-// whose bundle surely misses the geometry are dropped; slabs are split until the
-// chord error at every point of the bundle is within tol (then `trusted`), or
-// until `maxDepth`; then neighbouring trusted slabs are merged while one chord
-// does. False (and no plan) where a point of the bundle has no inverse at some
-// depth, on a curved surface: its rays walk on their own. Only valid where
-// tilePlannable().
-template <class Near>
-bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1,
-              const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
-              const Near& near, std::vector<PlannedSlab>& out) {
-    out.clear();
-    if (!(z1 > z0)) return true;
-    const bool plane = std::holds_alternative<PlaneSurface>(proj.surface);
+namespace detail {
+
+// planTile over a bundle of N points: the 4 corners on a plane, kBundle on a
+// curved surface.
+template <size_t N, class Near>
+bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1,
+                const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
+                const Near& near, std::vector<PlannedSlab>& out) {
+    constexpr bool plane = N == 4;
     // The bundle: the corners, and on a curved surface the center and the edges'
     // midpoints too (kBundle's order), whose surface depths interpolate.
-    const size_t np = plane ? 4 : kBundle;
-    const std::array<Vec2, kBundle> X{corners[0], corners[1], corners[2], corners[3],
-                                      0.25 * (corners[0] + corners[1] + corners[2] + corners[3]),
-                                      0.5 * (corners[0] + corners[1]), 0.5 * (corners[0] + corners[2]),
-                                      0.5 * (corners[1] + corners[3]), 0.5 * (corners[2] + corners[3])};
+    std::array<Vec2, N> X;
+    for (size_t k = 0; k < 4; ++k) X[k] = corners[k];
+    if constexpr (!plane) {
+        X[4] = 0.25 * (corners[0] + corners[1] + corners[2] + corners[3]);
+        X[5] = 0.5 * (corners[0] + corners[1]), X[6] = 0.5 * (corners[0] + corners[2]);
+        X[7] = 0.5 * (corners[1] + corners[3]), X[8] = 0.5 * (corners[2] + corners[3]);
+    }
     constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
     struct Ends {
         double z;
-        std::array<Vec3, kBundle> p;
-        std::array<double, kBundle> logZs;  // curved surfaces: the surface depth each point saw
+        std::array<Vec3, N> p;
+        std::array<double, N> logZs;  // curved surfaces: the surface depth each point saw
     };
     bool whole = true;  // every point of the bundle has its inverse so far
     // The bundle's points at depth z; on a curved surface by Newton from where
@@ -184,56 +179,65 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
         Ends e;
         e.z = z;
         e.logZs.fill(kNaN);
-        if (plane) {
+        if constexpr (plane) {
             const Projection::PlaneTerms t = proj.planeTerms(z);
             for (size_t k = 0; k < 4; ++k) e.p[k] = proj.planeInverse(t, X[k], z);
             return e;
-        }
-        const Projection::DepthTerms t = proj.depthTerms(z);
-        // Newton from the surface depth s saw (a guess of it), or nothing.
-        auto newton = [&](const Vec2& x, double logZs) {
-            const Vec2 guess = proj.guessFromSurfaceDepth(t, x, logZs);
-            return isFinite(guess) ? proj.inverseNear(x, z, guess) : Inverse{};
-        };
-        // A snake through the 3 x 3 points, each next to the one before.
-        constexpr std::array<size_t, kBundle> kOrder{0, 5, 1, 7, 4, 6, 2, 8, 3};
-        for (size_t o = 0; o < kBundle; ++o) {
-            const size_t k = kOrder[o];
-            Inverse inv;
-            // Between a and b: the surface depth interpolated in log z, kept
-            // where it lands within budget, else for Newton.
-            if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
-                const double w = std::log(z / a->z) / std::log(b->z / a->z);
-                const double logZs = a->logZs[k] + w * (b->logZs[k] - a->logZs[k]);
-                const Projection::NearPoint np = proj.pointFromSurfaceDepth(t, X[k], logZs);
-                inv = np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * set.tol ? np.inv : newton(X[k], logZs);
+        } else {
+            const Projection::DepthTerms t = proj.depthTerms(z);
+            // Newton from the surface depth s saw (a guess of it), or nothing.
+            auto newton = [&](const Vec2& x, double logZs) {
+                const Vec2 guess = proj.guessFromSurfaceDepth(t, x, logZs);
+                return isFinite(guess) ? proj.inverseNear(x, z, guess) : Inverse{};
+            };
+            // A snake through the 3 x 3 points, each next to the one before.
+            constexpr std::array<size_t, N> kOrder{0, 5, 1, 7, 4, 6, 2, 8, 3};
+            for (size_t o = 0; o < N; ++o) {
+                const size_t k = kOrder[o];
+                Inverse inv;
+                // Between a and b: the surface depth interpolated in log z, kept
+                // where it lands within budget, else for Newton.
+                if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
+                    const double w = std::log(z / a->z) / std::log(b->z / a->z);
+                    const double logZs = a->logZs[k] + w * (b->logZs[k] - a->logZs[k]);
+                    const Projection::NearPoint np = proj.pointFromSurfaceDepth(t, X[k], logZs);
+                    inv = np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * set.tol ? np.inv : newton(X[k], logZs);
+                }
+                // Then Newton from the surface depth of the point before; then from scratch.
+                if (!inv.ok() && o > 0) inv = newton(X[k], e.logZs[kOrder[o - 1]]);
+                if (!inv.ok()) inv = proj.inverse(X[k], z);
+                whole &= inv.ok();
+                e.p[k] = inv.p;
+                if (inv.ok()) e.logZs[k] = proj.logSurfaceDepth(t, X[k], inv.p);
             }
-            // Then Newton from the surface depth of the point before; then from scratch.
-            if (!inv.ok() && o > 0) inv = newton(X[k], e.logZs[kOrder[o - 1]]);
-            if (!inv.ok()) inv = proj.inverse(X[k], z);
-            whole &= inv.ok();
-            e.p[k] = inv.p;
-            if (inv.ok()) e.logZs[k] = proj.logSurfaceDepth(t, X[k], inv.p);
+            return e;
         }
-        return e;
     };
     // The chord error at the bundle's points of the chords between a and b.
     auto chordError = [&](const Ends& a, const Ends& b) {
         double err = 0.0;
-        if (plane) {
+        if constexpr (plane) {
             const Projection::PlaneTerms t = proj.planeTerms(0.5 * (a.z + b.z));
             for (size_t k = 0; k < 4; ++k)
                 err = std::max(err, metric.pixels(proj.planeForward(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
-            return err;
+        } else {
+            const Projection::DepthTerms t = proj.depthTerms(0.5 * (a.z + b.z));
+            for (size_t k = 0; k < N; ++k)
+                err = std::max(err, metric.pixels(proj.forwardAt(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
         }
-        const Projection::DepthTerms t = proj.depthTerms(0.5 * (a.z + b.z));
-        for (size_t k = 0; k < kBundle; ++k)
-            err = std::max(err, metric.pixels(proj.forwardAt(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
         return err;
     };
     // How far the center strays from the corners' mean (0 on a plane).
     auto stray = [&](const Ends& e) {
-        return plane ? 0.0 : glm::length(e.p[4] - 0.25 * (e.p[0] + e.p[1] + e.p[2] + e.p[3]));
+        if constexpr (plane) return 0.0;
+        else return glm::length(e.p[4] - 0.25 * (e.p[0] + e.p[1] + e.p[2] + e.p[3]));
+    };
+    // A planned slab from a to b, with the surface depths its bundle saw there.
+    auto slab = [&](const Ends& a, const Ends& b, bool trusted, int depth) {
+        PlannedSlab ps{a.z, b.z, trusted, depth, {}, {}};
+        ps.logZsA.fill(kNaN), ps.logZsB.fill(kNaN);
+        if constexpr (!plane) ps.logZsA = a.logZs, ps.logZsB = b.logZs;
+        return ps;
     };
     struct Piece {
         PlannedSlab slab;
@@ -245,7 +249,7 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
     // A slab within tol is still split a few levels to drop its empty parts; where
     // nothing is dropped, its pieces are merged back into one chord. Not on a
     // curved surface, where each level's nine inverses cost more than it saves.
-    const int kPruneLevels = plane ? 2 : 0;
+    constexpr int kPruneLevels = plane ? 2 : 0;
     // `witness`: a point of the geometry inside an enclosing ball (ballOccupied).
     auto node = [&](auto& self, const Ends& a, const Ends& b, int depth, int trustedAt,
                     const std::optional<Vec3>& witness) -> void {
@@ -254,7 +258,7 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
         if (!whole) return;
         Vec3 lo(kInf), hi(-kInf);
         double pad = 2.0 * std::max({stray(a), stray(b), stray(m)});
-        for (size_t k = 0; k < np; ++k) {
+        for (size_t k = 0; k < N; ++k) {
             lo = minOf(minOf(lo, a.p[k]), minOf(b.p[k], m.p[k]));
             hi = maxOf(maxOf(hi, a.p[k]), maxOf(b.p[k], m.p[k]));
             pad = std::max(pad, 2.0 * glm::length(m.p[k] - 0.5 * (a.p[k] + b.p[k])));
@@ -268,7 +272,7 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
         const bool trusted = chordError(a, b) <= set.tol;
         if (trusted && trustedAt < 0) trustedAt = depth;
         if (depth >= maxDepth || (trusted && (depth - trustedAt >= kPruneLevels || !small))) {
-            pieces.push_back({{a.z, b.z, trusted, depth, a.logZs, b.logZs}, a, b});
+            pieces.push_back({slab(a, b, trusted, depth), a, b});
             return;
         }
         const size_t first = pieces.size();
@@ -282,7 +286,7 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
                 all &= pieces[k].slab.trusted && (k == first || pieces[k - 1].slab.zb == pieces[k].slab.za);
             if (all) {
                 pieces.resize(first);
-                pieces.push_back({{a.z, b.z, true, depth, a.logZs, b.logZs}, a, b});
+                pieces.push_back({slab(a, b, true, depth), a, b});
             }
         }
     };
@@ -307,6 +311,28 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
     out.reserve(kept);
     for (size_t k = 0; k < kept; ++k) out.push_back(pieces[k].slab);
     return true;
+}
+
+}  // namespace detail
+
+// The slabs that the warped rays of a whole tile, the screen quadrilateral with
+// corners `X` (its rays lie inside), must walk over [z0, z1]: the subdivision of
+// WarpedRayWalker, done once for the bundle of rays instead of once a ray. Slabs
+// whose bundle surely misses the geometry are dropped; slabs are split until the
+// chord error at every point of the bundle is within tol (then `trusted`), or
+// until `maxDepth`; then neighbouring trusted slabs are merged while one chord
+// does. False (and no plan) where a point of the bundle has no inverse at some
+// depth, on a curved surface: its rays walk on their own. Only valid where
+// tilePlannable().
+template <class Near>
+bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1,
+              const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
+              const Near& near, std::vector<PlannedSlab>& out) {
+    out.clear();
+    if (!(z1 > z0)) return true;
+    if (std::holds_alternative<PlaneSurface>(proj.surface))
+        return detail::planBundle<4>(proj, corners, z0, z1, bounds, metric, set, near, out);
+    return detail::planBundle<kBundle>(proj, corners, z0, z1, bounds, metric, set, near, out);
 }
 
 template <class Near>
