@@ -13,11 +13,13 @@ declare -A proj=(
   [inverse]='preset = "inverse"'
   [n-blend]='n = [1, 0, -1, -1]'
   [curved-C]='center = [[0, 0], [0.3, 0], [0.9, 0.4], [1.8, 1.0]]'
+  [sphere-n-blend]=$'preset = "spherical"\nn = [1, 0, -1, -1]'
+  [sphere-curved-C]=$'preset = "spherical"\ncenter = [[0, 0], [0.3, 0], [0.9, 0.4], [1.8, 1.0]]'
 )
 out=results/projection-times.csv
 echo "projection,seconds,chords_per_ray,segments_per_pixel,residual_max_px,ratio_to_perspective" > "$out"
 base=""
-for name in perspective spherical inverse n-blend curved-C; do
+for name in perspective spherical inverse n-blend curved-C sphere-n-blend sphere-curved-C; do
   sed '/^\[\[projection\]\]/,$d' scenes/perspective.toml > "$tmp/$name.toml"
   printf '[[projection]]\nname = "%s"\n%s\n' "$name" "${proj[$name]}" >> "$tmp/$name.toml"
   best=""
