@@ -147,7 +147,7 @@ DepthCheck depthCheck(const Both& b, double tol) {
 
 const char* const kCases[] = {"perspective", "orthographic", "inverse", "accelerated",
                               "oblique", "spherical", "cylindrical", "bezier-concave",
-                              "bezier-convex", "curved-c", "n-blend", "skew-pivot", "mesh"};
+                              "bezier-convex", "curved-c", "sphere-curved-c", "n-blend", "skew-pivot", "mesh"};
 
 class Validation : public ::testing::TestWithParam<const char*> {};
 
