@@ -269,7 +269,7 @@ struct PlanWorld {
     }
 };
 
-// A tile plan (planTile) is exact where it applies: every trusted slab's chord
+// A tile plan (planTile) on a plane surface is exact: every trusted slab's chord
 // error is within tol for rays anywhere in the tile, and a walk over the plan
 // finds the hit that the ray's own walk finds.
 TEST(Trace, TilePlanMatchesPerRayWalks) {

@@ -9,14 +9,18 @@ namespace {
 
 constexpr double kLogGMax = 700.0;  // exp(700) ~ 1e304: finite
 
-// g = (z / zs)^n, as exp of the clamped log g; n = +-1 as a plain ratio (the
-// common case, and exact), within the same clamp.
-double scaleFactor(double nz, double z, double zs) {
+// log z where g = (z / zs)^n needs it: not for n = 0 or +-1.
+inline double logZFor(double nz, double z) { return nz == 0.0 || nz == 1.0 || nz == -1.0 ? 0.0 : std::log(z); }
+
+// g = (z / zs)^n, as exp of the clamped log g (logZ = logZFor(nz, z)); n = +-1
+// as a plain ratio (the common case, and exact), within the same clamp.
+inline double scaleFactor(double nz, double z, double logZ, double zs) {
     constexpr double kGMax = 1.0142320547350045e304, kGMin = 9.8596765437597708e-305;  // e^+-700
     if (nz == -1.0) return std::clamp(zs / z, kGMin, kGMax);
     if (nz == 1.0) return std::clamp(z / zs, kGMin, kGMax);
-    return std::exp(std::clamp(nz * (std::log(z) - std::log(zs)), -kLogGMax, kLogGMax));
+    return std::exp(std::clamp(nz * (logZ - std::log(zs)), -kLogGMax, kLogGMax));
 }
+inline double scaleFactor(double nz, double z, double zs) { return scaleFactor(nz, z, logZFor(nz, z), zs); }
 
 // H'(u) = 1 - n rho (grad zs . e) / zs at s = C + rho e, from the surface there.
 double slopeH(double nz, double rho, const SurfaceSample& ss, const Vec2& e) {
@@ -78,11 +82,10 @@ double Projection::logG(const Vec2& s, double z) const {
 
 Vec2 Projection::forward(const Vec3& p) const {
     const Vec2 s = skew(p);
-    const Vec2 c = centerAt(p.z);
     const double nz = nAt(p.z);
     if (nz == 0.0) return s;
-    const double g = scaleFactor(nz, p.z, surfaceDepthAt(surface, s, p.z));
-    return c + g * (s - c);
+    const Vec2 c = centerAt(p.z);
+    return c + scaleFactor(nz, p.z, surfaceDepthAt(surface, s, p.z)) * (s - c);
 }
 
 double Projection::g(const Vec2& s, double z) const {
@@ -191,19 +194,36 @@ Inverse Projection::inverseNear(const Vec2& X, double z, const Vec2& guess) cons
 }
 
 Projection::NearPoint Projection::pointNear(const Vec2& X, double z, const Vec2& guess) const {
-    const double nz = nAt(z);
-    const Vec2 c = centerAt(z);
-    const Vec2 d = X - c;
+    return pointNear(depthTerms(z), X, guess);
+}
+
+Projection::NearPoint Projection::pointNear(const DepthTerms& t, const Vec2& X, const Vec2& guess) const {
+    const Vec2 d = X - t.c;
     const double dist = glm::length(d);
-    if (nz == 0.0 || !(dist > 0.0)) return {inverse(X, z), Vec2(0.0)};  // closed forms
+    if (t.n == 0.0 || !(dist > 0.0)) return {inverse(X, t.z), Vec2(0.0)};  // closed forms
     const Vec2 e = d / dist;
-    const double rho = glm::dot(guess - c, e);
+    return pointOnHalfLine(t, e, dist, glm::dot(guess - t.c, e));
+}
+
+Projection::NearPoint Projection::pointFromSurfaceDepth(const DepthTerms& t, const Vec2& X,
+                                                        double logZs) const {
+    const Vec2 d = X - t.c;
+    const double dist = glm::length(d);
+    if (t.n == 0.0 || !(dist > 0.0)) return {inverse(X, t.z), Vec2(0.0)};  // closed forms
+    if (!std::isfinite(logZs)) return {};
+    // rho = |X - C| / g, g = (z / zs)^n.
+    return pointOnHalfLine(t, d / dist, dist, dist * std::exp(std::clamp(t.n * (logZs - t.logZ), -kLogGMax, kLogGMax)));
+}
+
+Projection::NearPoint Projection::pointOnHalfLine(const DepthTerms& t, const Vec2& e, double dist,
+                                                  double rho) const {
     if (!(rho > 0.0)) return {};
-    const Vec2 s = c + rho * e;
-    const SurfaceSample ss = sampleSurface(surface, s, z);
-    if (!(slopeH(nz, rho, ss, e) > 0.25)) return {};
+    const Vec2 s = t.c + rho * e;
+    if (!isFinite(s)) return {};
+    const SurfaceSample ss = sampleSurface(surface, s, t.z);
+    if (!(slopeH(t.n, rho, ss, e) > 0.25)) return {};
     // T(s) = C + g rho e: on the half-line, off X by rho g - |X - C|.
-    return {finish(s, z), (rho * scaleFactor(nz, z, ss.zs) - dist) * e};
+    return {finish(s, t.z), (rho * scaleFactor(t.n, t.z, t.logZ, ss.zs) - dist) * e};
 }
 
 Projection::DepthTerms Projection::depthTerms(double z) const {
@@ -213,8 +233,7 @@ Projection::DepthTerms Projection::depthTerms(double z) const {
 Vec2 Projection::forwardAt(const DepthTerms& t, const Vec3& p) const {
     const Vec2 s = skew(p);
     if (t.n == 0.0) return s;
-    const double g = scaleFactor(t.n, t.z, surfaceDepthAt(surface, s, t.z));
-    return t.c + g * (s - t.c);
+    return t.c + scaleFactor(t.n, t.z, t.logZ, surfaceDepthAt(surface, s, t.z)) * (s - t.c);
 }
 
 double Projection::logSurfaceDepth(const DepthTerms& t, const Vec2& X, const Vec3& p) const {
@@ -226,22 +245,6 @@ Vec2 Projection::guessFromSurfaceDepth(const DepthTerms& t, const Vec2& X, doubl
     if (t.n == 0.0 || !std::isfinite(logZs)) return Vec2(std::nan(""));
     const double g = std::exp(std::clamp(t.n * (t.logZ - logZs), -kLogGMax, kLogGMax));
     return t.c + (X - t.c) / g;
-}
-
-Projection::NearPoint Projection::pointFromSurfaceDepth(const DepthTerms& t, const Vec2& X,
-                                                        double logZs) const {
-    const Vec2 d = X - t.c;
-    const double dist = glm::length(d);
-    if (t.n == 0.0 || !(dist > 0.0)) return {inverse(X, t.z), Vec2(0.0)};  // closed forms
-    if (!std::isfinite(logZs)) return {};
-    const Vec2 e = d / dist;
-    const double rho = dist * std::exp(std::clamp(t.n * (logZs - t.logZ), -kLogGMax, kLogGMax));  // |X - C| / g
-    const Vec2 s = t.c + rho * e;
-    if (!isFinite(s)) return {};
-    const SurfaceSample ss = sampleSurface(surface, s, t.z);
-    if (!(slopeH(t.n, rho, ss, e) > 0.25)) return {};
-    const double m = std::expm1(std::clamp(t.n * (logZs - std::log(ss.zs)), -kLogGMax, kLogGMax));
-    return {finish(s, t.z), (dist * m) * e};
 }
 
 Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,

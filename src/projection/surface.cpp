@@ -9,6 +9,17 @@ namespace {
 // atan2(x, z): for z > 0 there is no quadrant to resolve, and atan is the cheaper.
 double angle(double x, double z) { return z > 0.0 ? std::atan(x / z) : std::atan2(x, z); }
 
+// Where s at depth z lies on a Bezier surface's patch: (p, q) before and after
+// the clamp to [0, 1]^2 (beyond the field of view the edge values hold).
+struct PatchPoint {
+    double pRaw, qRaw, p, q;
+};
+PatchPoint patchPoint(const BezierSurface& bz, const Vec2& s, double z) {
+    const double pRaw = (angle(s.x, z) + bz.halfA) / (2.0 * bz.halfA);
+    const double qRaw = (bz.halfB - angle(s.y, z)) / (2.0 * bz.halfB);
+    return {pRaw, qRaw, std::clamp(pRaw, 0.0, 1.0), std::clamp(qRaw, 0.0, 1.0)};
+}
+
 struct Sampler {
     Vec2 s;
     double z;
@@ -31,10 +42,7 @@ struct Sampler {
 
     // Tensor-product cubic in (p, q); da/ds_x = z / (z^2 + s_x^2), db/ds_y likewise.
     SurfaceSample operator()(const BezierSurface& bz) const {
-        const double a = angle(s.x, z), b = angle(s.y, z);
-        const double pRaw = (a + bz.halfA) / (2.0 * bz.halfA);
-        const double qRaw = (bz.halfB - b) / (2.0 * bz.halfB);
-        const double p = std::clamp(pRaw, 0.0, 1.0), q = std::clamp(qRaw, 0.0, 1.0);
+        const auto [pRaw, qRaw, p, q] = patchPoint(bz, s, z);
         const auto bp = bernstein3(p), bq = bernstein3(q);
         const auto dp = bernstein3Derivative(p), dq = bernstein3Derivative(q);
         double zs = 0.0, dzdp = 0.0, dzdq = 0.0;
@@ -63,10 +71,8 @@ struct DepthSampler {
     }
     double operator()(const CylinderSurface& c) const { return c.radius * z / std::sqrt(z * z + s.x * s.x); }
     double operator()(const BezierSurface& bz) const {
-        const double a = angle(s.x, z), b = angle(s.y, z);
-        const double p = std::clamp((a + bz.halfA) / (2.0 * bz.halfA), 0.0, 1.0);
-        const double q = std::clamp((bz.halfB - b) / (2.0 * bz.halfB), 0.0, 1.0);
-        const auto bp = bernstein3(p), bq = bernstein3(q);
+        const PatchPoint pp = patchPoint(bz, s, z);
+        const auto bp = bernstein3(pp.p), bq = bernstein3(pp.q);
         double zs = 0.0;
         for (int j = 0; j < 4; ++j)
             for (int i = 0; i < 4; ++i) zs += bp[i] * bq[j] * bz.depths[j][i];

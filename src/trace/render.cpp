@@ -115,11 +115,11 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         // The lean path (ChordStream): per subset, the trusted plans' slabs with
         // their terms, and per subset and block, where its plan's slabs are in
         // them (not lean: some slab is not trusted, so walkers: over the plan on
-        // a plane, on their own on a curved surface or where there is no plan).
+        // a plane, on their own on a curved surface, whose plans are guides, or
+        // where there is no plan).
         struct BlockSlabs {
             uint32_t first = 0, count = 0;
             bool lean = false;
-            bool walkPlan = false;
         };
         std::vector<std::vector<SlabEnds>> slabEnds;
         std::vector<BlockSlabs> blockSlabs;
@@ -170,6 +170,8 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             // Newton from there; else solved from scratch.
             const bool plane = std::holds_alternative<PlaneSurface>(rp.model.surface);
             const Projection::PlaneTerms nearTerms = plane ? rp.model.planeTerms(z0) : Projection::PlaneTerms{};
+            const Projection::DepthTerms nearDepth =
+                share == Share::Starts ? rp.model.depthTerms(z0) : Projection::DepthTerms{};
             // `miss`, where known at no cost: |T - X| there, in pixels, which
             // T keeps along the whole straight ray (else negative).
             auto nearInverse = [&](size_t k, const Vec2& X, double* miss = nullptr) {
@@ -187,14 +189,10 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 const Vec2 f = t - Vec2(ca, cb);
                 const size_t n00 = size_t(cb * (kGrid + 1) + ca), n01 = n00 + kGrid + 1;
                 const Vec2 guess = bilinear(q[n00], q[n00 + 1], q[n01], q[n01 + 1], f.x, f.y);
-                const Projection::NearPoint np = rp.model.pointNear(X, z0, guess);
-                const double m = metric.pixels(np.miss);
-                if (np.inv.ok() && m <= kGuessBudget * settings.ray.tol) {
-                    if (miss) *miss = m;
-                    return np.inv;
-                }
-                const Inverse a = rp.model.inverseNear(X, z0, guess);
-                return a.ok() ? a : rp.model.inverse(X, z0);
+                const GuessedInverse g = keepOrNewton(rp.model, rp.model.pointNear(nearDepth, X, guess), X, z0,
+                                                      [&] { return guess; }, metric, kGuessBudget * settings.ray.tol);
+                if (miss) *miss = g.miss;
+                return g.inv.ok() ? g.inv : rp.model.inverse(X, z0);
             };
 
             // The lean path first, for the rays whose chords are known; the
@@ -220,9 +218,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                         hits[k].flags = kFlagNoInverse | (a.status == InverseStatus::Fold ? kFlagFold : 0u);
                     }
                 }
-                const ChordStream::Subset sub{&scene,         p,    &rp.model,
-                                              &bounds[size_t(p)], &metric, settings.ray.tol,
-                                              tfar,           share == Share::Plans && !plane};
+                const bool curvedPlans = share == Share::Plans && !plane;
+                const ChordStream::Subset sub{&scene, p, &rp.model, &bounds[size_t(p)], &metric,
+                                              settings.ray.tol, tfar, curvedPlans};
                 cs.trace(sub, sc.slabEnds[size_t(p)], hits.data(), toWalker, toRefine);
             } else {
                 for (size_t k = 0; k < n; ++k) toWalker.push_back(uint32_t(k));
@@ -235,7 +233,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 sc.walked.push_back(k);
                 const Vec2 X = rp.placement.invert(samples[k].X);
                 const size_t block = size_t(p * blocksPerTile + samples[k].block);
-                if (share == Share::Plans && sc.blockSlabs[block].walkPlan) {
+                if (share == Share::Plans && plane) {
                     walkers.emplace_back(rp.model, X, sc.plans[block], bounds[size_t(p)], metric, settings.ray,
                                          near);
                 } else if (share == Share::Starts) {
@@ -332,7 +330,6 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     if (!planTile(model, cornersOf(p, bi0, std::min(i1, bi0 + B), bj0, std::min(j1, bj0 + B)),
                                   z0, z1, bounds[size_t(p)], metric, settings.ray, SubsetNear{&scene, p}, plan))
                         continue;  // no plan: its rays walk on their own
-                    bs.walkPlan = plane;
                     // A plan trusted throughout is walked by the lean path.
                     if (!std::all_of(plan.begin(), plan.end(), [](const PlannedSlab& ps) { return ps.trusted; }))
                         continue;
@@ -418,7 +415,6 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     sm->X = rs.window.screenPoint(i + o.x, j + o.y, W, H);
                     sm->block = ((j - j0) / B) * blocksAcross + (i - i0) / B;
                     sm->inTile = Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0));
-
                 }
         shareTile(sc, i0, i1, j0, j1);
         std::vector<SampleResult>& results = sc.results;

@@ -118,26 +118,28 @@ struct Projection {
     };
     NearPoint pointNear(const Vec2& X, double z, const Vec2& guess) const;
 
-    // Guesses for T_z^-1(X) from the surface depth zs that a neighbouring point
-    // saw. T_z^-1(X) lies on the half-line from C(z) through X at the distance
-    // rho with rho g = |X - C|, g = (z / zs)^n(z) (SPEC 2): exact where zs is
-    // known (a plane), close where the surface changes little between the
-    // points. The terms of one depth, once for every ray there:
+    // The terms of one depth z, once for every ray there.
     struct DepthTerms {
         double z, logZ, n;
         Vec2 c;
     };
     DepthTerms depthTerms(double z) const;
+    // pointNear with the depth's terms.
+    NearPoint pointNear(const DepthTerms& t, const Vec2& X, const Vec2& guess) const;
     // T(p) for an eye point at the terms' depth (p.z = t.z): the same bits as
     // forward(p), with n(z), C(z) and log z once for every point there.
     Vec2 forwardAt(const DepthTerms& t, const Vec3& p) const;
-    // log zs at the eye point p = T_z^-1(X); NaN where n(z) = 0 or X = C(z).
+
+    // Guesses for T_z^-1(X) from the surface depth zs that a neighbouring point
+    // saw. T_z^-1(X) lies on the half-line from C(z) through X at the distance
+    // rho with rho g = |X - C|, g = (z / zs)^n(z) (SPEC 2): exact where zs is
+    // known (a plane), close where the surface changes little between the
+    // points. log zs at the eye point p = T_z^-1(X); NaN where n(z) = 0 or X = C(z):
     double logSurfaceDepth(const DepthTerms& t, const Vec2& X, const Vec3& p) const;
     // The skewed point that log zs = logZs puts on the half-line; not finite where
     // there is no such point (n = 0, X = C, or g overflows).
     Vec2 guessFromSurfaceDepth(const DepthTerms& t, const Vec2& X, double logZs) const;
-    // pointNear at that guess, from one surface sample: miss = |X - C| ((zs' /
-    // zs)^n - 1) along the half-line, zs' = exp(logZs), zs the depth found there.
+    // pointNear at that guess (one exp fewer than the two calls).
     NearPoint pointFromSurfaceDepth(const DepthTerms& t, const Vec2& X, double logZs) const;
 
     // Where a straight warped ray (raysAreStraight()) whose point at depth z0 is
@@ -164,6 +166,8 @@ struct Projection {
 private:
     Inverse solveAlongHalfLine(const Vec2& X, const Vec2& C, double n, double z) const;
     Inverse finish(const Vec2& s, double z) const;
+    // pointNear's point at distance rho from C along the unit e, |X - C| = dist.
+    NearPoint pointOnHalfLine(const DepthTerms& t, const Vec2& e, double dist, double rho) const;
 };
 
 }  // namespace cz

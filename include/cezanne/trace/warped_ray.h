@@ -84,6 +84,38 @@ struct PlannedSlab {
 // within the rest of tol).
 constexpr double kGuessBudget = 0.25;
 
+// T_z^-1(X) from a guess of it (from a neighbour's solution): the guess itself
+// where one surface sample showed it lands within `budget` pixels of X (`np`,
+// Projection::pointNear's; `miss`: how far, in pixels), else Newton from the
+// guess that `guess()` gives (Projection::inverseNear; `miss` negative), not ok
+// where Newton refuses.
+struct GuessedInverse {
+    Inverse inv;
+    double miss = -1.0;
+};
+template <class Guess>
+GuessedInverse keepOrNewton(const Projection& proj, const Projection::NearPoint& np, const Vec2& X, double z,
+                            Guess&& guess, const PixelMetric& metric, double budget) {
+    const double miss = metric.pixels(np.miss);
+    if (np.inv.ok() && miss <= budget) return {np.inv, miss};
+    const Vec2 g = guess();
+    if (!isFinite(g)) return {};
+    return {proj.inverseNear(X, z, g)};
+}
+// The same from a guess of the surface depth it sees (log zs = logZs).
+inline GuessedInverse inverseFromSurfaceDepth(const Projection& proj, const Projection::DepthTerms& t,
+                                              const Vec2& X, double logZs, const PixelMetric& metric,
+                                              double budget) {
+    return keepOrNewton(proj, proj.pointFromSurfaceDepth(t, X, logZs), X, t.z,
+                        [&] { return proj.guessFromSurfaceDepth(t, X, logZs); }, metric, budget);
+}
+
+// log zs at depth z on a curve between its points at za (log zs la) and zb (lb):
+// interpolated in log z, as the curves are power laws in z.
+inline double logZsBetween(double za, double la, double zb, double lb, double z) {
+    return la + std::log(z / za) / std::log(zb / za) * (lb - la);
+}
+
 // Biquadratic interpolation at uv of values at the bundle's points.
 inline double bundleInterpolate(const std::array<double, kBundle>& f, const Vec2& uv) {
     auto basis = [](double t) {
@@ -185,30 +217,29 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
             return e;
         } else {
             const Projection::DepthTerms t = proj.depthTerms(z);
-            // Newton from the surface depth s saw (a guess of it), or nothing.
-            auto newton = [&](const Vec2& x, double logZs) {
-                const Vec2 guess = proj.guessFromSurfaceDepth(t, x, logZs);
-                return isFinite(guess) ? proj.inverseNear(x, z, guess) : Inverse{};
-            };
+            const double budget = kGuessBudget * set.tol;
             // A snake through the 3 x 3 points, each next to the one before.
             constexpr std::array<size_t, N> kOrder{0, 5, 1, 7, 4, 6, 2, 8, 3};
             for (size_t o = 0; o < N; ++o) {
                 const size_t k = kOrder[o];
-                Inverse inv;
+                GuessedInverse g;
+                double logZs = kNaN;
                 // Between a and b: the surface depth interpolated in log z, kept
                 // where it lands within budget, else for Newton.
                 if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
-                    const double w = std::log(z / a->z) / std::log(b->z / a->z);
-                    const double logZs = a->logZs[k] + w * (b->logZs[k] - a->logZs[k]);
-                    const Projection::NearPoint np = proj.pointFromSurfaceDepth(t, X[k], logZs);
-                    inv = np.inv.ok() && metric.pixels(np.miss) <= kGuessBudget * set.tol ? np.inv : newton(X[k], logZs);
+                    logZs = logZsBetween(a->z, a->logZs[k], b->z, b->logZs[k], z);
+                    g = inverseFromSurfaceDepth(proj, t, X[k], logZs, metric, budget);
                 }
                 // Then Newton from the surface depth of the point before; then from scratch.
-                if (!inv.ok() && o > 0) inv = newton(X[k], e.logZs[kOrder[o - 1]]);
-                if (!inv.ok()) inv = proj.inverse(X[k], z);
-                whole &= inv.ok();
-                e.p[k] = inv.p;
-                if (inv.ok()) e.logZs[k] = proj.logSurfaceDepth(t, X[k], inv.p);
+                if (!g.inv.ok() && o > 0) {
+                    const Vec2 guess = proj.guessFromSurfaceDepth(t, X[k], e.logZs[kOrder[o - 1]]);
+                    if (isFinite(guess)) g = {proj.inverseNear(X[k], z, guess)};
+                }
+                if (!g.inv.ok()) g = {proj.inverse(X[k], z)};
+                whole &= g.inv.ok();
+                e.p[k] = g.inv.p;
+                // A kept guess lands where its own surface depth puts it.
+                if (g.inv.ok()) e.logZs[k] = g.miss >= 0.0 ? logZs : proj.logSurfaceDepth(t, X[k], g.inv.p);
             }
             return e;
         }
@@ -360,7 +391,8 @@ public:
         }
     }
 
-    // The warped ray of X over the slabs of its tile's plan (planTile), in order;
+    // The warped ray of X over the slabs of its tile's plan (planTile) on a plane
+    // surface, in order (a curved surface's plan is only a guide: ChordStream);
     // `plan` must outlive the walk.
     WarpedRayWalker(const Projection& proj, const Vec2& X, const std::vector<PlannedSlab>& plan,
                     const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
@@ -493,8 +525,7 @@ private:
     Vec2 startBetween(const CurvePoint& a, const CurvePoint& b, double z) const {
         const double la = a.logZs, lb = b.logZs;
         if (std::isfinite(la) && std::isfinite(lb)) {
-            const double w = std::log(z / a.z) / std::log(b.z / a.z);
-            const Vec2 guess = proj_.guessFromSurfaceDepth(proj_.depthTerms(z), X_, la + w * (lb - la));
+            const Vec2 guess = proj_.guessFromSurfaceDepth(proj_.depthTerms(z), X_, logZsBetween(a.z, la, b.z, lb, z));
             if (isFinite(guess)) return guess;
         }
         const double t = (z - a.z) / (b.z - a.z);  // the chord's point
