@@ -26,7 +26,7 @@ struct Rendered {
 };
 
 std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05, bool planTiles = true,
-                                 bool chordStreams = true) {
+                                 bool chordStreams = true, bool occupancy = true) {
     auto r = std::make_unique<Rendered>();
     r->scene = parseScene(toml, "test.toml", ".");
     r->rs = resolveScene(r->scene);
@@ -36,6 +36,7 @@ std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05, boo
     settings.quiet = true;
     settings.planTiles = planTiles;
     settings.chordStreams = chordStreams;
+    settings.occupancy = occupancy;
     r->image = renderImage(r->rs, scene, settings, &r->stats);
     return r;
 }
@@ -108,8 +109,11 @@ TEST(Trace, StraightRaysCostOneChord) {
           "n = -1\nsurface = { kind = \"bezier\", depths = [[5,5,5,5],[5,4,4,5],[5,4,4,5],[5,5,5,5]] }",
           "n = -1\ncenter = [0.3, -0.2]", "n = 0\ncenter = [[0,0],[0.2,0],[0.4,0.1],[0.5,0.2]]"}) {
         auto r = render(sphereScene(proj));
+        // One chord a ray, traced unless it lies in empty cells (Occupancy): every
+        // hit's chord is traced, and no ray traces more than one.
         EXPECT_EQ(r->stats.maxChords, 1) << proj;
-        EXPECT_GT(r->stats.chordsPerRay(), 0.5) << proj;
+        EXPECT_GE(r->stats.chords, r->stats.hits) << proj;
+        EXPECT_LE(r->stats.chords, r->stats.tracedRays) << proj;
         EXPECT_LE(r->stats.residualMax, 0.05) << proj;
         EXPECT_GT(r->stats.hits, 100) << proj;
         EXPECT_FALSE(anyNaN(r->image)) << proj;
@@ -396,6 +400,41 @@ TEST(Trace, ChordStreamsKeepThePicture) {
             EXPECT_EQ(a->stats.segments, b->stats.segments) << proj;
             EXPECT_GT(a->stats.hits, 500) << proj;
         }
+    }
+}
+
+// The occupancy grid drops chords through empty cells (never traced), and
+// plan and walker slabs whose padded boxes lie in empty cells. A chord dropped
+// cannot hit, so straight rays keep their picture byte for byte; bent rays'
+// plans change where slabs are dropped, so their hits may move within tol.
+TEST(Trace, OccupancyCullsWithoutChangingThePicture) {
+    for (const std::string proj : {"preset = \"perspective\"", "preset = \"oblique\"", "preset = \"spherical\"",
+                                   "preset = \"inverse\"", "n = [1, 0, -1, -1]",
+                                   "preset = \"spherical\"\nn = [1, 0, -1, -1]"}) {
+        const bool straight = proj.find("n =") == std::string::npos && proj.find("inverse") == std::string::npos;
+        auto on = render(sphereScene(proj, 80, 60), 0.05, true, true, true);
+        auto off = render(sphereScene(proj, 80, 60), 0.05, true, true, false);
+        ASSERT_EQ(on->image.pixels.size(), off->image.pixels.size());
+        EXPECT_GT(on->stats.hits, 500) << proj;
+        if (straight) {
+            EXPECT_EQ(0, std::memcmp(on->image.pixels.data(), off->image.pixels.data(),
+                                     on->image.pixels.size() * sizeof(Pixel)))
+                << proj;
+            EXPECT_LE(on->stats.chords, off->stats.chords) << proj;
+            continue;
+        }
+        EXPECT_LT(on->stats.chords, off->stats.chords * 3 / 4) << proj;  // bent rays: it culls
+        int idDiff = 0;
+        for (size_t k = 0; k < on->image.pixels.size(); ++k) {
+            const Pixel& a = on->image.pixels[k];
+            const Pixel& b = off->image.pixels[k];
+            idDiff += a.objectId != b.objectId;
+            if (a.objectId >= 0.0f) {
+                EXPECT_LE(a.residual, 0.05f) << proj;
+            }
+            EXPECT_FALSE(std::isnan(a.z) || std::isnan(a.r) || std::isnan(a.residual)) << proj;
+        }
+        EXPECT_LE(idDiff, int(on->image.pixels.size() / 200)) << proj;  // silhouettes only
     }
 }
 

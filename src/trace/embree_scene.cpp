@@ -65,6 +65,7 @@ EmbreeScene::EmbreeScene(const ResolvedScene& rs)
             std::memcpy(idx, mesh.triangles.data(), mesh.triangles.size() * 3 * sizeof(uint32_t));
             proto.vertices = v;
             proto.indices = idx;
+            proto.triangleCount = mesh.triangles.size();
             if (mesh.normals.size() == mesh.positions.size()) {
                 proto.normals.reserve(mesh.normals.size());
                 for (const Vec3& n : mesh.normals) proto.normals.push_back(cam.directionToEye(n));
@@ -102,7 +103,7 @@ EmbreeScene::EmbreeScene(const ResolvedScene& rs)
             subsets_[p].depth[1] = std::max(subsets_[p].depth[1], r[1]);
         }
     }
-    for (Subset& sub : subsets_) buildSphereProxy(sub);
+    for (Subset& sub : subsets_) buildSphereProxy(sub), buildCells(sub);
     world_.scene = buildTop(all, world_.instances);
     if (!error_.empty()) throw RenderError("Embree: " + error_);
 }
@@ -163,6 +164,19 @@ void EmbreeScene::buildSphereProxy(Subset& sub) {
     rtcAttachGeometry(sub.sphereProxy, geom);
     rtcReleaseGeometry(geom);
     rtcCommitScene(sub.sphereProxy);
+}
+
+void EmbreeScene::buildCells(Subset& sub) {
+    if (sub.instances.empty()) return;
+    sub.cells = OccupancyGrid(sub.bounds[0], sub.bounds[1]);
+    for (const InstanceInfo& info : sub.instances) {
+        const Prototype& proto = prototypes_[size_t(info.objectId)];
+        if (!proto.sphere) {
+            sub.cells.addMesh(proto.vertices, proto.indices, proto.triangleCount, info.offset);
+        }
+    }
+    for (const Sphere& sp : sub.spheres) sub.cells.addSphere(sp.center, sp.radius);
+    sub.cells.finish();
 }
 
 EmbreeScene::~EmbreeScene() {

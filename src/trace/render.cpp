@@ -75,7 +75,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         const auto r = scene.subsetDepthRange(p);
         ranges[size_t(p)] = {std::max(r[0], rs.nearClip), r[1]};
         const auto b = scene.subsetBounds(p);
-        bounds[size_t(p)] = {b[0], b[1]};
+        bounds[size_t(p)] = {b[0], b[1], settings.occupancy ? &scene.subsetCells(p) : nullptr};
     }
 
     const int T = settings.tileSize;

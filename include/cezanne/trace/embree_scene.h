@@ -5,6 +5,7 @@
 #pragma once
 
 #include "cezanne/scene/resolve.h"
+#include "cezanne/trace/occupancy.h"
 
 #include <embree3/rtcore.h>
 
@@ -45,6 +46,8 @@ public:
     bool subsetEmpty(int p) const { return subsets_[size_t(p)].instances.empty(); }
     // Eye-space bounding box of subset `p`'s geometry.
     std::array<Vec3, 2> subsetBounds(int p) const { return subsets_[size_t(p)].bounds; }
+    // The cells of that box that its geometry may touch.
+    const OccupancyGrid& subsetCells(int p) const { return subsets_[size_t(p)].cells; }
 
     // First hit of the segment org + t dir, t in [tnear, tfar], in subset `p`'s
     // scene (p = -1: the world scene).
@@ -80,6 +83,7 @@ private:
         std::vector<std::array<uint32_t, 3>> triangles;
         const float* vertices = nullptr;  // Embree's buffer: float3 (mesh) or float4 (sphere)
         const uint32_t* indices = nullptr;
+        size_t triangleCount = 0;
     };
     friend struct PointQueryAccess;
     struct Subset {
@@ -89,8 +93,10 @@ private:
         std::array<Vec3, 2> bounds{Vec3(kInf), Vec3(-kInf)};
         std::vector<Sphere> spheres;      // eye space, every sphere copy
         RTCScene sphereProxy = nullptr;   // user geometry over `spheres`, point queries only
+        OccupancyGrid cells;
     };
     void buildSphereProxy(Subset& sub);
+    void buildCells(Subset& sub);
     RTCScene buildTop(const std::vector<int>& objects, std::vector<InstanceInfo>& infos);
     bool finishHit(const RTCRayHit& rh, const Subset& s, SegmentHit& hit) const;
 

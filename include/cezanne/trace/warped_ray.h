@@ -19,6 +19,7 @@
 #include "cezanne/projection/projection.h"
 #include "cezanne/scene/resolve.h"
 #include "cezanne/trace/embree_scene.h"
+#include "cezanne/trace/occupancy.h"
 
 #include <algorithm>
 #include <array>
@@ -54,9 +55,11 @@ struct PixelMetric {
     double pixels(const Vec2& dX) const { return window.pixels(dX, width, height); }
 };
 
-// Axis-aligned box in eye space (a subset's geometry).
+// Where a subset's geometry is in eye space: an axis-aligned box, and where
+// given, the grid of its occupied cells (EmbreeScene::subsetCells).
 struct EyeBox {
     Vec3 lo{-kInf}, hi{kInf};
+    const OccupancyGrid* cells = nullptr;
     // Whether a ball of this radius is small against the box (a quarter of its
     // half-diagonal): then one point query may drop what lies in the ball.
     bool smallAgainst(double radius) const { return radius < 0.125 * glm::length(hi - lo); }
@@ -136,14 +139,22 @@ inline double splitDepth(double za, double zb) {
     return zb > 2.0 * za && za > 0.0 ? std::sqrt(za * zb) : 0.5 * (za + zb);
 }
 
-// Whether the box [lo, hi] misses `bounds` across the view (x or y).
+// Whether the box [lo, hi] holds none of the geometry: it misses `bounds`
+// across the view (x or y), or lies in empty cells of its grid.
 inline bool boxClear(const EyeBox& bounds, const Vec3& lo, const Vec3& hi) {
-    return lo.x > bounds.hi.x || hi.x < bounds.lo.x || lo.y > bounds.hi.y || hi.y < bounds.lo.y;
+    return lo.x > bounds.hi.x || hi.x < bounds.lo.x || lo.y > bounds.hi.y || hi.y < bounds.lo.y ||
+           (bounds.cells && bounds.cells->boxEmpty(lo, hi));
 }
 
-// Whether the chord from a to b misses `bounds` (then it cannot hit).
+// Whether the chord from a to b misses `bounds` (then it cannot hit). Its box is
+// widened to what Embree traces: on beyond b by the overlap (chordOverlap, at
+// most 2e-5), and in floats, org + t dir off by a few ulps of |org| + t |dir|
+// (so the box of the two ends, each widened by its own).
 inline bool chordClear(const EyeBox& bounds, const Vec3& a, const Vec3& b) {
-    return boxClear(bounds, minOf(a, b), maxOf(a, b));
+    const Vec3 d = (1.0 + 2e-5) * (b - a), end = a + d;
+    auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+    const double padA = 1e-6 * norm(a), padEnd = padA + 1e-6 * norm(d);
+    return boxClear(bounds, minOf(a - padA, end - padEnd), maxOf(a + padA, end + padEnd));
 }
 
 // Whether geometry lies within r of c. `known`, a point of the geometry found
