@@ -59,8 +59,17 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                         ray.a = shared ? ray.b : proj.planeInverse(e.ta, ray.X, e.za);
                         ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
                     } else {
+                        // Clear of the geometry on the bundle's guess: on, with no end solved.
+                        const Vec3 ga = shared ? ray.b : bundleInterpolate(e.ea->p, ray.uv);
+                        if (chordClear(*s.bounds, ga, bundleInterpolate(e.eb->p, ray.uv),
+                                       std::max(e.ea->pad, e.eb->pad))) {
+                            ray.hasB = false;
+                            ++ray.next;
+                            continue;
+                        }
                         if (shared) ray.a = ray.b;
-                        walks = (!shared && !curvePoint(ray, e.da, e.la, ray.a)) || !curvePoint(ray, e.db, e.lb, ray.b);
+                        walks = (!shared && !curvePoint(ray, e.da, e.ea->logZs, ray.a)) ||
+                                !curvePoint(ray, e.db, e.eb->logZs, ray.b);
                         if (walks) break;
                     }
                     ray.hasB = true;

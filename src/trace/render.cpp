@@ -343,7 +343,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                         } else {
                             e.da = model.depthTerms(ps.za), e.db = model.depthTerms(ps.zb);
                             e.dm = model.depthTerms(0.5 * (ps.za + ps.zb));
-                            e.la = ps.logZsA, e.lb = ps.logZsB;
+                            e.ea = &ps.endA, e.eb = &ps.endB;
                         }
                     }
                 }

@@ -4,9 +4,11 @@
 // with no per-ray subdivision state. A ray whose hit is not within tol goes to
 // the WarpedRayWalker at that chord, so every ray ends as the walker would end it.
 // On a curved surface a planned ray also checks what the plan cannot promise
-// for it: its ends, guessed from the surface depths the plan's bundle saw, must
-// land within kGuessBudget tol of X (else Newton from the guess), and each chord
-// that can reach the geometry must be within tol; otherwise it walks.
+// for it: a slab whose chord, guessed from the bundle's eye points (with their
+// pad), is clear of the geometry is passed without solving its ends; the ends
+// of the others, guessed from the surface depths the bundle saw, must land
+// within kGuessBudget tol of X (else Newton from the guess), and each chord that
+// can reach the geometry must be within tol; otherwise the ray walks.
 #pragma once
 
 #include "cezanne/projection/projection.h"
@@ -21,12 +23,12 @@ namespace cz {
 
 // A trusted slab of a plan with what its two ends share for every ray of the
 // block: on a plane the plane terms, on a curved surface the depth terms and
-// the surface depths seen by the bundle (PlannedSlab).
+// what the bundle saw (the plan's PlannedSlab, which outlives the stream).
 struct SlabEnds {
     double za, zb;
     Projection::PlaneTerms ta, tb;
     Projection::DepthTerms da, db, dm;  // dm: at the chords' midpoints, (za + zb) / 2
-    std::array<double, kBundle> la, lb;
+    const BundleEnd *ea = nullptr, *eb = nullptr;
 };
 
 class ChordStream {

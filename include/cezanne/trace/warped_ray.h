@@ -70,16 +70,28 @@ struct EyeBox {
 // (1, 1/2), (1/2, 1), in [0, 1]^2.
 constexpr size_t kBundle = 9;
 
+// What a curved surface's plan bundle saw at one end of a slab: each point's
+// eye point and surface depth (log zs), for the guesses of the rays between
+// them (bundleInterpolate), and `pad`, how far those rays' eye points may stray
+// from the interpolated ones: twice the center's stray from the corners' mean,
+// as the plan pads its boxes, and a hundredth of the bundle's diagonal (the
+// interpolation's error where that stray is zero by symmetry, a cubic's, is
+// about 1e-4 of it for a sphere over a 16-pixel block).
+struct BundleEnd {
+    std::array<double, kBundle> logZs;
+    std::array<Vec3, kBundle> p;
+    double pad = 0.0;
+};
+
 // A slab of depth [za, zb] that a tile's warped rays must walk. `trusted`: the
 // chord error is within tol at every point of the plan's bundle (on a plane,
 // then for every ray of the tile, so no ray splits it). On a curved surface,
-// logZsA and logZsB are the surface depths that the bundle's points saw at its
-// ends (planTile), for each ray's guesses there.
+// endA and endB are what the bundle saw at its ends (planTile).
 struct PlannedSlab {
     double za, zb;
     bool trusted;
     int depth;  // subdivision level it came from
-    std::array<double, kBundle> logZsA, logZsB;
+    BundleEnd endA, endB;
 };
 
 // Guesses of T_z^-1(X) from a neighbouring solution are kept where they land
@@ -120,16 +132,17 @@ inline double logZsBetween(double za, double la, double zb, double lb, double z)
 }
 
 // Biquadratic interpolation at uv of values at the bundle's points.
-inline double bundleInterpolate(const std::array<double, kBundle>& f, const Vec2& uv) {
+template <class T>
+T bundleInterpolate(const std::array<T, kBundle>& f, const Vec2& uv) {
     auto basis = [](double t) {
         return std::array<double, 3>{2.0 * (t - 0.5) * (t - 1.0), -4.0 * t * (t - 1.0), 2.0 * t * (t - 0.5)};
     };
     const auto bu = basis(uv.x), bv = basis(uv.y);
     // f at the grid node (i, j), i, j in {0, 1, 2} (halves).
-    const double g[3][3] = {{f[0], f[6], f[2]}, {f[5], f[4], f[8]}, {f[1], f[7], f[3]}};
-    double v = 0.0;
+    const T* g[3][3] = {{&f[0], &f[6], &f[2]}, {&f[5], &f[4], &f[8]}, {&f[1], &f[7], &f[3]}};
+    T v(0.0);
     for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) v += bu[size_t(i)] * bv[size_t(j)] * g[i][j];
+        for (int j = 0; j < 3; ++j) v += (bu[size_t(i)] * bv[size_t(j)]) * *g[i][j];
     return v;
 }
 
@@ -150,10 +163,11 @@ inline bool boxClear(const EyeBox& bounds, const Vec3& lo, const Vec3& hi) {
 // widened to what Embree traces: on beyond b by the overlap (chordOverlap, at
 // most 2e-5), and in floats, org + t dir off by a few ulps of |org| + t |dir|
 // (so the box of the two ends, each widened by its own).
-inline bool chordClear(const EyeBox& bounds, const Vec3& a, const Vec3& b) {
+// `slack`: how far the ends may still move (guessed ends, not yet solved).
+inline bool chordClear(const EyeBox& bounds, const Vec3& a, const Vec3& b, double slack = 0.0) {
     const Vec3 d = (1.0 + 2e-5) * (b - a), end = a + d;
     auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
-    const double padA = 1e-6 * norm(a), padEnd = padA + 1e-6 * norm(d);
+    const double padA = 1e-6 * norm(a) + slack, padEnd = padA + 1e-6 * norm(d);
     return boxClear(bounds, minOf(a - padA, end - padEnd), maxOf(a + padA, end + padEnd));
 }
 
@@ -274,12 +288,20 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
         if constexpr (plane) return 0.0;
         else return glm::length(e.p[4] - 0.25 * (e.p[0] + e.p[1] + e.p[2] + e.p[3]));
     };
-    // A planned slab from a to b, with the surface depths its bundle saw there.
+    // What the bundle saw at one end (curved surfaces).
+    auto end = [&](const Ends& e) {
+        BundleEnd be;
+        if constexpr (plane) {
+            be.logZs.fill(kNaN);
+        } else {
+            be.logZs = e.logZs, be.p = e.p;
+            be.pad = 2.0 * stray(e) + 0.01 * glm::length(e.p[3] - e.p[0]);
+        }
+        return be;
+    };
+    // A planned slab from a to b, with what its bundle saw there.
     auto slab = [&](const Ends& a, const Ends& b, bool trusted, int depth) {
-        PlannedSlab ps{a.z, b.z, trusted, depth, {}, {}};
-        ps.logZsA.fill(kNaN), ps.logZsB.fill(kNaN);
-        if constexpr (!plane) ps.logZsA = a.logZs, ps.logZsB = b.logZs;
-        return ps;
+        return PlannedSlab{a.z, b.z, trusted, depth, end(a), end(b)};
     };
     struct Piece {
         PlannedSlab slab;
@@ -343,7 +365,7 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
         if (kept > 0 && last.slab.trusted && pieces[k].slab.trusted &&
             chordError(last.a, pieces[k].b) <= set.tol) {
             last.slab.zb = pieces[k].slab.zb;
-            last.slab.logZsB = pieces[k].slab.logZsB;
+            last.slab.endB = pieces[k].slab.endB;
             last.slab.depth = std::min(last.slab.depth, pieces[k].slab.depth);
             last.b = pieces[k].b;
             continue;
