@@ -38,6 +38,7 @@ struct Mode {
     long knotTriangles = 1'000'000;         // the mesh scene: >= 1M triangles
     bool tilePlans = true;                  // RenderSettings::planTiles (off: the ablation)
     bool chordStreams = true;               // RenderSettings::chordStreams (off: the ablation)
+    bool occupancy = true;                  // RenderSettings::occupancy (off: the ablation)
     int planBlock = RenderSettings{}.planBlock;
 };
 
@@ -58,6 +59,7 @@ Mode modeFor(const BenchOptions& o) {
     if (o.knotTriangles > 0) m.knotTriangles = o.knotTriangles;
     m.tilePlans = o.tilePlans;
     m.chordStreams = o.chordStreams;
+    m.occupancy = o.occupancy;
     if (o.planBlock > 0) m.planBlock = o.planBlock;
     if (o.width > 0) m.width = o.width;
     if (o.height > 0) m.height = o.height;
@@ -113,6 +115,7 @@ TraceRun traceRun(const Mode& mode, const BenchWorld& w, double tol, bool shade,
     RenderSettings set;
     set.planTiles = mode.tilePlans;
     set.chordStreams = mode.chordStreams;
+    set.occupancy = mode.occupancy;
     set.planBlock = mode.planBlock;
     set.ray.tol = tol;
     set.shade = shade;
@@ -188,6 +191,7 @@ private:
         kv("mode", opt_.quick ? "quick" : "full");
         kv("tile_plans", mode_.tilePlans ? "on" : "off");
         kv("chord_streams", mode_.chordStreams ? "on" : "off");
+        kv("occupancy", mode_.occupancy ? "on" : "off");
         kv("plan_block", std::to_string(mode_.planBlock));
         kv("sweep_resolution", std::to_string(mode_.width) + "x" + std::to_string(mode_.height));
         kv("embree_resolution",

@@ -14,6 +14,7 @@ Command addBenchCommand(CLI::App& app) {
         bool noRaster = false;
         bool noTilePlans = false;
         bool noChordStreams = false;
+        bool noOccupancy = false;
         int planBlock = 0;
         std::vector<std::string> sections, scenes;
         int width = 0, height = 0;
@@ -31,6 +32,8 @@ Command addBenchCommand(CLI::App& app) {
                   "every warped ray plans its own slabs, and no subset is culled per tile (the ablation of tile sharing)");
     sub->add_flag("--no-chord-streams", opt->noChordStreams,
                   "every warped ray walks, none takes the lean path (the ablation of chord streams)");
+    sub->add_flag("--no-occupancy", opt->noOccupancy,
+                  "chords and slabs through empty cells are traced too (the ablation of the occupancy grid)");
     sub->add_option("--plan-block", opt->planBlock,
                     "pixels a side of a block of rays that share a slab plan (default: the renderer's; at most the 16-pixel tile)")
         ->check(CLI::Range(1, 16));
@@ -54,6 +57,7 @@ Command addBenchCommand(CLI::App& app) {
         o.raster = !opt->noRaster;
         o.tilePlans = !opt->noTilePlans;
         o.chordStreams = !opt->noChordStreams;
+        o.occupancy = !opt->noOccupancy;
         o.planBlock = opt->planBlock;
         o.quiet = common->quiet;
         o.sections = opt->sections;

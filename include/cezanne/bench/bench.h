@@ -31,6 +31,7 @@ struct BenchOptions {
     long knotTriangles = 0;             // the knot scene's mesh; 0: full 1M, quick 200k
     bool tilePlans = true;              // false: every warped ray plans its own slabs
     bool chordStreams = true;           // false: every ray walks (RenderSettings::chordStreams)
+    bool occupancy = true;              // false: no chord is culled by the occupancy grid
     int planBlock = 0;                  // pixels a side of a shared plan; 0: RenderSettings' default
 };
 
