@@ -8,19 +8,24 @@ namespace cz {
 void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b, double residual) {
     Ray& r = rays_.emplace_back();
     r.a = a, r.b = b, r.X = X, r.residual = residual;
-    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = true;
+    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = r.straight = true;
 }
 
 void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first,
                              uint32_t count) {
     Ray& r = rays_.emplace_back();
     r.X = X, r.uv = uv, r.residual = -1.0;
-    r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = r.hasB = false;
+    r.sample = sample, r.next = first, r.end = first + count, r.chords = 0;
+    r.loaded = r.hasB = r.straight = false;
 }
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
                         std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine) {
     const Projection& proj = *s.proj;
+    // A straight ray's one chord spans the whole depth range: its box is seldom
+    // in empty cells, and the grid's lookups cost more than they save (5 to 16%
+    // of a perspective render, 1 and 2 threads): the subset's box alone.
+    const EyeBox boxOnly{s.bounds->lo, s.bounds->hi, nullptr};
     // A planned ray's point at one end of a slab on a curved surface, guessed
     // from the bundle's surface depths and checked; false: the ray walks.
     auto curvePoint = [&](const Ray& ray, const Projection::DepthTerms& t, const std::array<double, kBundle>& l,
@@ -76,7 +81,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     ++ray.next;
                     ray.loaded = true;
                 }
-                if (!chordClear(*s.bounds, ray.a, ray.b)) {
+                if (!chordClear(ray.straight ? boxOnly : *s.bounds, ray.a, ray.b)) {
                     // On a curved surface the plan's trust is the bundle's: check
                     // this ray's chord (SPEC 4's chord error).
                     walks = s.curved &&

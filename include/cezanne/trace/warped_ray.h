@@ -638,7 +638,9 @@ private:
             }
             // A chord clear of the subset's box cannot hit (and may be far beyond
             // what Embree accepts: a sphere's curve outside its disk runs to 1e18).
-            if (chordClear(bounds_, s.a.p, s.b.p)) continue;
+            // A straight ray's one chord is tested against the box alone, as on
+            // the lean path (ChordStream): the grid seldom clears it.
+            if (chordClear(straight_ ? EyeBox{bounds_.lo, bounds_.hi, nullptr} : bounds_, s.a.p, s.b.p)) continue;
             chordA_ = s.a;
             chordB_ = s.b;
             return true;
