@@ -245,14 +245,18 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
             const double budget = kGuessBudget * set.tol;
             // A snake through the 3 x 3 points, each next to the one before.
             constexpr std::array<size_t, N> kOrder{0, 5, 1, 7, 4, 6, 2, 8, 3};
+            // How far the interpolation was off at the point before: neighbours
+            // are off alike, so each guess is corrected by it.
+            double lastMiss = 0.0;
             for (size_t o = 0; o < N; ++o) {
                 const size_t k = kOrder[o];
                 GuessedInverse g;
-                double logZs = kNaN;
+                double logZs = kNaN, between = kNaN;
                 // Between a and b: the surface depth interpolated in log z, kept
                 // where it lands within budget, else for Newton.
                 if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
-                    logZs = logZsBetween(a->z, a->logZs[k], b->z, b->logZs[k], z);
+                    between = logZsBetween(a->z, a->logZs[k], b->z, b->logZs[k], z);
+                    logZs = between + lastMiss;
                     g = inverseFromSurfaceDepth(proj, t, X[k], logZs, metric, budget);
                 }
                 // Then Newton from the surface depth of the point before; then from scratch.
@@ -265,6 +269,7 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
                 e.p[k] = g.inv.p;
                 // A kept guess lands where its own surface depth puts it.
                 if (g.inv.ok()) e.logZs[k] = g.miss >= 0.0 ? logZs : proj.logSurfaceDepth(t, X[k], g.inv.p);
+                if (g.inv.ok() && std::isfinite(between)) lastMiss = e.logZs[k] - between;
             }
             return e;
         }
