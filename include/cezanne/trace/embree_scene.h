@@ -1,7 +1,8 @@
 // The Embree side of the tracer: one prototype scene per object (its geometry, in
 // eye space, built once), instanced into one top-level scene per projection
-// subset and into a world scene of everything (for shadow and mirror rays).
-// Everything is built and committed before any ray is traced.
+// subset and into a world scene of everything (for shadow and mirror rays),
+// with each subset's occupancy grid (trace/occupancy.h). Everything is built and
+// committed before any ray is traced.
 #pragma once
 
 #include "cezanne/scene/resolve.h"
