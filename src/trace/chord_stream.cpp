@@ -8,31 +8,26 @@ namespace cz {
 void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b, double residual) {
     Ray& r = rays_.emplace_back();
     r.a = a, r.b = b, r.X = X, r.residual = residual;
-    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = r.straight = true;
+    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = true;
 }
 
 void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first,
                              uint32_t count) {
     Ray& r = rays_.emplace_back();
     r.X = X, r.uv = uv, r.residual = -1.0;
-    r.sample = sample, r.next = first, r.end = first + count, r.chords = 0;
-    r.loaded = r.hasB = r.straight = false;
+    r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = r.hasB = false;
 }
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
                         std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine) {
     const Projection& proj = *s.proj;
-    // A straight ray's one chord spans the whole depth range: its box is seldom
-    // in empty cells, and the grid's lookups cost more than they save (5 to 16%
-    // of a perspective render, 1 and 2 threads): the subset's box alone.
-    const EyeBox boxOnly{s.bounds->lo, s.bounds->hi, nullptr};
     // A planned ray's point at one end of a slab on a curved surface, guessed
     // from the bundle's surface depths and checked; false: the ray walks.
-    auto curvePoint = [&](const Ray& ray, const Projection::DepthTerms& t, const std::array<double, kBundle>& l,
-                          Vec3& p) {
+    auto curvePoint = [&](const Ray& ray, const BundleWeights& w, const Projection::DepthTerms& t,
+                          const std::array<double, kBundle>& l, Vec3& p) {
         // inverseFromSurfaceDepth (warped_ray.h), written out: through the helper
         // this render ran 6-10% slower (still life, sphere n blend, 1 thread).
-        const double logZs = bundleInterpolate(l, ray.uv);
+        const double logZs = bundleInterpolate(l, w);
         const Projection::NearPoint np = proj.pointFromSurfaceDepth(t, ray.X, logZs);
         if (np.inv.ok() && s.metric->pixels(np.miss) <= kGuessBudget * s.tol) {
             p = np.inv.p;
@@ -53,6 +48,8 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
         still_.clear();
         for (uint32_t r : active_) {
             Ray& ray = rays_[r];
+            BundleWeights w;  // a curved plan's interpolation at this ray
+            if (s.curved) w = BundleWeights(ray.uv);
             bool walks = false;
             for (;;) {
                 if (!ray.loaded) {
@@ -65,23 +62,23 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                         ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
                     } else {
                         // Clear of the geometry on the bundle's guess: on, with no end solved.
-                        const Vec3 ga = shared ? ray.b : bundleInterpolate(e.ea->p, ray.uv);
-                        if (chordClear(*s.bounds, ga, bundleInterpolate(e.eb->p, ray.uv),
+                        const Vec3 ga = shared ? ray.b : bundleInterpolate(e.ea->p, w);
+                        if (chordClear(*s.bounds, ga, bundleInterpolate(e.eb->p, w),
                                        std::max(e.ea->pad, e.eb->pad))) {
                             ray.hasB = false;
                             ++ray.next;
                             continue;
                         }
                         if (shared) ray.a = ray.b;
-                        walks = (!shared && !curvePoint(ray, e.da, e.ea->logZs, ray.a)) ||
-                                !curvePoint(ray, e.db, e.eb->logZs, ray.b);
+                        walks = (!shared && !curvePoint(ray, w, e.da, e.ea->logZs, ray.a)) ||
+                                !curvePoint(ray, w, e.db, e.eb->logZs, ray.b);
                         if (walks) break;
                     }
                     ray.hasB = true;
                     ++ray.next;
                     ray.loaded = true;
                 }
-                if (!chordClear(ray.straight ? boxOnly : *s.bounds, ray.a, ray.b)) {
+                if (!chordClear(*s.bounds, ray.a, ray.b)) {
                     // On a curved surface the plan's trust is the bundle's: check
                     // this ray's chord (SPEC 4's chord error).
                     walks = s.curved &&

@@ -75,7 +75,11 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         const auto r = scene.subsetDepthRange(p);
         ranges[size_t(p)] = {std::max(r[0], rs.nearClip), r[1]};
         const auto b = scene.subsetBounds(p);
-        bounds[size_t(p)] = {b[0], b[1], settings.occupancy ? &scene.subsetCells(p) : nullptr};
+        // Straight rays test their one chord against the box alone: a chord across
+        // the whole depth range is seldom in empty cells, and the grid's lookups
+        // cost 5 to 16% of a perspective render (still life, 1 and 2 threads).
+        const bool cells = settings.occupancy && !rs.projections[size_t(p)].model.raysAreStraight();
+        bounds[size_t(p)] = {b[0], b[1], cells ? &scene.subsetCells(p) : nullptr};
     }
 
     const int T = settings.tileSize;

@@ -80,9 +80,8 @@ private:
         uint32_t sample;
         uint32_t next, end;  // slabs still to walk
         int chords;
-        bool loaded;    // a, b are the chord to trace next
-        bool hasB;      // b is the far end of the last chord loaded
-        bool straight;  // added by addChord
+        bool loaded;  // a, b are the chord to trace next
+        bool hasB;    // b is the far end of the last chord loaded
     };
     std::vector<Ray> rays_;
     std::vector<uint32_t> active_, still_;

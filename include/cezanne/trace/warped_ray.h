@@ -131,19 +131,32 @@ inline double logZsBetween(double za, double la, double zb, double lb, double z)
     return la + std::log(z / za) / std::log(zb / za) * (lb - la);
 }
 
-// Biquadratic interpolation at uv of values at the bundle's points.
+// The biquadratic interpolation weights at uv of the bundle's points, in the
+// order bundleInterpolate sums them: once per ray, for all its interpolations.
+struct BundleWeights {
+    std::array<double, kBundle> w{};  // node (i, j) at 3 i + j, i, j in {0, 1, 2} (halves)
+    BundleWeights() = default;
+    explicit BundleWeights(const Vec2& uv) {
+        auto basis = [](double t) {
+            return std::array<double, 3>{2.0 * (t - 0.5) * (t - 1.0), -4.0 * t * (t - 1.0), 2.0 * t * (t - 0.5)};
+        };
+        const auto bu = basis(uv.x), bv = basis(uv.y);
+        for (size_t i = 0; i < 3; ++i)
+            for (size_t j = 0; j < 3; ++j) w[3 * i + j] = bu[i] * bv[j];
+    }
+};
+// Biquadratic interpolation of values at the bundle's points.
+template <class T>
+T bundleInterpolate(const std::array<T, kBundle>& f, const BundleWeights& bw) {
+    // The bundle point at node (i, j).
+    constexpr size_t kNode[kBundle] = {0, 6, 2, 5, 4, 8, 1, 7, 3};
+    T v(0.0);
+    for (size_t k = 0; k < kBundle; ++k) v += bw.w[k] * f[kNode[k]];
+    return v;
+}
 template <class T>
 T bundleInterpolate(const std::array<T, kBundle>& f, const Vec2& uv) {
-    auto basis = [](double t) {
-        return std::array<double, 3>{2.0 * (t - 0.5) * (t - 1.0), -4.0 * t * (t - 1.0), 2.0 * t * (t - 0.5)};
-    };
-    const auto bu = basis(uv.x), bv = basis(uv.y);
-    // f at the grid node (i, j), i, j in {0, 1, 2} (halves).
-    const T* g[3][3] = {{&f[0], &f[6], &f[2]}, {&f[5], &f[4], &f[8]}, {&f[1], &f[7], &f[3]}};
-    T v(0.0);
-    for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) v += (bu[size_t(i)] * bv[size_t(j)]) * *g[i][j];
-    return v;
+    return bundleInterpolate(f, BundleWeights(uv));
 }
 
 // Split in the middle of log z where a slab spans more than a factor 2 (the
@@ -646,9 +659,7 @@ private:
             }
             // A chord clear of the subset's box cannot hit (and may be far beyond
             // what Embree accepts: a sphere's curve outside its disk runs to 1e18).
-            // A straight ray's one chord is tested against the box alone, as on
-            // the lean path (ChordStream): the grid seldom clears it.
-            if (chordClear(straight_ ? EyeBox{bounds_.lo, bounds_.hi, nullptr} : bounds_, s.a.p, s.b.p)) continue;
+            if (chordClear(bounds_, s.a.p, s.b.p)) continue;
             chordA_ = s.a;
             chordB_ = s.b;
             return true;
