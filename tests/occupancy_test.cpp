@@ -72,7 +72,7 @@ TEST(Occupancy, EmptyBoxesHoldNoGeometry) {
 // Flat geometry (a quad at one depth) gets one layer of cells, and no grid at
 // all is built for a point: then nothing is ever called empty within bounds.
 TEST(Occupancy, FlatAndDegenerateBounds) {
-    const Vec3 a(-1, -1, 5), b(1, -1, 5), c(1, 1, 5), d(-1, 1, 5);
+    const Vec3 a(-1, -1, 5), b(1, -1, 5), c(1, 1, 5);
     OccupancyGrid grid(a, c);
     EXPECT_EQ(grid.cells()[2], 1);
     grid.addTriangle(a, b, c);  // the lower right half only
@@ -80,7 +80,6 @@ TEST(Occupancy, FlatAndDegenerateBounds) {
     EXPECT_FALSE(grid.boxEmpty(Vec3(0.5, -0.5, 4.0), Vec3(0.6, -0.4, 6.0)));
     EXPECT_TRUE(grid.boxEmpty(Vec3(-0.9, 0.7, 4.0), Vec3(-0.7, 0.9, 6.0)));  // upper left: empty
     EXPECT_TRUE(grid.boxEmpty(Vec3(-1, -1, 5.5), Vec3(1, 1, 6.0)));        // behind the quad
-    (void)d;
     const OccupancyGrid none(a, a);
     EXPECT_FALSE(none.built());
     EXPECT_FALSE(none.boxEmpty(a, a));

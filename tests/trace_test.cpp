@@ -438,6 +438,52 @@ TEST(Trace, OccupancyCullsWithoutChangingThePicture) {
     }
 }
 
+// A curved plan's pad (BundleEnd) bounds how far a ray's eye point at a slab end
+// strays from the one interpolated from the bundle: ChordStream passes a slab
+// without solving its ends where the padded guessed chord is clear, so a pad
+// below the error could lose a hit. Every 16x16 block of the still life's view
+// on the spherical preset's sphere with an n blend and with curved C, every
+// slab end of its plan, 81 rays a block. (Measured over the bench scenes at
+// 320x240: the pad is 3.5 to 69 times the largest error, least for n blend.)
+TEST(Trace, CurvedPlanPadsBoundTheInterpolation) {
+    for (const std::string proj : {"preset = \"spherical\"\nn = [1, 0, -1, -1]",
+                                   "preset = \"spherical\"\ncenter = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]"}) {
+        const int W = 64, H = 48;
+        const Scene scene = parseScene(sphereScene(proj, W, H), "test.toml", ".");
+        const ResolvedScene rs = resolveScene(scene);
+        const EmbreeScene es(rs);
+        const Projection& model = rs.projections[0].model;
+        const PixelMetric metric{rs.window, W, H};
+        const WarpedRaySettings set;
+        const auto range = es.subsetDepthRange(0);
+        const EyeBox box;  // nothing dropped: every slab end is checked
+        auto near = [](const Vec3&, double) { return true; };
+        auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+        double worst = 0.0;
+        int ends = 0;
+        for (int bj = 0; bj < H; bj += 16)
+            for (int bi = 0; bi < W; bi += 16) {
+                const std::array<Vec2, 4> corners{X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+                std::vector<PlannedSlab> plan;
+                if (!planTile(model, corners, std::max(range[0], rs.nearClip), range[1], box, metric, set, near, plan))
+                    continue;
+                for (const PlannedSlab& ps : plan)
+                    for (const auto& [z, end] : {std::pair{ps.za, &ps.endA}, std::pair{ps.zb, &ps.endB}}) {
+                        ++ends;
+                        for (int a = 0; a <= 8; ++a)
+                            for (int b = 0; b <= 8; ++b) {
+                                const Vec2 uv(a / 8.0, b / 8.0);
+                                const Inverse inv = model.inverse(X(bi + 16 * uv.x, bj + 16 * uv.y), z);
+                                if (!inv.ok()) continue;
+                                worst = std::max(worst, glm::length(bundleInterpolate(end->p, uv) - inv.p) / end->pad);
+                            }
+                    }
+            }
+        EXPECT_GT(ends, 20) << proj;
+        EXPECT_LT(worst, 0.5) << proj;  // the pad at least twice the error
+    }
+}
+
 // The plan bundle's interpolation (bundleInterpolate) reproduces every
 // biquadratic in (u, v) from its values at the bundle's nine points.
 TEST(Trace, BundleInterpolationIsBiquadratic) {

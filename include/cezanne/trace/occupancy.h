@@ -18,8 +18,8 @@ namespace cz {
 class OccupancyGrid {
 public:
     // Cells across the bounds' longest side (other sides in proportion): at 128,
-    // 8.6 MB of sums a subset; against 64, 30 to 40% fewer chords traced for bent
-    // rays and 2 to 8% less time (bench scenes, 320x240).
+    // 8.6 MB of sums a subset; against 64, 28 to 38% fewer chords traced for bent
+    // rays and 2 to 8% less time (still life, workshop, knot; 320x240, 1 thread).
     static constexpr int kMaxCells = 128;
 
     OccupancyGrid() = default;  // no cells: every box within bounds is occupied

@@ -74,9 +74,10 @@ constexpr size_t kBundle = 9;
 // eye point and surface depth (log zs), for the guesses of the rays between
 // them (bundleInterpolate), and `pad`, how far those rays' eye points may stray
 // from the interpolated ones: twice the center's stray from the corners' mean,
-// as the plan pads its boxes, and a hundredth of the bundle's diagonal (the
-// interpolation's error where that stray is zero by symmetry, a cubic's, is
-// about 1e-4 of it for a sphere over a 16-pixel block).
+// as the plan pads its boxes, and a hundredth of the bundle's diagonal (for
+// where that stray is zero by symmetry). Over the bench scenes' 16x16 blocks at
+// 320x240 on the sphere it is 3.5 (n blend) to 69 times the largest error
+// (Trace.CurvedPlanPadsBoundTheInterpolation asserts twice).
 struct BundleEnd {
     std::array<double, kBundle> logZs;
     std::array<Vec3, kBundle> p;
@@ -281,8 +282,10 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
                 whole &= g.inv.ok();
                 e.p[k] = g.inv.p;
                 // A kept guess lands where its own surface depth puts it.
-                if (g.inv.ok()) e.logZs[k] = g.miss >= 0.0 ? logZs : proj.logSurfaceDepth(t, X[k], g.inv.p);
-                if (g.inv.ok() && std::isfinite(between)) lastMiss = e.logZs[k] - between;
+                if (g.inv.ok()) {
+                    e.logZs[k] = g.miss >= 0.0 ? logZs : proj.logSurfaceDepth(t, X[k], g.inv.p);
+                    if (std::isfinite(between)) lastMiss = e.logZs[k] - between;
+                }
             }
             return e;
         }
@@ -350,8 +353,8 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
         const bool small = bounds.smallAgainst(radius);
         std::optional<Vec3> found;
         // With an occupancy grid (boxClear above) the point query drops next to
-        // nothing more: the same chords within 2%, 0 to 4% less time (bench
-        // scenes, 320x240); it serves where no grid was built.
+        // nothing more: the same chords within 2%, 0 to 7% less time (bench
+        // scenes, 320x240, 2 threads); it serves where no grid was built.
         if (small && !bounds.cells && !ballOccupied(near, 0.5 * (lo + hi), radius, witness, found)) return;
         const std::optional<Vec3>& inside = found ? found : witness;
         const bool trusted = chordError(a, b) <= set.tol;
