@@ -161,6 +161,30 @@ TEST(Projection, SphereDiskHasNoPreimageOutside) {
     EXPECT_NE(Q.inverse({1.5, 1.5}, 5.0).status, InverseStatus::Ok);
 }
 
+// The fold factor on the sphere and the cylinder stays positive where the map
+// does not fold, however far out: with n = -1 (+ 1e-17, as an n blend ends) it is
+// z^2 / (z^2 + |s|^2), which 1 - |s|^2 / (z^2 + |s|^2) rounds to 0 (a fold)
+// once |s| > 1e8 z. There is no fold for n >= -1 with C = 0, so inverse() must
+// not report one; n = -1.5 still folds, at |s| = sqrt(2) z.
+TEST(Projection, FarFoldFactorDoesNotCancel) {
+    const double z = 2.0;
+    for (const Surface& surface : {Surface(SphereSurface{1.0}), Surface(CylinderSurface{1.0})}) {
+        for (double n : {-1.0, -1.0 + 1e-17, -0.999999}) {
+            const Projection P = makeProjection(surface, {n, n, n, n}, {});
+            for (double r : {1e3, 1e9, 1e15, 1e21}) {
+                const double f = P.foldFactor({r, 0.0}, z);
+                EXPECT_GT(f, 0.0) << "n " << n << " |s| " << r;
+                EXPECT_NEAR(f, (z * z + (1.0 + n) * r * r) / (z * z + r * r), 1e-12 * f) << r;
+                EXPECT_NE(P.inverse(P.forward({r, 0.0, z}), z).status, InverseStatus::Fold)
+                    << "n " << n << " |s| " << r;
+            }
+        }
+        const Projection Q = makeProjection(surface, {-1.5, -1.5, -1.5, -1.5}, {});
+        EXPECT_GT(Q.foldFactor({1.4 * z, 0.0}, z), 0.0);
+        EXPECT_LT(Q.foldFactor({1.42 * z, 0.0}, z), 0.0);
+    }
+}
+
 // n = +-12, a 179 degree field of view, depths of 1e-6 and Kz = 1e-6 produce no
 // NaN or inf, and every inverse found still round-trips.
 TEST(Projection, ExtremeParametersGiveNoNaN) {

@@ -582,6 +582,34 @@ TEST(Trace, CurvedPlansKeepThePicture) {
     }
 }
 
+// A warped ray's image can bend one way and then the other within a slab (an
+// inflection: an n blend on a sphere), so that a chord is within tol at its
+// midpoint and several tol off between. The default scene (a sphere, n from +1
+// to -1) at tol 0.05 then lost 7 hits of a tol-0.002 reference at 160x120 when
+// only midpoints were tested; with the quarter points (kChordChecks), 1.
+TEST(Trace, InflectedChordsKeepTheirHits) {
+    Scene scene = loadScene(std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "default.toml");
+    scene.image.width = 160;
+    scene.image.height = 120;
+    scene.image.spp = 1;
+    const ResolvedScene rs = resolveScene(scene);
+    const EmbreeScene es(rs);
+    RenderSettings settings;
+    settings.quiet = true;
+    settings.ray.tol = 0.002;
+    const Image ref = renderImage(rs, es, settings, nullptr);
+    settings.ray.tol = 0.05;
+    const Image img = renderImage(rs, es, settings, nullptr);
+    long refHits = 0, lost = 0, gained = 0;
+    for (size_t k = 0; k < ref.pixels.size(); ++k) {
+        const bool a = ref.pixels[k].objectId >= 0, b = img.pixels[k].objectId >= 0;
+        refHits += a, lost += a && !b, gained += b && !a;
+    }
+    EXPECT_GT(refHits, 5000);
+    EXPECT_LE(lost, 3) << "of " << refHits;
+    EXPECT_LE(gained, 3) << "of " << refHits;
+}
+
 // Straight rays on a Bezier surface start from near ends interpolated in each
 // tile's grid of solved inverses, kept only within a quarter of tol of X: on a
 // straight ray every point of the chord lands where its near end does, so no

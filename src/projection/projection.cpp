@@ -22,9 +22,24 @@ inline double scaleFactor(double nz, double z, double logZ, double zs) {
 }
 inline double scaleFactor(double nz, double z, double zs) { return scaleFactor(nz, z, logZFor(nz, z), zs); }
 
-// H'(u) = 1 - n rho (grad zs . e) / zs at s = C + rho e, from the surface there.
-double slopeH(double nz, double rho, const SurfaceSample& ss, const Vec2& e) {
-    return 1.0 - nz * rho * glm::dot(ss.grad, e) / ss.zs;
+// det J / g^2 = 1 - (n / zs) grad zs . (s - C) at s, from the surface there
+// (SPEC 4); on the half-line s = C + rho e it is H'(u). The sphere and the
+// cylinder have grad zs / zs = -s / q, q = z^2 + |s|^2 (x alone on the
+// cylinder), so it is (z^2 + (1 + n) |s|^2 - n s . C) / q, written so that it
+// does not cancel: 1 - n |s|^2 / q rounds to 0 for n = -1 once |s| > 1e8 z,
+// which flagged folds where there are none (fov 179, the spherical preset with
+// an n blend, whose corner rays' curves run out to |s| ~ 1e21).
+double foldAt(const Surface& surface, double nz, const Vec2& s, const Vec2& c, double z,
+              const SurfaceSample& ss) {
+    if (std::holds_alternative<SphereSurface>(surface)) {
+        const double s2 = glm::dot(s, s);
+        return (z * z + (1.0 + nz) * s2 - nz * glm::dot(s, c)) / (z * z + s2);
+    }
+    if (std::holds_alternative<CylinderSurface>(surface)) {
+        const double s2 = s.x * s.x;
+        return (z * z + (1.0 + nz) * s2 - nz * s.x * c.x) / (z * z + s2);
+    }
+    return 1.0 - nz * glm::dot(ss.grad, s - c) / ss.zs;
 }
 
 // H(u) and H'(u) of projection.h on the half-line s = c + e^u e from C through X
@@ -37,9 +52,9 @@ struct HalfLine {
         double H, dH;
     };
     Eval operator()(double u) const {
-        const double rho = std::exp(u);
-        const SurfaceSample ss = sampleSurface(surface, c + rho * e, z);
-        return {u + nz * (logZ - std::log(ss.zs)) - logDist, slopeH(nz, rho, ss, e)};
+        const Vec2 s = c + std::exp(u) * e;
+        const SurfaceSample ss = sampleSurface(surface, s, z);
+        return {u + nz * (logZ - std::log(ss.zs)) - logDist, foldAt(surface, nz, s, c, z, ss)};
     }
 };
 
@@ -61,16 +76,6 @@ Vec2 Projection::centerAt(double z) const {
     if (centerConstant()) return C[0];
     const auto b = bernstein3(depthParameter(z));
     return b[0] * C[0] + b[1] * C[1] + b[2] * C[2] + b[3] * C[3];
-}
-
-Vec2 Projection::skew(const Vec3& p) const {
-    const double dz = p.z - skewPivot;
-    return {p.x - K.x / K.z * dz, p.y - K.y / K.z * dz};
-}
-
-Vec3 Projection::unskew(const Vec2& s, double z) const {
-    const double dz = z - skewPivot;
-    return {s.x + K.x / K.z * dz, s.y + K.y / K.z * dz, z};
 }
 
 double Projection::logG(const Vec2& s, double z) const {
@@ -112,8 +117,7 @@ Mat2 Projection::jacobian(const Vec2& s, double z) const {
 double Projection::foldFactor(const Vec2& s, double z) const {
     const double nz = nAt(z);
     if (nz == 0.0) return 1.0;
-    const SurfaceSample ss = sampleSurface(surface, s, z);
-    return 1.0 - nz / ss.zs * glm::dot(ss.grad, s - centerAt(z));
+    return foldAt(surface, nz, s, centerAt(z), z, sampleSurface(surface, s, z));
 }
 
 double Projection::detJ(const Vec2& s, double z) const {
@@ -121,7 +125,7 @@ double Projection::detJ(const Vec2& s, double z) const {
     if (nz == 0.0) return 1.0;
     const SurfaceSample ss = sampleSurface(surface, s, z);  // once, for g and the fold factor
     const double g = scaleFactor(nz, z, ss.zs);
-    return g * g * (1.0 - nz / ss.zs * glm::dot(ss.grad, s - centerAt(z)));
+    return g * g * foldAt(surface, nz, s, centerAt(z), z, ss);
 }
 
 Inverse Projection::finish(const Vec2& s, double z) const {
@@ -221,7 +225,7 @@ Projection::NearPoint Projection::pointOnHalfLine(const DepthTerms& t, const Vec
     const Vec2 s = t.c + rho * e;
     if (!isFinite(s)) return {};
     const SurfaceSample ss = sampleSurface(surface, s, t.z);
-    if (!(slopeH(t.n, rho, ss, e) > 0.25)) return {};
+    if (!(foldAt(surface, t.n, s, t.c, t.z, ss) > 0.25)) return {};
     // T(s) = C + g rho e: on the half-line, off X by rho g - |X - C|.
     return {finish(s, t.z), (rho * scaleFactor(t.n, t.z, t.logZ, ss.zs) - dist) * e};
 }
@@ -336,12 +340,6 @@ Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
     if (!(f.dH > 0.0)) return {InverseStatus::Fold, {}, {}};
     if (!(std::abs(f.H) <= 1e-10)) return {InverseStatus::NoPreimage, {}, {}};
     return finish(c + std::exp(u) * e, z);
-}
-
-Inverse Projection::alongStraightRay(const Inverse& at0, double z0, double z) const {
-    if (!at0.ok()) return at0;
-    const Vec2 c = C[0];  // constant on straight rays
-    return finish(c + (at0.s - c) * (n[0] == 0.0 ? 1.0 : z / z0), z);
 }
 
 bool Projection::onPrincipalSheet(const Vec3& p) const {

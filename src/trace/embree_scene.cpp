@@ -196,8 +196,8 @@ bool EmbreeScene::finishHit(const RTCRayHit& rh, const Subset& s, SegmentHit& hi
     hit.t = rh.ray.tfar;
     hit.objectId = info.objectId;
     hit.instanceId = info.instanceId;
-    hit.geometricNormal = glm::normalize(Vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z));
-    hit.normal = hit.geometricNormal;
+    // The interpolated vertex normal where the mesh has them, else (or where
+    // they cancel) the geometric one.
     const Prototype& proto = prototypes_[size_t(info.objectId)];
     if (!proto.normals.empty()) {
         const auto& tri = proto.triangles[rh.hit.primID];
@@ -205,8 +205,12 @@ bool EmbreeScene::finishHit(const RTCRayHit& rh, const Subset& s, SegmentHit& hi
         const Vec3 n = (1.0 - u - v) * proto.normals[tri[0]] + u * proto.normals[tri[1]] +
                        v * proto.normals[tri[2]];
         const double len = glm::length(n);
-        if (len > 0.0) hit.normal = n / len;
+        if (len > 0.0) {
+            hit.normal = n / len;
+            return true;
+        }
     }
+    hit.normal = glm::normalize(Vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z));
     return true;
 }
 

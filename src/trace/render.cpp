@@ -64,6 +64,12 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     Image image(W, H);
     const Shader shader(rs, &scene);
     const PixelMetric metric{rs.window, W, H};
+    // Window::screenPoint with its divisions once: image position (px, py) in
+    // pixels to the screen point (SPEC 1).
+    const Vec2 perPixel((rs.window.xmax - rs.window.xmin) / W, (rs.window.ymax - rs.window.ymin) / H);
+    auto screen = [&](double px, double py) {
+        return Vec2(rs.window.xmin + px * perPixel.x, rs.window.ymax - py * perPixel.y);
+    };
     const float tfar = 1.0f + settings.ray.chordOverlap;
 
     // Depth range of each subset's warped rays: its geometry, never nearer than
@@ -202,6 +208,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             // The lean path first, for the rays whose chords are known; the
             // others, and lean rays whose hit needs refining, walk.
             const bool straight = rp.model.raysAreStraight();
+            const double farScale = straight ? rp.model.straightScale(z0, z1) : 1.0;
             if (settings.chordStreams && z1 > z0 && (straight || share == Share::Plans)) {
                 ChordStream& cs = sc.chords;
                 cs.clear();
@@ -216,7 +223,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     double miss;
                     const Inverse a = nearInverse(k, X, &miss);
                     if (a.ok()) {
-                        cs.addChord(uint32_t(k), X, a.p, rp.model.alongStraightRay(a, z0, z1).p, miss);
+                        cs.addChord(uint32_t(k), X, a.p, rp.model.alongStraightRayScaled(a, farScale, z1).p, miss);
                     } else {  // as the walker ends it: no curve
                         hits[k] = WarpedRayHit{};
                         hits[k].flags = kFlagNoInverse | (a.status == InverseStatus::Fold ? kFlagFold : 0u);
@@ -294,7 +301,10 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             }
         }
         for (size_t k = 0; k < n; ++k)
-            if (!keys[k].hit) results[k].hit.flags = missFlags[k];
+            if (!keys[k].hit) {
+                results[k] = SampleResult{};
+                results[k].hit.flags = missFlags[k];
+            }
     };
 
     // The subset-screen points of the corners of pixels [a0, a1] x [b0, b1], in
@@ -303,7 +313,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::array<Vec2, 4> c;
         const int ci[4] = {a0, a1, a0, a1}, cj[4] = {b0, b0, b1, b1};
         for (size_t k = 0; k < 4; ++k)
-            c[k] = rs.projections[size_t(p)].placement.invert(rs.window.screenPoint(ci[k], cj[k], W, H));
+            c[k] = rs.projections[size_t(p)].placement.invert(screen(ci[k], cj[k]));
         return c;
     };
     // Work a tile's rays share, per subset, where its projection allows:
@@ -370,8 +380,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 // Newton from the corners' bilinear guess.
                 auto node = [&](int a, int b) {
                     return rs.projections[size_t(p)].placement.invert(
-                        rs.window.screenPoint(i0 + (i1 - i0) * double(a) / kGrid,
-                                              j0 + (j1 - j0) * double(b) / kGrid, W, H));
+                        screen(i0 + (i1 - i0) * double(a) / kGrid, j0 + (j1 - j0) * double(b) / kGrid));
                 };
                 auto& q = sc.nearGrid[size_t(p)];
                 bool ok = true;
@@ -416,13 +425,13 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
                     const Vec2 o = samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed);
                     sm->i = i, sm->j = j, sm->offset = o;
-                    sm->X = rs.window.screenPoint(i + o.x, j + o.y, W, H);
+                    sm->X = screen(i + o.x, j + o.y);
                     sm->block = ((j - j0) / B) * blocksAcross + (i - i0) / B;
                     sm->inTile = Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0));
                 }
         shareTile(sc, i0, i1, j0, j1);
         std::vector<SampleResult>& results = sc.results;
-        results.assign(samples.size(), SampleResult{});
+        results.resize(samples.size());  // each written by traceBatch
         for (size_t b = 0; b < samples.size(); b += kBatch)
             traceBatch(sc, samples.data() + b, std::min(kBatch, samples.size() - b), results.data() + b, ts);
 

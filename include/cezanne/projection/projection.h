@@ -57,8 +57,18 @@ struct Projection {
     Vec2 centerAt(double z) const;
 
     // s = (x - kx (z - zk), y - ky (z - zk)) and back.
-    Vec2 skew(const Vec3& p) const;
-    Vec3 unskew(const Vec2& s, double z) const;
+    // Inline, and with no division where K is on the z axis (no skew): every
+    // ray's ends and every residual go through them.
+    Vec2 skew(const Vec3& p) const {
+        if (K.x == 0.0 && K.y == 0.0) return {p.x, p.y};
+        const double dz = p.z - skewPivot;
+        return {p.x - K.x / K.z * dz, p.y - K.y / K.z * dz};
+    }
+    Vec3 unskew(const Vec2& s, double z) const {
+        if (K.x == 0.0 && K.y == 0.0) return {s.x, s.y, z};
+        const double dz = z - skewPivot;
+        return {s.x + K.x / K.z * dz, s.y + K.y / K.z * dz, z};
+    }
 
     // log g = n (log z - log zs), clamped to +-700 so that g stays finite; and g
     // itself within the same clamp (n = +-1 as a plain ratio, 1 where n = 0).
@@ -145,7 +155,17 @@ struct Projection {
     // Where a straight warped ray (raysAreStraight()) whose point at depth z0 is
     // `at0` passes depth z: s(z) = C + (s(z0) - C) (z / z0)^-n, n being 0 or -1.
     // One inverse then serves a whole chord.
-    Inverse alongStraightRay(const Inverse& at0, double z0, double z) const;
+    Inverse alongStraightRay(const Inverse& at0, double z0, double z) const {
+        return alongStraightRayScaled(at0, straightScale(z0, z), z);
+    }
+    // The same with the factor (z / z0)^-n of depths z0 and z once for every ray.
+    double straightScale(double z0, double z) const { return n[0] == 0.0 ? 1.0 : z / z0; }
+    Inverse alongStraightRayScaled(const Inverse& at0, double scale, double z) const {
+        if (!at0.ok()) return at0;
+        const Vec2 c = C[0];  // constant on straight rays
+        const Vec2 s = c + (at0.s - c) * scale;
+        return {InverseStatus::Ok, s, unskew(s, z)};
+    }
 
     // Whether eye point p lies on the principal sheet (SPEC 4): the principal
     // inverse of its own image gives it back. Points off it are clipped, by the

@@ -29,7 +29,6 @@ struct SegmentHit {
     float t = 0.0f;
     int objectId = -1, instanceId = -1;
     Vec3 normal{0.0};  // unit shading normal in eye space (not yet faced)
-    Vec3 geometricNormal{0.0};
 };
 
 class EmbreeScene {

@@ -49,10 +49,21 @@ struct WarpedRayHit {
 };
 
 // Converts screen offsets into pixels for the residual and the chord test.
+// Window::pixels with its two divisions done once: the residual of every hit
+// and every chord test goes through it.
 struct PixelMetric {
     Window window;
     int width = 1, height = 1;
-    double pixels(const Vec2& dX) const { return window.pixels(dX, width, height); }
+    Vec2 scale{0.5, 0.5};  // pixels per screen unit, per axis
+
+    PixelMetric() = default;
+    PixelMetric(const Window& w, int wpx, int hpx)
+        : window(w), width(wpx), height(hpx),
+          scale(double(wpx) / (w.xmax - w.xmin), double(hpx) / (w.ymax - w.ymin)) {}
+    double pixels(const Vec2& dX) const {
+        const double px = dX.x * scale.x, py = dX.y * scale.y;
+        return std::sqrt(px * px + py * py);
+    }
 };
 
 // Where a subset's geometry is in eye space: an axis-aligned box, and where
@@ -159,6 +170,14 @@ template <class T>
 T bundleInterpolate(const std::array<T, kBundle>& f, const Vec2& uv) {
     return bundleInterpolate(f, BundleWeights(uv));
 }
+
+// Where on a chord (as a fraction of the way from its near end) its error is
+// measured. SPEC 4 measures the midpoint; its quarter points are measured too,
+// where the midpoint holds, because a warped ray's image can bend one way and
+// then the other (an inflection: n blends on a curved surface). Such a chord was
+// within tol at its midpoint and 0.44 px off at t = 0.8 (the workshop, sphere n
+// blend), and on the default scene chords like it missed 12 of 32,796 hits.
+inline constexpr std::array<double, 3> kChordChecks{0.5, 0.25, 0.75};
 
 // Split in the middle of log z where a slab spans more than a factor 2 (the
 // curves are power laws in z near the eye), else in the middle.
@@ -290,17 +309,22 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
             return e;
         }
     };
-    // The chord error at the bundle's points of the chords between a and b.
+    // The chord error at the bundle's points of the chords between a and b, at
+    // the chord points of kChordChecks (the quarters where the midpoint holds).
     auto chordError = [&](const Ends& a, const Ends& b) {
         double err = 0.0;
-        if constexpr (plane) {
-            const Projection::PlaneTerms t = proj.planeTerms(0.5 * (a.z + b.z));
-            for (size_t k = 0; k < 4; ++k)
-                err = std::max(err, metric.pixels(proj.planeForward(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
-        } else {
-            const Projection::DepthTerms t = proj.depthTerms(0.5 * (a.z + b.z));
-            for (size_t k = 0; k < N; ++k)
-                err = std::max(err, metric.pixels(proj.forwardAt(t, 0.5 * (a.p[k] + b.p[k])) - X[k]));
+        for (double f : kChordChecks) {
+            const double z = a.z + f * (b.z - a.z);
+            if constexpr (plane) {
+                const Projection::PlaneTerms t = proj.planeTerms(z);
+                for (size_t k = 0; k < 4; ++k)
+                    err = std::max(err, metric.pixels(proj.planeForward(t, a.p[k] + f * (b.p[k] - a.p[k])) - X[k]));
+            } else {
+                const Projection::DepthTerms t = proj.depthTerms(z);
+                for (size_t k = 0; k < N; ++k)
+                    err = std::max(err, metric.pixels(proj.forwardAt(t, a.p[k] + f * (b.p[k] - a.p[k])) - X[k]));
+            }
+            if (err > set.tol) break;
         }
         return err;
     };
@@ -594,9 +618,15 @@ private:
         return {z, inv.p, inv.ok(), warmStart_ && inv.ok() ? logSurfaceAt(z, inv.p) : std::nan("")};
     }
 
-    // The error of a chord (SPEC 4): where its midpoint lands, in pixels from X.
+    // The error of a chord (SPEC 4): where its midpoint lands, in pixels from X;
+    // where that is within tol and the chord may reach the geometry, where its
+    // quarter points land too (kChordChecks).
     double chordError(const Vec3& a, const Vec3& b) const {
-        return metric_.pixels(proj_.forward(0.5 * (a + b)) - X_);
+        double err = metric_.pixels(proj_.forward(0.5 * (a + b)) - X_);
+        if (err > set_.tol || chordClear(bounds_, a, b)) return err;
+        for (double f : {kChordChecks[1], kChordChecks[2]})
+            err = std::max(err, metric_.pixels(proj_.forward(a + f * (b - a)) - X_));
+        return err;
     }
 
     // Whether the curve through a, m, b surely misses the geometry: the box of the
