@@ -48,9 +48,9 @@ struct WarpedRayHit {
     int rays = 0;             // segments sent to the intersector, refinement included
 };
 
-// Converts screen offsets into pixels for the residual and the chord test.
-// Window::pixels with its two divisions done once: the residual of every hit
-// and every chord test goes through it.
+// Converts screen offsets into pixels for the residual and the chord test:
+// Window::pixels, with its two divisions done once (every hit and every chord
+// test goes through it).
 struct PixelMetric {
     Window window;
     int width = 1, height = 1;
