@@ -1,8 +1,9 @@
 // Tracing one warped ray (SPEC 4): the curve gamma(z) = T_z^-1(X) of eye points
 // that land on screen point X, as a polyline of straight chords, one per depth
 // slab, in depth order, stopping at the first hit; slabs are split only where the
-// chord's midpoint strays more than `tol` pixels from X, and a hit is refined
-// until its reprojection residual |T(H) - X| is within `tol`.
+// chord's midpoint strays more than `tol` pixels from X (or, stricter than the
+// SPEC, its quarter points do: kChordChecks), and a hit is refined until its
+// reprojection residual |T(H) - X| is within `tol`.
 //
 // The walk is resumable (WarpedRayWalker): it hands out one segment at a time and
 // is told whether it hit, so a tile can send the segments of all its rays to
