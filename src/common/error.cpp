@@ -7,7 +7,12 @@ std::string formatLocation(const SourceLoc& loc, const std::string& key) {
     std::string out;
     if (!loc.file.empty()) {
         out += loc.file;
-        if (loc.line > 0) out += ":" + std::to_string(loc.line);
+        // Appended piece by piece: ":" + std::to_string(...) trips GCC 12's
+        // false -Wrestrict in the string concatenation (GCC bug 105329).
+        if (loc.line > 0) {
+            out += ':';
+            out += std::to_string(loc.line);
+        }
         out += ": ";
     }
     if (!key.empty()) out += "key '" + key + "': ";
