@@ -10,6 +10,7 @@
 #include "cezanne/common/math.h"
 
 #include <array>
+#include <cmath>
 #include <string>
 #include <variant>
 
@@ -46,10 +47,37 @@ struct BezierSurface {
 
 using Surface = std::variant<PlaneSurface, SphereSurface, CylinderSurface, BezierSurface>;
 
+namespace detail {  // the Bezier patch, out of line (surface.cpp)
+SurfaceSample sampleBezier(const BezierSurface& bz, const Vec2& s, double z);
+double bezierDepthAt(const BezierSurface& bz, const Vec2& s, double z);
+}  // namespace detail
+
 // zs(a, b) and its gradient with respect to s = (s_x, s_y) at depth z > 0.
-SurfaceSample sampleSurface(const Surface& surface, const Vec2& s, double z);
+// Inline for the closed forms: every inverse and forward step samples it.
+inline SurfaceSample sampleSurface(const Surface& surface, const Vec2& s, double z) {
+    if (const auto* p = std::get_if<PlaneSurface>(&surface)) return {p->distance, {0.0, 0.0}};
+    // zs = R z / sqrt(z^2 + |s|^2); d zs/d s = -zs s / (z^2 + |s|^2).
+    if (const auto* sp = std::get_if<SphereSurface>(&surface)) {
+        const double q = z * z + s.x * s.x + s.y * s.y;
+        const double zs = sp->radius * z / std::sqrt(q);
+        return {zs, -zs * s / q};
+    }
+    // zs = R z / sqrt(z^2 + s_x^2).
+    if (const auto* c = std::get_if<CylinderSurface>(&surface)) {
+        const double q = z * z + s.x * s.x;
+        const double zs = c->radius * z / std::sqrt(q);
+        return {zs, {-zs * s.x / q, 0.0}};
+    }
+    return detail::sampleBezier(std::get<BezierSurface>(surface), s, z);
+}
 // zs alone, the same value: for T, which needs no gradient.
-double surfaceDepthAt(const Surface& surface, const Vec2& s, double z);
+inline double surfaceDepthAt(const Surface& surface, const Vec2& s, double z) {
+    if (const auto* p = std::get_if<PlaneSurface>(&surface)) return p->distance;
+    if (const auto* sp = std::get_if<SphereSurface>(&surface))
+        return sp->radius * z / std::sqrt(z * z + s.x * s.x + s.y * s.y);
+    if (const auto* c = std::get_if<CylinderSurface>(&surface)) return c->radius * z / std::sqrt(z * z + s.x * s.x);
+    return detail::bezierDepthAt(std::get<BezierSurface>(surface), s, z);
+}
 
 // zs in the direction (a, b) given as (tan a, tan b).
 double surfaceDepth(const Surface& surface, double tanA, double tanB);
