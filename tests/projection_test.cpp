@@ -162,19 +162,21 @@ TEST(Projection, SphereDiskHasNoPreimageOutside) {
 }
 
 // The fold factor on the sphere and the cylinder stays positive where the map
-// does not fold, however far out: with n = -1 (+ 1e-17, as an n blend ends) it is
+// does not fold, however far out: with n = -1 (or just above, as an n blend ends) it is
 // z^2 / (z^2 + |s|^2), which 1 - |s|^2 / (z^2 + |s|^2) rounds to 0 (a fold)
 // once |s| > 1e8 z. There is no fold for n >= -1 with C = 0, so inverse() must
 // not report one; n = -1.5 still folds, at |s| = sqrt(2) z.
 TEST(Projection, FarFoldFactorDoesNotCancel) {
     const double z = 2.0;
     for (const Surface& surface : {Surface(SphereSurface{1.0}), Surface(CylinderSurface{1.0})}) {
-        for (double n : {-1.0, -1.0 + 1e-17, -0.999999}) {
+        for (double n : {-1.0, -1.0 + 1e-12, -0.999999}) {
             const Projection P = makeProjection(surface, {n, n, n, n}, {});
             for (double r : {1e3, 1e9, 1e15, 1e21}) {
                 const double f = P.foldFactor({r, 0.0}, z);
                 EXPECT_GT(f, 0.0) << "n " << n << " |s| " << r;
-                EXPECT_NEAR(f, (z * z + (1.0 + n) * r * r) / (z * z + r * r), 1e-12 * f) << r;
+                // z^2 / q + (1 + n) |s|^2 / q, summed the other way round from foldAt.
+                const double q = z * z + r * r;
+                EXPECT_NEAR(f, z * z / q + (1.0 + n) * (r * r / q), 1e-12 * f) << "n " << n << " |s| " << r;
                 EXPECT_NE(P.inverse(P.forward({r, 0.0, z}), z).status, InverseStatus::Fold)
                     << "n " << n << " |s| " << r;
             }

@@ -64,12 +64,6 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     Image image(W, H);
     const Shader shader(rs, &scene);
     const PixelMetric metric{rs.window, W, H};
-    // Window::screenPoint with its divisions once: image position (px, py) in
-    // pixels to the screen point (SPEC 1).
-    const Vec2 perPixel((rs.window.xmax - rs.window.xmin) / W, (rs.window.ymax - rs.window.ymin) / H);
-    auto screen = [&](double px, double py) {
-        return Vec2(rs.window.xmin + px * perPixel.x, rs.window.ymax - py * perPixel.y);
-    };
     const float tfar = 1.0f + settings.ray.chordOverlap;
 
     // Depth range of each subset's warped rays: its geometry, never nearer than
@@ -313,7 +307,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         std::array<Vec2, 4> c;
         const int ci[4] = {a0, a1, a0, a1}, cj[4] = {b0, b0, b1, b1};
         for (size_t k = 0; k < 4; ++k)
-            c[k] = rs.projections[size_t(p)].placement.invert(screen(ci[k], cj[k]));
+            c[k] = rs.projections[size_t(p)].placement.invert(metric.screenPoint(ci[k], cj[k]));
         return c;
     };
     // Work a tile's rays share, per subset, where its projection allows:
@@ -380,7 +374,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 // Newton from the corners' bilinear guess.
                 auto node = [&](int a, int b) {
                     return rs.projections[size_t(p)].placement.invert(
-                        screen(i0 + (i1 - i0) * double(a) / kGrid, j0 + (j1 - j0) * double(b) / kGrid));
+                        metric.screenPoint(i0 + (i1 - i0) * double(a) / kGrid, j0 + (j1 - j0) * double(b) / kGrid));
                 };
                 auto& q = sc.nearGrid[size_t(p)];
                 bool ok = true;
@@ -425,7 +419,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                     const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
                     const Vec2 o = samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed);
                     sm->i = i, sm->j = j, sm->offset = o;
-                    sm->X = screen(i + o.x, j + o.y);
+                    sm->X = metric.screenPoint(i + o.x, j + o.y);
                     sm->block = ((j - j0) / B) * blocksAcross + (i - i0) / B;
                     sm->inTile = Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0));
                 }

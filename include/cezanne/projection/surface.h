@@ -70,13 +70,11 @@ inline SurfaceSample sampleSurface(const Surface& surface, const Vec2& s, double
     }
     return detail::sampleBezier(std::get<BezierSurface>(surface), s, z);
 }
-// zs alone, the same value: for T, which needs no gradient.
+// zs alone, the same value: for T, which needs no gradient (inlined, the closed
+// forms' gradients are never computed; the Bezier patch skips its derivatives).
 inline double surfaceDepthAt(const Surface& surface, const Vec2& s, double z) {
-    if (const auto* p = std::get_if<PlaneSurface>(&surface)) return p->distance;
-    if (const auto* sp = std::get_if<SphereSurface>(&surface))
-        return sp->radius * z / std::sqrt(z * z + s.x * s.x + s.y * s.y);
-    if (const auto* c = std::get_if<CylinderSurface>(&surface)) return c->radius * z / std::sqrt(z * z + s.x * s.x);
-    return detail::bezierDepthAt(std::get<BezierSurface>(surface), s, z);
+    if (const auto* bz = std::get_if<BezierSurface>(&surface)) return detail::bezierDepthAt(*bz, s, z);
+    return sampleSurface(surface, s, z).zs;
 }
 
 // zs in the direction (a, b) given as (tan a, tan b).

@@ -49,18 +49,23 @@ struct WarpedRayHit {
     int rays = 0;             // segments sent to the intersector, refinement included
 };
 
-// Converts screen offsets into pixels for the residual and the chord test:
-// Window::pixels, with its two divisions done once (every hit and every chord
-// test goes through it).
+// Pixels and screen units, with the window's divisions done once: every sample
+// position, hit residual and chord test goes through it.
 struct PixelMetric {
-    Window window;
-    int width = 1, height = 1;
-    Vec2 scale{0.5, 0.5};  // pixels per screen unit, per axis
+    Vec2 origin{-1.0, 1.0};   // the screen point of image position (0, 0): (xmin, ymax)
+    Vec2 perPixel{2.0, 2.0};  // screen units a pixel, per axis
+    Vec2 scale{0.5, 0.5};     // pixels a screen unit, per axis
 
     PixelMetric() = default;
-    PixelMetric(const Window& w, int wpx, int hpx)
-        : window(w), width(wpx), height(hpx),
-          scale(double(wpx) / (w.xmax - w.xmin), double(hpx) / (w.ymax - w.ymin)) {}
+    PixelMetric(const Window& w, int width, int height)
+        : origin(w.xmin, w.ymax), perPixel((w.xmax - w.xmin) / width, (w.ymax - w.ymin) / height),
+          scale(double(width) / (w.xmax - w.xmin), double(height) / (w.ymax - w.ymin)) {}
+    // Window::screenPoint (to rounding): image position (px, py) in pixels, py
+    // from the top, to the screen point (SPEC 1).
+    Vec2 screenPoint(double px, double py) const {
+        return {origin.x + px * perPixel.x, origin.y - py * perPixel.y};
+    }
+    // Window::pixels: the length of a screen offset in pixels.
     double pixels(const Vec2& dX) const {
         const double px = dX.x * scale.x, py = dX.y * scale.y;
         return std::sqrt(px * px + py * py);
@@ -620,13 +625,14 @@ private:
     }
 
     // The error of a chord (SPEC 4): where its midpoint lands, in pixels from X;
-    // where that is within tol and the chord may reach the geometry, where its
-    // quarter points land too (kChordChecks).
-    double chordError(const Vec3& a, const Vec3& b) const {
-        double err = metric_.pixels(proj_.forward(0.5 * (a + b)) - X_);
-        if (err > set_.tol || chordClear(bounds_, a, b)) return err;
-        for (double f : {kChordChecks[1], kChordChecks[2]})
+    // where that is within tol and the chord may reach the geometry (`mayHit`),
+    // where its quarter points land too (kChordChecks).
+    double chordError(const Vec3& a, const Vec3& b, bool mayHit) const {
+        double err = 0.0;
+        for (double f : kChordChecks) {
             err = std::max(err, metric_.pixels(proj_.forward(a + f * (b - a)) - X_));
+            if (err > set_.tol || !mayHit) break;
+        }
         return err;
     }
 
@@ -684,16 +690,18 @@ private:
                 if (s.b.z > s.a.z) push(s.a, s.b, s.depth);
                 continue;
             }
-            if (!straight_ && !s.trusted && canSplit && chordError(s.a.p, s.b.p) > set_.tol) {
+            // A chord clear of the subset's box cannot hit (and may be far beyond
+            // what Embree accepts: a sphere's curve outside its disk runs to 1e18);
+            // its curve still may, where it strays from the chord.
+            const bool clear = chordClear(bounds_, s.a.p, s.b.p);
+            if (!straight_ && !s.trusted && canSplit && chordError(s.a.p, s.b.p, !clear) > set_.tol) {
                 const CurvePoint m = curveBetween(s.a, s.b, splitDepth(s.a.z, s.b.z));
                 if (m.ok && clearOf(s.a.p, s.b.p, m.p)) continue;
                 push(m, s.b, s.depth + 1);
                 push(s.a, m, s.depth + 1);
                 continue;
             }
-            // A chord clear of the subset's box cannot hit (and may be far beyond
-            // what Embree accepts: a sphere's curve outside its disk runs to 1e18).
-            if (chordClear(bounds_, s.a.p, s.b.p)) continue;
+            if (clear) continue;
             chordA_ = s.a;
             chordB_ = s.b;
             return true;
