@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PACKAGES=(cmake g++ make pkg-config fonts-dejavu-core
-  libembree-dev libopenimageio-dev openimageio-tools libopenexr-dev libtbb-dev
+  libembree-dev libopenimageio-dev openimageio-tools libopenexr-dev libpng-dev libtbb-dev
   libglm-dev libtomlplusplus-dev libcli11-dev libassimp-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev python3-matplotlib)
 

@@ -230,7 +230,7 @@ TEST_F(ExrTest, FailedWriteLeavesNothing) {
                  cz::RenderError);
     EXPECT_EQ(listing(), (std::vector<std::string>{"busy.exr", "plain"}));
 
-    // The PNG's rename fails after the EXR's went through: the EXR goes too.
+    // A folder where the PNG goes: found before anything is renamed, nothing written.
     fs::create_directories(dir / "half.png" / "keep");
     EXPECT_THROW(cz::writeRender(dir / "half.exr", testImage(8, 8), testMeta()),
                  cz::RenderError);

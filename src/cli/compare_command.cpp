@@ -72,6 +72,7 @@ Command addCompareCommand(CLI::App& app) {
 
     auto common = cmd.common;
     cmd.run = [o, common]() -> int {
+        if (!o->diff.empty()) requireExtension(o->diff, ".png", "--diff");
         if (!o->diff.empty() && (sameFile(o->diff, o->a) || sameFile(o->diff, o->b)))
             throw InputError("--diff '" + o->diff + "' would overwrite an input");
         const LoadedRender a = readRender(o->a);

@@ -2,6 +2,7 @@
 // runs the chosen subcommand and maps errors to exit codes (SPEC 9).
 #include "cezanne/cli/command.h"
 #include "cezanne/common/error.h"
+#include "cezanne/common/output_files.h"
 
 #include <tbb/global_control.h>
 #include <xmmintrin.h>
@@ -25,6 +26,9 @@ int main(int argc, char** argv) {
         const int rc = app.exit(e);
         return rc == 0 ? 0 : 2;  // bad arguments are bad input
     }
+
+    // SIGINT/SIGTERM remove the temporaries of outputs being written and exit 130/143.
+    cz::installSignalCleanup();
 
     // Embree wants flush-to-zero and denormals-are-zero, set before TBB starts its
     // workers (they inherit the control word).

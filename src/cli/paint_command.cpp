@@ -32,14 +32,13 @@ bool samePath(const fs::path& a, const fs::path& b) {
     return fs::weakly_canonical(a, ec) == fs::weakly_canonical(b, ec);
 }
 
-// The painting's stem: OUT without a .png or .exr ending, so OUT.png and OUT.exr
-// are written side by side.
+// The painting's stem: OUT without its .png ending, so OUT.png and OUT.exr are
+// written side by side. Any other -o is refused (exit 2).
 fs::path outputStem(const PaintArgs& args) {
     fs::path out = args.output.empty() ? fs::path(args.input) : fs::path(args.output);
     if (args.output.empty()) return out.replace_extension(".paint");
-    const std::string ext = out.extension().string();
-    if (ext == ".png" || ext == ".PNG" || ext == ".exr" || ext == ".EXR") out.replace_extension();
-    return out;
+    requireExtension(out, ".png", "-o");
+    return out.replace_extension();
 }
 
 int runPaint(const PaintArgs& args, const CommonOptions& common) {
@@ -53,6 +52,7 @@ int runPaint(const PaintArgs& args, const CommonOptions& common) {
     if (!args.strokes.empty() && samePath(args.strokes, input))
         throw InputError("--strokes '" + args.strokes + "' is the input; choose another path");
 
+    if (!args.strokes.empty()) requireExtension(args.strokes, ".svg", "--strokes");
     const LoadedRender in = readRender(input);
     validateParams(args.params);
 
@@ -65,9 +65,13 @@ int runPaint(const PaintArgs& args, const CommonOptions& common) {
     meta.extra.push_back({"cezanne:paint:style", args.params.style});
     meta.extra.push_back({"cezanne:paint:seed", std::to_string(args.params.seed)});
     meta.extra.push_back({"cezanne:paint:source", args.input});
-    writeRender(exr, result.painting, meta);
+    // The painting's PNG and EXR (and the strokes) go in as one set. The EXR is
+    // staged first, then the PNG, as writeRender would.
+    OutputSet outputs;
+    stageRender(outputs, exr, result.painting, meta);
     if (!args.strokes.empty())
-        writeStrokesSvg(args.strokes, result, in.image.width, in.image.height);
+        outputs.stage(args.strokes, strokesSvg(result, in.image.width, in.image.height));
+    outputs.commit();
 
     for (const std::string& w : result.warnings)
         std::fprintf(stderr, "cezanne: warning: %s\n", w.c_str());

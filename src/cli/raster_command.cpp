@@ -16,6 +16,7 @@ Command addRasterCommand(CLI::App& app) {
         double tol = 0.05;
         bool gouraud = false;
         uint64_t seed = 0;
+        bool noCryptomatte = false;
         SceneOverrides overrides;
     };
     auto opt = std::make_shared<Options>();
@@ -30,24 +31,29 @@ Command addRasterCommand(CLI::App& app) {
     sub->add_flag("--gouraud", opt->gouraud, "light the vertices and interpolate colour");
     sub->add_option("--seed", opt->seed,
                     "sample position seed (default: the scene's [image] seed)");
+    sub->add_flag("--no-cryptomatte", opt->noCryptomatte,
+                  "leave the CryptoObject00..02 layers out of the EXR");
     addSceneOverrides(sub, opt->overrides);
 
     cmd.run = [opt, common = cmd.common, sub]() -> int {
+        const std::filesystem::path out = opt->output.empty() ? defaultOutput(opt->scene, "-raster")
+                                                              : std::filesystem::path(opt->output);
+        requireExtension(out, ".exr", "-o");  // before the work, not after
         auto loaded = loadAndResolve(opt->scene, opt->overrides);
         const ResolvedScene& rs = loaded->resolved;
         printWarnings(rs.warnings, common->quiet);
-        const std::filesystem::path out = opt->output.empty() ? defaultOutput(opt->scene, "-raster")
-                                                              : std::filesystem::path(opt->output);
 
         RasterSettings settings;
         settings.tol = opt->tol;
         settings.gouraud = opt->gouraud;
         settings.seed = sub->count("--seed") ? opt->seed : loaded->scene.image.seed;
         settings.quiet = common->quiet;
+        settings.cryptomatte = !opt->noCryptomatte;
         RasterStats stats;  // the Embree scene answers the shading's shadow and mirror rays
         const Image image = rasterImage(rs, *loaded->embree, settings, &stats);
 
         RenderMetadata meta = renderMetadata(opt->scene, rs, opt->tol);
+        if (opt->noCryptomatte) meta.crypto = {};
         meta.hasResidual = false;
         meta.extra.push_back({"cezanne:renderer", opt->gouraud ? "raster-gouraud" : "raster"});
         writeRender(out, image, meta);

@@ -19,6 +19,7 @@ Command addRenderCommand(CLI::App& app) {
         uint64_t seed = 0;
         bool paint = false;
         std::string paintStyle = "impressionist";
+        bool noCryptomatte = false;
         SceneOverrides overrides;
     };
     auto opt = std::make_shared<Options>();
@@ -34,29 +35,36 @@ Command addRenderCommand(CLI::App& app) {
     sub->add_option("--paint-style", opt->paintStyle,
                     "style of --paint (impressionist, expressionist, colorist-wash, pointillist; "
                     "`cezanne paint` takes every parameter)");
+    sub->add_flag("--no-cryptomatte", opt->noCryptomatte,
+                  "leave the CryptoObject00..02 layers out of the EXR");
     addSceneOverrides(sub, opt->overrides);
 
     cmd.run = [opt, common = cmd.common, sub]() -> int {
+        const std::filesystem::path out =
+            opt->output.empty() ? defaultOutput(opt->scene, "") : std::filesystem::path(opt->output);
+        requireExtension(out, ".exr", "-o");  // before the work, not after
         auto loaded = loadAndResolve(opt->scene, opt->overrides);
         const ResolvedScene& rs = loaded->resolved;
         printWarnings(rs.warnings, common->quiet);
-        const std::filesystem::path out =
-            opt->output.empty() ? defaultOutput(opt->scene, "") : std::filesystem::path(opt->output);
 
         RenderSettings settings;
         settings.ray.tol = opt->tol;
         settings.seed = sub->count("--seed") ? opt->seed : loaded->scene.image.seed;
         settings.quiet = common->quiet;
+        settings.cryptomatte = !opt->noCryptomatte;
         RenderStats stats;
         const Image image = renderImage(rs, *loaded->embree, settings, &stats);
 
         RenderMetadata meta = renderMetadata(opt->scene, rs, opt->tol);
+        if (opt->noCryptomatte) meta.crypto = {};
         PaintParams paintParams;
         if (opt->paint) {  // bad style: exit 2 before the render, not after
             applyStyle(paintParams, opt->paintStyle);
             paintParams.seed = settings.seed;
         }
-        writeRender(out, image, meta);
+        // The render's EXR and PNG, and the painting's, go in as one set.
+        OutputSet outputs;
+        stageRender(outputs, out, image, meta);
         if (opt->paint) {
             // The painting from the render in memory, as `cezanne paint OUT.exr` would.
             LoadedRender in;
@@ -69,10 +77,13 @@ Command addRenderCommand(CLI::App& app) {
             std::filesystem::path paintOut = out;
             paintOut.replace_extension(".paint.exr");
             RenderMetadata paintMeta = meta;
+            paintMeta.crypto = {};  // the painting's strokes are no object's
             paintMeta.extra.push_back({"cezanne:paint:style", paintParams.style});
-            writeRender(paintOut, painted.painting, paintMeta);
-            if (!common->quiet) std::printf("painted: %s\n", paintOut.string().c_str());
+            stageRender(outputs, paintOut, painted.painting, paintMeta);
         }
+        outputs.commit();
+        if (opt->paint && !common->quiet)
+            std::printf("painted: %s\n", std::filesystem::path(out).replace_extension(".paint.exr").string().c_str());
 
         if (!common->quiet) {
             std::printf("%s: %dx%d, %d spp, %.3f s\n", out.string().c_str(), rs.width, rs.height,

@@ -49,6 +49,11 @@ RenderMetadata renderMetadata(const std::string& sceneFile, const ResolvedScene&
                    float(rs.window.ymax)};
     meta.depthRange = {float(rs.zNear), float(rs.zFar)};
     meta.extra.push_back({"cezanne:tol", std::to_string(tol)});
+    if (rs.scene)
+        for (const Object& obj : rs.scene->objects) {  // the CryptoObject layer's names
+            meta.crypto.objects.push_back(obj.name);
+            meta.crypto.copies.push_back(obj.instances());
+        }
     return meta;
 }
 

@@ -1,10 +1,9 @@
 // Metrics between two renders (SPEC 9 "compare"), their JSON form and the diff picture.
 #include "cezanne/image/compare.h"
+#include "cezanne/image/oiio_plugin.h"
 
 #include "cezanne/common/error.h"
 
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -81,17 +80,14 @@ ErrorStats residualStats(const Image& img) {
     return s;
 }
 
-OIIO::ImageBuf rgbBuffer(const Image& img) {
-    OIIO::ImageSpec spec(img.width, img.height, 3, OIIO::TypeDesc::FLOAT);
-    OIIO::ImageBuf buf(spec);
+std::vector<float> rgbOf(const Image& img) {
     std::vector<float> rgb(img.pixels.size() * 3);
     for (size_t i = 0; i < img.pixels.size(); ++i) {
         rgb[3 * i + 0] = img.pixels[i].r;
         rgb[3 * i + 1] = img.pixels[i].g;
         rgb[3 * i + 2] = img.pixels[i].b;
     }
-    buf.set_pixels(OIIO::ROI::All(), OIIO::TypeDesc::FLOAT, rgb.data());
-    return buf;
+    return rgb;
 }
 
 std::string number(double v) {
@@ -200,17 +196,15 @@ CompareResult compareRenders(const LoadedRender& a, const LoadedRender& b, int t
                            : 0.0;
     r.depthRelErr.mean = r.depthRelErr.count ? depthSum / double(r.depthRelErr.count) : 0.0;
 
-    // Colour through OIIO so the numbers are those `idiff` would print.
-    const OIIO::ImageBuf ba = rgbBuffer(ia), bb = rgbBuffer(ib);
-    // Thresholds out of reach: OIIO flags `error` when any pixel fails them, and here
-    // only the statistics are wanted.
-    const float never = std::numeric_limits<float>::max();
-    const auto cmp = OIIO::ImageBufAlgo::compare(ba, bb, never, never, OIIO::ROI(), threads);
-    if (cmp.error)
+    // Colour through OIIO (the plugin) so the numbers are those `idiff` would print.
+    const std::vector<float> ra = rgbOf(ia), rb = rgbOf(ib);
+    double rmse = 0, psnr = 0;
+    std::string error;
+    if (!oiio().compareRgb(ra.data(), rb.data(), ia.width, ia.height, threads, &rmse, &psnr, &error))
         throw RenderError("comparing the colour of '" + nameA + "' and '" + nameB +
-                          "' failed: " + OIIO::geterror());
-    r.colorRmse = cmp.rms_error;
-    r.psnr = cmp.rms_error > 0 ? cmp.PSNR : INFINITY;
+                          "' failed: " + error);
+    r.colorRmse = rmse;
+    r.psnr = rmse > 0 ? psnr : INFINITY;
 
     if (a.has("residual")) r.residualA = residualStats(ia);
     if (b.has("residual")) r.residualB = residualStats(ib);

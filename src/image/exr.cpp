@@ -1,17 +1,31 @@
-// Render outputs (SPEC 9): the EXR with every channel and the header attributes, the
-// sRGB PNG beside it, both written through temporaries and renamed; and reading back.
+// Render outputs (SPEC 9) with OpenEXR and libpng: the EXR with every channel, the
+// header attributes and the Cryptomatte layer, the sRGB PNG beside it, written as
+// one set of temporaries (OutputSet); and reading an EXR back.
 #include "cezanne/image/exr.h"
 
 #include "cezanne/common/error.h"
 
-#include <OpenImageIO/imageio.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFloatVectorAttribute.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfIO.h>
+#include <OpenEXR/ImfInputFile.h>
+#include <OpenEXR/ImfOutputFile.h>
+#include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfVecAttribute.h>
+#include <OpenEXR/ImfVersion.h>
+#include <png.h>
+#include <tbb/global_control.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
-#include <atomic>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
+#include <fstream>
 #include <system_error>
-#include <unistd.h>
 
 namespace cz {
 
@@ -19,53 +33,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Attributes the OpenEXR reader makes up or that belong to the format itself: they are
-// not the `extra` strings a writer put in, so readRender leaves them out.
+// Attributes that belong to the format or to other writers, not the `extra` strings a
+// cezanne writer put in, so readRender leaves them out.
 bool isFormatAttribute(const std::string& name) {
-    static const char* const kPrefixes[] = {"oiio:", "openexr:", "exr:"};
+    static const char* const kPrefixes[] = {"oiio:", "openexr:", "exr:", "cryptomatte/"};
     for (const char* p : kPrefixes)
         if (name.rfind(p, 0) == 0) return true;
     return name == "compression" || name == "cezanne:scene" || name == "type" ||
            name == "name" || name == "view";
-}
-
-// A temporary beside `final`: same folder so the rename is atomic; hidden, unique per
-// process and call so concurrent writers never share one.
-fs::path temporaryFor(const fs::path& final) {
-    static std::atomic<unsigned> counter{0};
-    // Appended piece by piece: GCC 12 warns falsely (-Wrestrict) on "." + string.
-    std::string name(1, '.');
-    name += final.filename().string();
-    name += ".tmp-";
-    name += std::to_string(::getpid());
-    name += '-';
-    name += std::to_string(counter++);
-    return final.parent_path() / name;
-}
-
-// Removes the temporaries of a failed write; errors are ignored because the original
-// failure is what the caller needs to see.
-struct TempFiles {
-    std::vector<fs::path> paths;
-    ~TempFiles() {
-        for (const auto& p : paths) {
-            std::error_code ec;
-            fs::remove(p, ec);
-        }
-    }
-    void release() { paths.clear(); }
-};
-
-// Creates the destination folder if missing.
-void makeFolder(const fs::path& file) {
-    const fs::path dir = file.parent_path();
-    if (dir.empty()) return;
-    std::error_code ec;
-    if (fs::is_directory(dir, ec)) return;
-    fs::create_directories(dir, ec);
-    if (ec || !fs::is_directory(dir))
-        throw RenderError("cannot create folder '" + dir.string() + "' for '" + file.string() +
-                          "': " + (ec ? ec.message() : std::string("not a folder")));
 }
 
 void checkImage(const Image& image, const fs::path& path) {
@@ -76,63 +51,75 @@ void checkImage(const Image& image, const fs::path& path) {
                           " with " + std::to_string(image.pixels.size()) + " pixels");
 }
 
-// Writes `pixels` (nchannels values per pixel, `format`) to `tmp` with the named
-// OIIO plugin. Throws RenderError naming `final`, the file the user asked for.
-void writeWith(const char* plugin, const fs::path& tmp, const fs::path& final,
-               const OIIO::ImageSpec& spec, OIIO::TypeDesc format, const void* pixels) {
-    auto out = OIIO::ImageOutput::create(plugin);
-    if (!out)
-        throw RenderError("cannot write '" + final.string() + "': no " + plugin +
-                          " writer: " + OIIO::geterror());
-    if (!out->open(tmp.string(), spec))
-        throw RenderError("cannot write '" + final.string() + "': " + out->geterror());
-    const bool ok = out->write_image(format, pixels);
-    std::string err = ok ? std::string() : out->geterror();
-    if (!out->close() && ok) err = out->geterror();
-    if (!ok || !err.empty())
-        throw RenderError("cannot write '" + final.string() + "': " +
-                          (err.empty() ? std::string("write failed") : err));
-}
-
-// The 8-bit sRGB RGB of the colour channels, row 0 at the top like the PNG.
-std::vector<std::uint8_t> srgbBytes(const Image& image) {
-    std::vector<std::uint8_t> bytes(image.pixels.size() * 3);
-    for (size_t i = 0; i < image.pixels.size(); ++i) {
-        const Pixel& p = image.pixels[i];
-        const float c[3] = {p.r, p.g, p.b};
-        for (int k = 0; k < 3; ++k)
-            bytes[3 * i + k] = std::uint8_t(std::lround(linearToSrgb(c[k]) * 255.0f));
+// An EXR written into memory: the file is then written in one go and every write
+// error is seen (OpenEXR's own file stream reports a failure in its destructor to
+// no one).
+class MemoryStream : public Imf::OStream {
+public:
+    MemoryStream() : Imf::OStream("memory") {}
+    void write(const char c[], int n) override {
+        if (pos_ + size_t(n) > bytes.size()) bytes.resize(pos_ + size_t(n));
+        std::memcpy(bytes.data() + pos_, c, size_t(n));
+        pos_ += size_t(n);
     }
-    return bytes;
-}
+    uint64_t tellp() override { return pos_; }
+    void seekp(uint64_t pos) override { pos_ = size_t(pos); }
+    std::string bytes;
 
-OIIO::ImageSpec pngSpec(const Image& image) {
-    OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::UINT8);
-    spec.attribute("oiio:ColorSpace", "sRGB");
-    spec.attribute("png:compressionLevel", 6);
-    return spec;
-}
+private:
+    size_t pos_ = 0;
+};
 
-// Renames every temporary onto its final name; if one rename fails the files already
-// renamed are removed too, so the pair is there whole or not at all.
-void commit(TempFiles& temps, const std::vector<fs::path>& finals) {
-    for (size_t i = 0; i < finals.size(); ++i) {
-        std::error_code ec;
-        fs::rename(temps.paths[i], finals[i], ec);
-        if (ec) {
-            for (size_t k = 0; k < i; ++k) {
-                std::error_code ignored;
-                fs::remove(finals[k], ignored);
-            }
-            throw RenderError("cannot write '" + finals[i].string() + "': " + ec.message());
-        }
-    }
-    temps.release();
+// Threads for compressing scanline blocks: the TBB limit in force (--threads); the
+// bytes do not depend on it. Small images stay on this thread.
+int compressionThreads(const Image& image) {
+    if (size_t(image.width) * image.height < 256 * 256) return 0;
+    const int arena = tbb::this_task_arena::max_concurrency();
+    const auto limit =
+        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+    return std::max(1, std::min({arena, int(limit), 8}));
 }
 
 bool samePath(const fs::path& a, const fs::path& b) {
     std::error_code ec;
     return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
+}
+
+std::string lower(std::string s) {
+    for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+// What a file that is not an EXR looks like, from its first bytes ("" if unknown).
+std::string sniffFormat(const fs::path& path) {
+    std::ifstream f(path, std::ios::binary);
+    char b[12] = {};
+    f.read(b, sizeof b);
+    const auto starts = [&](const char* magic, size_t n) { return std::memcmp(b, magic, n) == 0; };
+    if (starts("\x89PNG", 4)) return "png";
+    if (starts("\xff\xd8\xff", 3)) return "jpeg";
+    if (starts("II*\0", 4) || starts("MM\0*", 4)) return "tiff";
+    if (starts("GIF8", 4)) return "gif";
+    if (starts("#?RADIANCE", 10) || starts("#?RGBE", 6)) return "hdr";
+    if (starts("RIFF", 4) && std::memcmp(b + 8, "WEBP", 4) == 0) return "webp";
+    return "";
+}
+
+// Reads a float array attribute of N values (a float vector, V2f, or V4f-sized vector).
+template <size_t N>
+bool readFloats(const Imf::Header& h, const char* name, std::array<float, N>& out) {
+    if (const auto* v = h.findTypedAttribute<Imf::FloatVectorAttribute>(name)) {
+        if (v->value().size() != N) return false;
+        std::copy(v->value().begin(), v->value().end(), out.begin());
+        return true;
+    }
+    if constexpr (N == 2) {
+        if (const auto* v = h.findTypedAttribute<Imf::V2fAttribute>(name)) {
+            out = {v->value().x, v->value().y};
+            return true;
+        }
+    }
+    return false;
 }
 
 }  // namespace
@@ -152,156 +139,188 @@ bool LoadedRender::has(const std::string& channel) const {
     return false;
 }
 
-void writePng(const fs::path& pngPath, const Image& image) {
-    checkImage(image, pngPath);
-    makeFolder(pngPath);
-    const std::vector<std::uint8_t> bytes = srgbBytes(image);
-    TempFiles temps;
-    temps.paths.push_back(temporaryFor(pngPath));
-    writeWith("png", temps.paths[0], pngPath, pngSpec(image), OIIO::TypeDesc::UINT8,
-              bytes.data());
-    commit(temps, {pngPath});
+void requireExtension(const fs::path& path, const std::string& ext, const std::string& option) {
+    if (lower(path.extension().string()) != lower(ext) || path.stem().empty())
+        throw InputError(option + " '" + path.string() + "': expected a " + ext + " file");
 }
 
-void writeRender(const fs::path& exrPath, const Image& image, const RenderMetadata& meta) {
+std::string encodePng(const Image& image) {
+    // The 8-bit sRGB RGB of the colour channels, row 0 at the top like the image.
+    std::vector<std::uint8_t> rgb(image.pixels.size() * 3);
+    for (size_t i = 0; i < image.pixels.size(); ++i) {
+        const Pixel& p = image.pixels[i];
+        const float c[3] = {p.r, p.g, p.b};
+        for (int k = 0; k < 3; ++k)
+            rgb[3 * i + k] = std::uint8_t(std::lround(linearToSrgb(c[k]) * 255.0f));
+    }
+    png_image png;
+    std::memset(&png, 0, sizeof png);
+    png.version = PNG_IMAGE_VERSION;
+    png.width = png_uint_32(image.width);
+    png.height = png_uint_32(image.height);
+    png.format = PNG_FORMAT_RGB;  // sRGB: the writer marks it so
+    png_alloc_size_t size = 0;
+    if (!png_image_write_to_memory(&png, nullptr, &size, 0, rgb.data(), 0, nullptr))
+        throw RenderError(std::string("PNG encoding failed: ") + png.message);
+    std::string bytes(size, '\0');
+    if (!png_image_write_to_memory(&png, bytes.data(), &size, 0, rgb.data(), 0, nullptr))
+        throw RenderError(std::string("PNG encoding failed: ") + png.message);
+    bytes.resize(size);
+    return bytes;
+}
+
+std::string encodeExr(const Image& image, const RenderMetadata& meta) {
+    // The channels of kChannelNames; NaN never reaches the file (0, inf for Z).
+    constexpr int zChannel = 4, residualChannel = 14;
+    std::vector<Pixel> clean(image.pixels.begin(), image.pixels.end());
+    for (Pixel& p : clean) {
+        float* v = reinterpret_cast<float*>(&p);
+        for (int c = 0; c < kPixelChannels; ++c)
+            if (std::isnan(v[c])) v[c] = c == zChannel ? INFINITY : 0.0f;
+    }
+    const int W = image.width, H = image.height;
+    Imf::Header header(W, H);  // zip, increasing y, one part
+    header.compression() = Imf::ZIP_COMPRESSION;
+    Imf::FrameBuffer fb;
+    const size_t xs = sizeof(Pixel), ys = xs * size_t(W);
+    for (int c = 0; c < kPixelChannels; ++c) {
+        if (c == residualChannel && !meta.hasResidual) continue;
+        header.channels().insert(kChannelNames[c], Imf::Channel(Imf::FLOAT));
+        fb.insert(kChannelNames[c],
+                  Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(clean.data()) + c * sizeof(float),
+                             xs, ys));
+    }
+    std::vector<float> crypto;
+    if (!meta.crypto.empty()) {
+        std::string manifest;
+        crypto = cryptoChannels(image, meta.crypto, &manifest);
+        const std::vector<std::string> names = cryptoChannelNames();
+        const size_t n = names.size();
+        for (size_t k = 0; k < n; ++k) {
+            header.channels().insert(names[k], Imf::Channel(Imf::FLOAT));
+            fb.insert(names[k], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(crypto.data() + k),
+                                           n * sizeof(float), n * sizeof(float) * size_t(W)));
+        }
+        for (const auto& [key, value] : cryptoAttributes(manifest))
+            header.insert(key, Imf::StringAttribute(value));
+    }
+    header.insert("cezanne:scene", Imf::StringAttribute(meta.scene));
+    header.insert("cezanne:window",
+                  Imf::FloatVectorAttribute(std::vector<float>(meta.window.begin(), meta.window.end())));
+    header.insert("cezanne:depthRange",
+                  Imf::V2fAttribute(Imath::V2f(meta.depthRange[0], meta.depthRange[1])));
+    for (const auto& [key, value] : meta.extra) header.insert(key, Imf::StringAttribute(value));
+
+    MemoryStream stream;
+    try {
+        Imf::OutputFile file(stream, header, compressionThreads(image));
+        file.setFrameBuffer(fb);
+        file.writePixels(H);
+    } catch (const std::exception& e) {
+        throw RenderError(std::string("EXR encoding failed: ") + e.what());
+    }
+    return std::move(stream.bytes);
+}
+
+void stagePng(OutputSet& set, const fs::path& pngPath, const Image& image) {
+    checkImage(image, pngPath);
+    set.stage(pngPath, encodePng(image));
+}
+
+void stageRender(OutputSet& set, const fs::path& exrPath, const Image& image,
+                 const RenderMetadata& meta) {
+    requireExtension(exrPath, ".exr", "output");
     fs::path pngPath = exrPath;
     pngPath.replace_extension(".png");
-    if (pngPath == exrPath)
-        throw InputError("output '" + exrPath.string() +
-                         "': the EXR must not end in .png (the PNG is written beside it)");
     if (!meta.scene.empty()) {
-        // Never overwrite the scene that was rendered (-o scene.toml would lose it).
+        // Never overwrite the scene that was rendered (-o scene.exr would lose it).
         for (const fs::path& out : {exrPath, pngPath})
             if (samePath(out, meta.scene))
                 throw InputError("output '" + out.string() + "' is the input scene '" +
                                  meta.scene + "'; choose another -o");
     }
     checkImage(image, exrPath);
-    makeFolder(exrPath);
-
-    // The channels in kChannelNames order; NaN never reaches the file (0, inf for Z).
-    const int zChannel = 4, residualChannel = 14;
-    std::vector<int> channels;
-    for (int c = 0; c < kPixelChannels; ++c)
-        if (c != residualChannel || meta.hasResidual) channels.push_back(c);
-    const size_t nch = channels.size();
-    std::vector<float> data(image.pixels.size() * nch);
-    for (size_t i = 0; i < image.pixels.size(); ++i) {
-        const float* src = reinterpret_cast<const float*>(&image.pixels[i]);
-        for (size_t k = 0; k < nch; ++k) {
-            const float v = src[channels[k]];
-            data[i * nch + k] = std::isnan(v) ? (channels[k] == zChannel ? INFINITY : 0.0f) : v;
-        }
-    }
-
-    OIIO::ImageSpec spec(image.width, image.height, int(nch), OIIO::TypeDesc::FLOAT);
-    spec.channelnames.clear();
-    for (int c : channels) spec.channelnames.push_back(kChannelNames[c]);
-    spec.alpha_channel = 3;
-    spec.z_channel = zChannel;
-    spec.attribute("compression", "zip");
-    spec.attribute("oiio:ColorSpace", "Linear");
-    // OIIO stamps the current time when DateTime is unset; an empty one keeps the
-    // bytes the same from run to run.
-    spec.attribute("DateTime", "");
-    spec.attribute("cezanne:scene", meta.scene);
-    // Float arrays: OpenEXR stores float[4] as a floatvector and float[2] as a v2f;
-    // readRender takes either.
-    spec.attribute("cezanne:window", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 4),
-                   meta.window.data());
-    spec.attribute("cezanne:depthRange", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 2),
-                   meta.depthRange.data());
-    for (const auto& [key, value] : meta.extra) spec.attribute(key, value);
-
-    const std::vector<std::uint8_t> bytes = srgbBytes(image);
-    TempFiles temps;
-    temps.paths = {temporaryFor(exrPath), temporaryFor(pngPath)};
-    writeWith("openexr", temps.paths[0], exrPath, spec, OIIO::TypeDesc::FLOAT, data.data());
-    writeWith("png", temps.paths[1], pngPath, pngSpec(image), OIIO::TypeDesc::UINT8,
-              bytes.data());
-    commit(temps, {exrPath, pngPath});
+    set.stage(exrPath, encodeExr(image, meta));
+    set.stage(pngPath, encodePng(image));
 }
 
-namespace {
-
-// Reads a float array attribute of n values (any float aggregate: float[n], vec2, ...).
-template <size_t N>
-bool readFloats(const OIIO::ImageSpec& spec, const char* name, std::array<float, N>& out) {
-    const OIIO::ParamValue* p = spec.find_attribute(name);
-    if (!p || p->type().basetype != OIIO::TypeDesc::FLOAT) return false;
-    if (size_t(p->type().basevalues()) * size_t(p->nvalues()) != N) return false;
-    const float* v = static_cast<const float*>(p->data());
-    std::copy(v, v + N, out.begin());
-    return true;
+void writePng(const fs::path& pngPath, const Image& image) {
+    OutputSet set;
+    stagePng(set, pngPath, image);
+    set.commit();
 }
 
-}  // namespace
+void writeRender(const fs::path& exrPath, const Image& image, const RenderMetadata& meta) {
+    OutputSet set;
+    stageRender(set, exrPath, image, meta);
+    set.commit();
+}
 
 LoadedRender readRender(const fs::path& exrPath) {
     const std::string file = exrPath.string();
     std::error_code ec;
-    if (!fs::exists(exrPath, ec))
-        throw InputError(SourceLoc{file, 0}, "", "no such file");
+    if (!fs::exists(exrPath, ec)) throw InputError(SourceLoc{file, 0}, "", "no such file");
     if (!fs::is_regular_file(exrPath, ec))
         throw InputError(SourceLoc{file, 0}, "", "not a regular file");
-
-    // Open with the OpenEXR reader only, so another format under a .exr name is refused
-    // rather than read by whichever plugin accepts it.
-    auto in = OIIO::ImageInput::create("openexr");
-    OIIO::ImageSpec spec;
-    if (!in || !in->open(file, spec) || std::string(in->format_name()) != "openexr") {
-        std::string what = "not an OpenEXR file";
-        if (auto any = OIIO::ImageInput::open(file)) {
-            what += std::string(" (it reads as ") + any->format_name() + ")";
-        } else {
-            OIIO::geterror();  // clear the error the probe left behind
+    {
+        std::ifstream f(exrPath, std::ios::binary);
+        char magic[4] = {};
+        f.read(magic, 4);
+        if (!f || !Imf::isImfMagic(magic)) {
+            const std::string other = sniffFormat(exrPath);
+            throw InputError(SourceLoc{file, 0}, "",
+                             "not an OpenEXR file" +
+                                 (other.empty() ? std::string() : " (it reads as " + other + ")"));
         }
-        throw InputError(SourceLoc{file, 0}, "", what);
     }
-    if (spec.width <= 0 || spec.height <= 0 || spec.depth != 1)
-        throw InputError(SourceLoc{file, 0}, "", "not a 2D image");
 
     LoadedRender out;
-    std::array<int, kPixelChannels> index;
-    index.fill(-1);
-    for (int c = 0; c < kPixelChannels; ++c) {
-        const auto& names = spec.channelnames;
-        const auto it = std::find(names.begin(), names.end(), kChannelNames[c]);
-        if (it != names.end()) index[c] = int(it - names.begin());
-        out.present[c] = index[c] >= 0;
-    }
-    for (int c = 0; c < 3; ++c)
-        if (!out.present[c])
-            throw InputError(SourceLoc{file, 0}, "",
-                             "channel '" + kChannelNames[c] + "' missing (R, G, B are needed)");
-
-    const size_t nch = size_t(spec.nchannels);
-    const size_t npix = size_t(spec.width) * size_t(spec.height);
-    std::vector<float> data;
     try {
-        data.resize(npix * nch);
+        Imf::InputFile in(file.c_str());
+        const Imf::Header& h = in.header();
+        const Imath::Box2i dw = h.dataWindow();
+        const long w = long(dw.max.x) - dw.min.x + 1, hgt = long(dw.max.y) - dw.min.y + 1;
+        if (w <= 0 || hgt <= 0) throw InputError(SourceLoc{file, 0}, "", "not a 2D image");
+        if (w > (1L << 20) || hgt > (1L << 20) || w * hgt > (1L << 30))
+            throw InputError(SourceLoc{file, 0}, "", "image too large to read");
+        for (int c = 0; c < kPixelChannels; ++c)
+            out.present[c] = h.channels().findChannel(kChannelNames[c]) != nullptr;
+        for (int c = 0; c < 3; ++c)
+            if (!out.present[c])
+                throw InputError(SourceLoc{file, 0}, "",
+                                 "channel '" + kChannelNames[c] + "' missing (R, G, B are needed)");
+        try {
+            out.image = Image(int(w), int(hgt));
+        } catch (const std::bad_alloc&) {
+            throw InputError(SourceLoc{file, 0}, "", "image too large to read");
+        }
+        Imf::FrameBuffer fb;
+        char* base = reinterpret_cast<char*>(out.image.pixels.data());
+        for (int c = 0; c < kPixelChannels; ++c)
+            if (out.present[c])
+                fb.insert(kChannelNames[c],
+                          Imf::Slice::Make(Imf::FLOAT, base + c * sizeof(float), dw, sizeof(Pixel),
+                                           sizeof(Pixel) * size_t(w)));
+        in.setFrameBuffer(fb);
+        in.readPixels(dw.min.y, dw.max.y);
+
+        if (const auto* s = h.findTypedAttribute<Imf::StringAttribute>("cezanne:scene"))
+            out.meta.scene = s->value();
+        readFloats(h, "cezanne:window", out.meta.window);
+        readFloats(h, "cezanne:depthRange", out.meta.depthRange);
+        for (auto it = h.begin(); it != h.end(); ++it) {
+            const std::string name = it.name();
+            const auto* s = dynamic_cast<const Imf::StringAttribute*>(&it.attribute());
+            if (s && !isFormatAttribute(name)) out.meta.extra.emplace_back(name, s->value());
+        }
+    } catch (const InputError&) {
+        throw;
     } catch (const std::bad_alloc&) {
         throw InputError(SourceLoc{file, 0}, "", "image too large to read");
+    } catch (const std::exception& e) {
+        throw InputError(SourceLoc{file, 0}, "", std::string("unreadable: ") + e.what());
     }
-    if (!in->read_image(0, 0, 0, int(nch), OIIO::TypeDesc::FLOAT, data.data()))
-        throw InputError(SourceLoc{file, 0}, "", "unreadable: " + in->geterror());
-
-    out.image = Image(spec.width, spec.height);
-    for (size_t i = 0; i < npix; ++i) {
-        float* dst = reinterpret_cast<float*>(&out.image.pixels[i]);
-        for (int c = 0; c < kPixelChannels; ++c)
-            if (index[c] >= 0) dst[c] = data[i * nch + size_t(index[c])];
-    }
-
-    out.meta.scene = spec.get_string_attribute("cezanne:scene");
-    readFloats(spec, "cezanne:window", out.meta.window);
-    readFloats(spec, "cezanne:depthRange", out.meta.depthRange);
     out.meta.hasResidual = out.present[14];
-    for (const OIIO::ParamValue& p : spec.extra_attribs) {
-        const std::string name = p.name().string();
-        if (p.type() == OIIO::TypeDesc::STRING && !isFormatAttribute(name))
-            out.meta.extra.emplace_back(name, p.get_string());
-    }
     return out;
 }
 

@@ -1,6 +1,6 @@
 // Layer references: a separable Gaussian (OpenImageIO's make_kernel, once across and
 // once down) and a Sobel gradient, convolved by our own row loops or, as the
-// reference, by ImageBufAlgo::convolve.
+// reference, by ImageBufAlgo::convolve (both OIIO calls through the plugin, oiio()).
 //
 // The two agree to the bit with OIIO 2.4 (tests/paint_test.cpp holds them to
 // 1e-5): ImageBufAlgo::convolve reads its source through a WrapClamp iterator
@@ -11,8 +11,6 @@
 // an iterator with a bounds check, about 10x slower than a vectorized sweep.
 #include "cezanne/paint/reference.h"
 
-#include <OpenImageIO/imagebuf.h>
-#include <OpenImageIO/imagebufalgo.h>
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
@@ -23,51 +21,36 @@
 
 #include "cezanne/common/error.h"
 #include "cezanne/common/frame_buffer.h"
+#include "cezanne/image/oiio_plugin.h"
 
 namespace cz {
 
 namespace {
 
-using OIIO::ImageBuf;
-using OIIO::ImageSpec;
-using OIIO::TypeDesc;
-
 // OIIO's convolve does not flip the kernel; /8 turns Sobel into units a pixel.
 constexpr float kSobelX[9] = {-1 / 8.f, 0, 1 / 8.f, -2 / 8.f, 0, 2 / 8.f, -1 / 8.f, 0, 1 / 8.f};
 constexpr float kSobelY[9] = {-1 / 8.f, -2 / 8.f, -1 / 8.f, 0, 0, 0, 1 / 8.f, 2 / 8.f, 1 / 8.f};
 
-// ---- The reference path: ImageBufAlgo::convolve ------------------------------
+// ---- The reference path: ImageBufAlgo::convolve, in the OIIO plugin ---------------
 
-// Convolves straight between our buffers: OIIO wraps them instead of copying.
+// Convolves straight between our buffers by a kw x kh kernel centred as make_kernel
+// centres its kernels.
 void convolveInto(float* dst, const float* src, int width, int height, int channels,
-                  const ImageBuf& kernel, bool normalize) {
-    const ImageSpec spec(width, height, channels, TypeDesc::FLOAT);
-    const ImageBuf in(spec, const_cast<float*>(src));  // only read
-    ImageBuf out(spec, dst);
-    if (!OIIO::ImageBufAlgo::convolve(out, in, kernel, normalize, {}, imageThreads()))
-        throw RenderError("convolution failed: " + out.geterror());
-}
-
-// A 3x3 kernel centred on (0, 0), as make_kernel lays its kernels out.
-ImageBuf kernel3x3(const float (&w)[9]) {
-    ImageSpec spec(3, 3, 1, TypeDesc::FLOAT);
-    spec.x = spec.y = spec.full_x = spec.full_y = -1;
-    spec.full_width = spec.full_height = 3;
-    ImageBuf k(spec);
-    for (int j = 0; j < 3; ++j)
-        for (int i = 0; i < 3; ++i) k.setpixel(i - 1, j - 1, &w[j * 3 + i], 1);
-    return k;
+                  const float* kernel, int kw, int kh, bool normalize) {
+    std::string error;
+    if (!oiio().convolve(dst, src, width, height, channels, kernel, kw, kh, normalize,
+                         imageThreads(), &error))
+        throw RenderError(error);
 }
 
 float widthOf(double sigma) { return float(4 * sigma); }  // OIIO's gaussian: sigma = width / 4
 
 void blurOiio(float* dst, const float* src, float* tmp, int width, int height, int channels,
               double sigma) {
-    const ImageBuf across = OIIO::ImageBufAlgo::make_kernel("gaussian", widthOf(sigma), 1);
-    const ImageBuf down = OIIO::ImageBufAlgo::make_kernel("gaussian", 1, widthOf(sigma));
-    if (across.has_error() || down.has_error()) throw RenderError("make_kernel failed");
-    convolveInto(tmp, src, width, height, channels, across, true);
-    convolveInto(dst, tmp, width, height, channels, down, true);
+    const std::vector<float> taps = gaussianTaps(sigma);
+    const int n = int(taps.size());
+    convolveInto(tmp, src, width, height, channels, taps.data(), n, 1, true);
+    convolveInto(dst, tmp, width, height, channels, taps.data(), 1, n, true);
 }
 
 // ---- The fast path ------------------------------------------------------------
@@ -187,13 +170,9 @@ int imageThreads() {
 }
 
 std::vector<float> gaussianTaps(double sigma) {
-    const ImageBuf k = OIIO::ImageBufAlgo::make_kernel("gaussian", widthOf(sigma), 1);
-    if (k.has_error() || k.spec().height != 1 || k.spec().width % 2 != 1 ||
-        k.spec().x != -(k.spec().width / 2))
-        throw RenderError("make_kernel gave an unexpected kernel");
-    std::vector<float> taps(size_t(k.spec().width));
-    if (!k.get_pixels(k.roi(), TypeDesc::FLOAT, taps.data()))
-        throw RenderError("make_kernel failed: " + k.geterror());
+    std::vector<float> taps;
+    std::string error;
+    if (!oiio().gaussianKernel(widthOf(sigma), &taps, &error)) throw RenderError(error);
     return taps;
 }
 
@@ -210,8 +189,8 @@ std::vector<float> gaussianBlur(const std::vector<float>& source, int width, int
 void sobelInto(float* gx, float* gy, const float* lum, int width, int height, Convolver how) {
     if (size_t(width) * height == 0) return;
     if (how == Convolver::Oiio) {
-        convolveInto(gx, lum, width, height, 1, kernel3x3(kSobelX), false);
-        convolveInto(gy, lum, width, height, 1, kernel3x3(kSobelY), false);
+        convolveInto(gx, lum, width, height, 1, kSobelX, 3, 3, false);
+        convolveInto(gy, lum, width, height, 1, kSobelY, 3, 3, false);
         return;
     }
     correlate3x3(gx, lum, width, height, kSobelX);

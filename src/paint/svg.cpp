@@ -2,15 +2,13 @@
 // pen as wide as the brush, in drawing order.
 #include "cezanne/paint/svg.h"
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <system_error>
+#include <sstream>
 
 #include "cezanne/common/error.h"
+#include "cezanne/common/output_files.h"
 
 namespace cz {
 
@@ -50,49 +48,31 @@ void writeStroke(std::ostream& out, const Stroke& s) {
 
 }  // namespace
 
+std::string strokesSvg(const PaintResult& result, int width, int height) {
+    std::ostringstream out;
+    out << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+        << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\""
+        << height << "\" viewBox=\"0 0 " << width << ' ' << height << "\">\n";
+    int layer = -1;
+    for (const Stroke& s : result.strokes) {
+        if (s.layer != layer) {
+            if (layer >= 0) out << "</g>\n";
+            layer = s.layer;
+            out << "<g id=\"layer" << layer
+                << "\" fill=\"none\" stroke-linecap=\"round\" stroke-linejoin=\"round\">\n";
+        }
+        writeStroke(out, s);
+    }
+    if (layer >= 0) out << "</g>\n";
+    out << "</svg>\n";
+    return out.str();
+}
+
 void writeStrokesSvg(const std::filesystem::path& path, const PaintResult& result, int width,
                      int height) {
-    namespace fs = std::filesystem;
-    const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-    // Built by appending: GCC 12 warns falsely (-Wrestrict) on "." + string.
-    std::string name = path.filename().string();
-    name.insert(0, 1, '.');
-    name.append(".tmp").append(std::to_string(::getpid()));
-    const fs::path tmp = dir / name;
-    {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        if (!out) throw RenderError("cannot write " + tmp.string());
-        out << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-            << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\""
-            << height << "\" viewBox=\"0 0 " << width << ' ' << height << "\">\n";
-        int layer = -1;
-        for (const Stroke& s : result.strokes) {
-            if (s.layer != layer) {
-                if (layer >= 0) out << "</g>\n";
-                layer = s.layer;
-                out << "<g id=\"layer" << layer
-                    << "\" fill=\"none\" stroke-linecap=\"round\" stroke-linejoin=\"round\">\n";
-            }
-            writeStroke(out, s);
-        }
-        if (layer >= 0) out << "</g>\n";
-        out << "</svg>\n";
-        out.flush();
-        if (!out) {
-            out.close();
-            std::error_code ec;
-            fs::remove(tmp, ec);
-            throw RenderError("cannot write " + tmp.string());
-        }
-    }
-    std::error_code ec;
-    fs::rename(tmp, path, ec);
-    if (ec) {
-        std::error_code ignored;
-        fs::remove(tmp, ignored);
-        throw RenderError("cannot rename " + tmp.string() + " to " + path.string() + ": " +
-                          ec.message());
-    }
+    OutputSet set;
+    set.stage(path, strokesSvg(result, width, height));
+    set.commit();
 }
 
 }  // namespace cz

@@ -4,6 +4,7 @@
 
 #include "cezanne/common/progress.h"
 #include "cezanne/composite/composite.h"
+#include "cezanne/image/cryptomatte.h"
 #include "cezanne/trace/sampler.h"
 #include "cezanne/trace/shade.h"
 
@@ -93,6 +94,9 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
     const Scene& sc = *rs.scene;
     const int W = rs.width, H = rs.height, spp = rs.spp;
     Image image(W, H);
+    // Cryptomatte ranks: with one sample a pixel the id channels already say it all.
+    const bool ranks = settings.cryptomatte && spp > 1;
+    if (ranks) image.crypto.assign(size_t(W) * size_t(H) * kCryptoRanks, CryptoRank{});
     const Shader shader(rs, &scene);
 
     // One job per object copy, in (objectId, instanceId) order: the order of the
@@ -322,6 +326,7 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
         };
 
         TileStats& st = tileStats[size_t(tile)];
+        CoverageRanker ranker;
         for (int j = 0; j < th; ++j)
             for (int i = 0; i < tw; ++i) {
                 const size_t base = (size_t(j) * tw + i) * spp;
@@ -331,6 +336,7 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
                 int center = -1;  // the sample nearest the pixel center (G-buffer)
                 Surfel centerSurfel;
                 Vec3 centerIncoming(0.0, 0.0, 1.0);
+                ranker.clear();
                 for (int s = 0; s < spp; ++s) {
                     const size_t k = base + s;
                     const Vec2 o = q[k] - Vec2(i0 + i, j0 + j);
@@ -338,6 +344,10 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
                     Vec3 c = shader.background();
                     if (winner[k] != kNoTriangle) {
                         ++covered;
+                        if (ranks) {
+                            const Job& hit = jobs[tris[winner[k]].job];
+                            ranker.add(hit.objectId, hit.instanceId);
+                        }
                         Vec3 incoming;
                         const Surfel sf = surfel(winner[k], q[k], incoming);
                         c = sf.color;
@@ -347,6 +357,8 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
                     if (dist < bestDist) bestDist = dist, center = s;
                 }
                 Pixel& px = image.at(i0 + i, j0 + j);
+                if (ranks)
+                    ranker.rank(spp, &image.crypto[(size_t(j0 + j) * W + i0 + i) * kCryptoRanks]);
                 const Vec3 c = colorSum / double(spp);
                 px.r = float(c.r), px.g = float(c.g), px.b = float(c.b);
                 px.a = float(covered) / float(spp);

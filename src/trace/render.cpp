@@ -3,6 +3,7 @@
 
 #include "cezanne/common/progress.h"
 #include "cezanne/composite/composite.h"
+#include "cezanne/image/cryptomatte.h"
 #include "cezanne/trace/chord_stream.h"
 #include "cezanne/trace/sampler.h"
 #include "cezanne/trace/shade.h"
@@ -62,6 +63,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     const auto start = std::chrono::steady_clock::now();
     const int W = rs.width, H = rs.height, spp = rs.spp;
     Image image(W, H);
+    // Cryptomatte ranks: with one sample a pixel the id channels already say it all.
+    const bool ranks = settings.cryptomatte && spp > 1;
+    if (ranks) image.crypto.assign(size_t(W) * size_t(H) * kCryptoRanks, CryptoRank{});
     const Shader shader(rs, &scene);
     const PixelMetric metric{rs.window, W, H};
     const float tfar = 1.0f + settings.ray.chordOverlap;
@@ -429,18 +433,22 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         for (size_t b = 0; b < samples.size(); b += kBatch)
             traceBatch(sc, samples.data() + b, std::min(kBatch, samples.size() - b), results.data() + b, ts);
 
-        // Shade, average, and keep the G-buffer of the sample nearest the center.
+        // Shade, average, and keep the G-buffer of the sample nearest the center; rank
+        // the names the samples hit by coverage (Cryptomatte).
+        CoverageRanker ranker;
         for (size_t first = 0; first < samples.size(); first += size_t(spp)) {
             const int i = samples[first].i, j = samples[first].j;
             Vec3 colorSum(0.0);
             int covered = 0;
             double bestDist = kInf;
             const SampleResult* center = &results[first];
+            ranker.clear();
             for (size_t k = first; k < first + size_t(spp); ++k) {
                 const SampleResult& r = results[k];
                 Vec3 c = shader.background();
                 if (r.hit.hit) {
                     ++covered;
+                    if (ranks) ranker.add(r.hit.segment.objectId, r.hit.segment.instanceId);
                     c = settings.shade ? shader.shade({r.hit.p, r.hit.segment.normal, r.hit.direction,
                                                        r.hit.segment.objectId})
                                        : Vec3(1.0);
@@ -450,6 +458,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 if (d < bestDist) bestDist = d, center = &r;
             }
             Pixel& px = image.at(i, j);
+            if (ranks) ranker.rank(spp, &image.crypto[(size_t(j) * W + i) * kCryptoRanks]);
             const Vec3 c = colorSum / double(spp);
             px.r = float(c.r), px.g = float(c.g), px.b = float(c.b);
             px.a = float(covered) / float(spp);

@@ -1,7 +1,10 @@
-// Writing renders as EXR (all channels, header attributes) plus an sRGB PNG beside
-// it, always through a temporary file and a rename; and reading them back.
+// Writing renders as EXR (all channels, header attributes, Cryptomatte) plus an sRGB
+// PNG beside it, as one set of temporaries renamed together; and reading them back.
+// OpenEXR and libpng only: nothing here loads OpenImageIO.
 #pragma once
 
+#include "cezanne/common/output_files.h"
+#include "cezanne/image/cryptomatte.h"
 #include "cezanne/image/pixel.h"
 
 #include <array>
@@ -18,17 +21,35 @@ struct RenderMetadata {
     std::array<float, 2> depthRange{};      // cezanne:depthRange  z_near z_far
     bool hasResidual = true;                // false for `raster` (SPEC 6: residual aside)
     std::vector<std::pair<std::string, std::string>> extra;  // more string attributes
+    // Object names for the CryptoObject layer; empty: no Cryptomatte channels.
+    CryptoNames crypto;
 };
 
 // Writes OUT.exr (float, one part, zip) and OUT.png beside it (sRGB 8-bit colour).
-// Both are written to temporaries in the same folder and renamed; on failure
-// nothing is left behind. Throws RenderError. Refuses to overwrite `protect`
-// (the input scene), throwing InputError.
+// Both are written to temporaries in the same folder and renamed together; on
+// failure the earlier files stay as they were and no temporary is left. Throws
+// RenderError. Throws InputError for an OUT not ending in .exr or naming the input
+// scene (meta.scene).
 void writeRender(const std::filesystem::path& exrPath, const Image& image,
                  const RenderMetadata& meta);
 
 // Writes an 8-bit sRGB PNG of the colour channels only (atomic, like above).
 void writePng(const std::filesystem::path& pngPath, const Image& image);
+
+// The same, staged into `set` so several renders' files go in together
+// (OutputSet::commit renames them).
+void stageRender(OutputSet& set, const std::filesystem::path& exrPath, const Image& image,
+                 const RenderMetadata& meta);
+void stagePng(OutputSet& set, const std::filesystem::path& pngPath, const Image& image);
+
+// The bytes of the EXR and of the PNG, as the functions above write them.
+std::string encodeExr(const Image& image, const RenderMetadata& meta);
+std::string encodePng(const Image& image);
+
+// Throws InputError unless `path` ends in `ext` (".exr", ".png"; any case): the
+// message names the option and the path, e.g. "-o 'out.xyz': expected a .exr file".
+void requireExtension(const std::filesystem::path& path, const std::string& ext,
+                      const std::string& option);
 
 struct LoadedRender {
     Image image;

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -35,10 +36,22 @@ inline const std::array<std::string, kPixelChannels> kChannelNames = {
     "R", "G", "B", "A", "Z", "P.X", "P.Y", "P.Z", "N.X", "N.Y", "N.Z",
     "objectId", "instanceId", "projectionId", "residual", "flags"};
 
+// Cryptomatte ranks a pixel keeps (3 RGBA layers of id/coverage pairs).
+inline constexpr int kCryptoRanks = 6;
+// One name's share of a pixel's samples (the name is objectId's object, copy instanceId).
+struct CryptoRank {
+    int32_t objectId = -1, instanceId = -1;  // -1: rank unused
+    float coverage = 0;
+};
+
 // A whole render. Row 0 is the top row (SPEC 1).
 struct Image {
     int width = 0, height = 0;
     std::vector<Pixel> pixels;   // width * height, row-major
+    // Empty, or kCryptoRanks per pixel (pixel-major): the names its samples hit, most
+    // coverage first. Renderers fill it for spp > 1; with one sample a pixel the ids
+    // above say it all.
+    std::vector<CryptoRank> crypto;
 
     Image() = default;
     // On huge pages: first touching 4 KB pages costs more than rendering them.

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 
 #include "cezanne/paint/painter.h"
 
@@ -12,5 +13,7 @@ namespace cz {
 // Clipping at object ids is not expressed: the paths are the whole strokes.
 void writeStrokesSvg(const std::filesystem::path& path, const PaintResult& result, int width,
                      int height);
+// The SVG document writeStrokesSvg writes.
+std::string strokesSvg(const PaintResult& result, int width, int height);
 
 }  // namespace cz

@@ -32,6 +32,7 @@ struct RasterSettings {
     uint64_t seed = 0;        // sample positions for spp > 1 (as the tracer's)
     int tileSize = 16;        // pixels per side of a screen tile
     double sheetLimit = 0.5;  // pixels: how finely the principal sheet's edge is cut
+    bool cryptomatte = true;  // rank each pixel's names by coverage (Image::crypto, spp > 1)
 };
 
 struct RasterStats {

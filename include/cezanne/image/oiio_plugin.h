@@ -1,0 +1,43 @@
+// The OpenImageIO plugin: the few things that need OIIO's breadth (idiff's colour
+// metrics, make_kernel's Gaussian, ImageBufAlgo::convolve as the paint reference)
+// live in libcezanne_oiio.so beside the executable, loaded on first use, so the
+// commands that never need them start without OIIO's ~250 libraries.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace cz {
+
+// The plugin's entry points. Built from the same sources by the same compiler, so
+// C++ types cross the boundary. Each returns false and sets *error on failure.
+struct OiioApi {
+    int version;  // kOiioApiVersion
+    // OIIO's "gaussian" kernel `width` pixels wide, 1 high (make_kernel), its taps.
+    bool (*gaussianKernel)(float width, std::vector<float>* taps, std::string* error);
+    // ImageBufAlgo::convolve of `src` (width x height x channels floats) into `dst` by
+    // a kw x kh kernel centred on (kw/2, kh/2) with the given taps, edges clamped.
+    bool (*convolve)(float* dst, const float* src, int width, int height, int channels,
+                     const float* kernel, int kw, int kh, bool normalize, int threads,
+                     std::string* error);
+    // ImageBufAlgo::compare of two RGB float images (3 floats a pixel): RMS error and
+    // PSNR as idiff prints them.
+    bool (*compareRgb)(const float* a, const float* b, int width, int height, int threads,
+                       double* rmse, double* psnr, std::string* error);
+};
+inline constexpr int kOiioApiVersion = 1;
+
+// The plugin's C entry point: returns its OiioApi.
+using OiioEntry = const OiioApi* (*)();
+inline constexpr const char* kOiioEntry = "cezanne_oiio_api";
+inline constexpr const char* kOiioPluginFile = "libcezanne_oiio.so";
+
+// Loads the plugin once (thread-safe): $CEZANNE_OIIO_PLUGIN if set, else
+// libcezanne_oiio.so in the executable's folder (/proc/self/exe). Throws RenderError
+// naming the path tried and why when it is missing or does not load.
+const OiioApi& oiio();
+
+// Whether oiio() has loaded the plugin in this process (for tests of start-up).
+bool oiioLoaded();
+
+}  // namespace cz
