@@ -2,6 +2,8 @@
 // ranking of a pixel's names by coverage, and the channels and manifest of the EXR.
 #include "cezanne/image/cryptomatte.h"
 
+#include "cezanne/common/frame_buffer.h"
+
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -111,7 +113,8 @@ std::vector<float> cryptoChannels(const Image& image, const CryptoNames& names,
                                   std::string* manifest) {
     const size_t npix = image.pixels.size();
     const bool ranked = image.crypto.size() == npix * kCryptoRanks;
-    std::vector<float> out(npix * 2 * kCryptoRanks, 0.0f);
+    std::vector<float> out;
+    assignFrame(out, npix * 2 * kCryptoRanks, 0.0f);
     // One hash per (object, copy) present: names repeat over many pixels.
     std::map<std::pair<int, int>, float> ids;
     auto idOf = [&](int o, int i) -> float {

@@ -4,6 +4,7 @@
 #include "cezanne/image/exr.h"
 
 #include "cezanne/common/error.h"
+#include "cezanne/common/frame_buffer.h"
 
 #include <OpenEXR/ImfChannelList.h>
 #include <OpenEXR/ImfFloatVectorAttribute.h>
@@ -172,7 +173,7 @@ std::string encodePng(const Image& image) {
 std::string encodeExr(const Image& image, const RenderMetadata& meta) {
     // The channels of kChannelNames; NaN never reaches the file (0, inf for Z).
     constexpr int zChannel = 4, residualChannel = 14;
-    std::vector<Pixel> clean(image.pixels.begin(), image.pixels.end());
+    std::vector<Pixel> clean = copyFrame(image.pixels);
     for (Pixel& p : clean) {
         float* v = reinterpret_cast<float*>(&p);
         for (int c = 0; c < kPixelChannels; ++c)

@@ -96,7 +96,7 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
     Image image(W, H);
     // Cryptomatte ranks: with one sample a pixel the id channels already say it all.
     const bool ranks = settings.cryptomatte && spp > 1;
-    if (ranks) image.crypto.assign(size_t(W) * size_t(H) * kCryptoRanks, CryptoRank{});
+    if (ranks) assignFrame(image.crypto, size_t(W) * size_t(H) * kCryptoRanks);
     const Shader shader(rs, &scene);
 
     // One job per object copy, in (objectId, instanceId) order: the order of the

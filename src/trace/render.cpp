@@ -65,7 +65,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     Image image(W, H);
     // Cryptomatte ranks: with one sample a pixel the id channels already say it all.
     const bool ranks = settings.cryptomatte && spp > 1;
-    if (ranks) image.crypto.assign(size_t(W) * size_t(H) * kCryptoRanks, CryptoRank{});
+    if (ranks) assignFrame(image.crypto, size_t(W) * size_t(H) * kCryptoRanks);
     const Shader shader(rs, &scene);
     const PixelMetric metric{rs.window, W, H};
     const float tfar = 1.0f + settings.ray.chordOverlap;
