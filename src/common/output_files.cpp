@@ -180,33 +180,38 @@ void OutputSet::commit() {
     gCommitting.store(1);
     struct Backup {
         fs::path path;
-        bool had = false;  // the final name held a file before
+        bool existed = false;  // the final name held a file before
+        bool had = false;      // ... kept under `path`
     };
     std::vector<Backup> backups(finals_.size());
     std::string failure;
     size_t renamed = 0;
     // The earlier files stay reachable under a hard link until the new set is whole.
-    for (size_t i = 0; i < finals_.size() && failure.empty(); ++i) {
+    for (size_t i = 0; i < finals_.size(); ++i) {
         if (!pathExists(finals_[i])) continue;
+        backups[i].existed = true;
         backups[i].path = temporaryFor(finals_[i], "old");
-        if (::link(finals_[i].c_str(), backups[i].path.c_str()) == 0) {
-            backups[i].had = true;
-        } else {
-            failure = "cannot write '" + finals_[i].string() + "': cannot keep the earlier file: " +
-                      errnoText(errno);
-        }
+        // Where the file system has no hard links the earlier file cannot be kept
+        // aside: the set is still renamed, only a rename failing midway (after the
+        // folder check above) could then not be undone for this name.
+        backups[i].had = ::link(finals_[i].c_str(), backups[i].path.c_str()) == 0;
     }
-    for (; renamed < finals_.size() && failure.empty(); ++renamed)
-        if (::rename(temps_[renamed].c_str(), finals_[renamed].c_str()) != 0)
+    while (renamed < finals_.size()) {
+        if (::rename(temps_[renamed].c_str(), finals_[renamed].c_str()) != 0) {
             failure = "cannot write '" + finals_[renamed].string() + "': " + errnoText(errno);
+            break;
+        }
+        ++renamed;
+    }
 
     if (!failure.empty()) {
         // Undo: the names renamed so far get their earlier file back, or go.
         for (size_t k = 0; k < renamed; ++k) {
             if (backups[k].had)
                 ::rename(backups[k].path.c_str(), finals_[k].c_str());
-            else
+            else if (!backups[k].existed)
                 ::unlink(finals_[k].c_str());
+            // (existed without a backup: the new file stays rather than none at all)
         }
     }
     for (const Backup& b : backups)
