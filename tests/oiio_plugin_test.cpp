@@ -41,15 +41,15 @@ std::string readBytes(const fs::path& p) {
 TEST(OiioPlugin, LoadsOnFirstUseOnly) {
     if (cz::oiioLoaded()) GTEST_SKIP() << "another test in this process loaded it first";
     EXPECT_FALSE(mapped("libOpenImageIO"));
-    const std::vector<float> taps = cz::gaussianTaps(2.0);
+    const std::vector<float> taps = cz::oiioGaussianTaps(2.0);
     EXPECT_EQ(taps.size() % 2, 1u);
     EXPECT_TRUE(cz::oiioLoaded());
     EXPECT_TRUE(mapped("libOpenImageIO"));
     EXPECT_TRUE(mapped("libcezanne_oiio.so"));
 }
 
-// With the plugin gone, render still works and compare fails with exit 1 and one
-// line naming the plugin's path.
+// With the plugin gone, render, render --paint and paint still work, and compare
+// fails with exit 1 and one line naming the plugin's path.
 TEST(OiioPlugin, MissingPluginIsAClearErrorOnlyWhereNeeded) {
     const fs::path dir = fs::temp_directory_path() / ("cz_plugin_" + std::to_string(::getpid()));
     fs::create_directories(dir);
@@ -58,6 +58,12 @@ TEST(OiioPlugin, MissingPluginIsAClearErrorOnlyWhereNeeded) {
     const std::string scene = std::string(CZ_SOURCE_DIR) + "/scenes/default.toml";
     const std::string out = (dir / "a.exr").string();
     ASSERT_EQ(shell(env + bin + " render " + scene + " --width 16 --height 12 --quiet -o " + out), 0);
+    EXPECT_EQ(shell(env + bin + " render " + scene + " --width 16 --height 12 --paint --quiet -o " +
+                    (dir / "p.exr").string()),
+              0);
+    EXPECT_TRUE(fs::exists(dir / "p.paint.png"));
+    EXPECT_EQ(shell(env + bin + " paint " + out + " --quiet -o " + (dir / "q.png").string()), 0);
+    EXPECT_TRUE(fs::exists(dir / "q.exr"));
     const std::string err = (dir / "err.txt").string();
     EXPECT_EQ(shell(env + bin + " compare " + out + " " + out + " --quiet 2>" + err), 1);
     const std::string msg = readBytes(err);

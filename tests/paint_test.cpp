@@ -162,6 +162,19 @@ TEST(PaintReference, FastConvolutionMatchesImageBufAlgo) {
     }
 }
 
+// The taps the fast path computes without OIIO are make_kernel's, bit for bit, over
+// the range of sigmas the pass uses and beyond.
+TEST(PaintReference, TapsAreMakeKernels) {
+    int checked = 0;
+    for (double sigma = 0.26; sigma < 40.0; sigma += 0.0137, ++checked) {
+        const std::vector<float> ours = gaussianTaps(sigma), theirs = oiioGaussianTaps(sigma);
+        ASSERT_EQ(ours.size(), theirs.size()) << "sigma " << sigma;
+        for (size_t k = 0; k < ours.size(); ++k)
+            ASSERT_EQ(ours[k], theirs[k]) << "sigma " << sigma << " tap " << k;
+    }
+    EXPECT_GT(checked, 2000);
+}
+
 TEST(PaintCoverage, EveryPixelPaintedInEveryStyle) {
     const LoadedRender in = twoObjects();
     for (const std::string& name : styleNames()) {

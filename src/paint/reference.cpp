@@ -1,6 +1,7 @@
 // Layer references: a separable Gaussian (OpenImageIO's make_kernel, once across and
 // once down) and a Sobel gradient, convolved by our own row loops or, as the
-// reference, by ImageBufAlgo::convolve (both OIIO calls through the plugin, oiio()).
+// reference, by ImageBufAlgo::convolve through the OIIO plugin (oiio()). The fast
+// path's taps are make_kernel's, computed here without loading OIIO.
 //
 // The two agree to the bit with OIIO 2.4 (tests/paint_test.cpp holds them to
 // 1e-5): ImageBufAlgo::convolve reads its source through a WrapClamp iterator
@@ -17,11 +18,15 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
 
 #include "cezanne/common/error.h"
 #include "cezanne/common/frame_buffer.h"
 #include "cezanne/image/oiio_plugin.h"
+
+// Header only (inline functions): links nothing of OIIO.
+#include <OpenImageIO/fmath.h>
 
 namespace cz {
 
@@ -47,7 +52,7 @@ float widthOf(double sigma) { return float(4 * sigma); }  // OIIO's gaussian: si
 
 void blurOiio(float* dst, const float* src, float* tmp, int width, int height, int channels,
               double sigma) {
-    const std::vector<float> taps = gaussianTaps(sigma);
+    const std::vector<float> taps = oiioGaussianTaps(sigma);
     const int n = int(taps.size());
     convolveInto(tmp, src, width, height, channels, taps.data(), n, 1, true);
     convolveInto(dst, tmp, width, height, channels, taps.data(), 1, n, true);
@@ -170,6 +175,30 @@ int imageThreads() {
 }
 
 std::vector<float> gaussianTaps(double sigma) {
+    // What make_kernel("gaussian", width, 1) computes in OIIO 2.4: an odd number of
+    // taps at integer offsets, each the product of the 1D Gaussian filter across
+    // (radius width / 2) and down (radius 1/2, at 0), then divided by their float
+    // sum taken in order. fast_exp is the inline function of OIIO's fmath.h, so no
+    // OIIO library is loaded; PaintReference.TapsAreMakeKernels holds the taps to
+    // make_kernel's own, bit for bit.
+    const float width = widthOf(sigma);
+    const int n = std::max(1, int(std::ceil(width))) | 1;
+    auto gauss1d = [](float x) {
+        x = std::fabs(x);
+        return x < 1.0f ? OIIO::fast_exp(-2.0f * (x * x)) : 0.0f;
+    };
+    const float acrossInv = 2.0f / width, downInv = 2.0f / 1.0f;
+    std::vector<float> taps(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i)
+        taps[size_t(i)] = gauss1d(float(i - n / 2) * acrossInv) * gauss1d(0.0f * downInv);
+    float sum = 0.0f;
+    for (float t : taps) sum += t;
+    if (sum != 0.0f)
+        for (float& t : taps) t = t / sum;
+    return taps;
+}
+
+std::vector<float> oiioGaussianTaps(double sigma) {
     std::vector<float> taps;
     std::string error;
     if (!oiio().gaussianKernel(widthOf(sigma), &taps, &error)) throw RenderError(error);

@@ -1,7 +1,7 @@
-// The OpenImageIO plugin: the few things that need OIIO's breadth (idiff's colour
-// metrics, make_kernel's Gaussian, ImageBufAlgo::convolve as the paint reference)
-// live in libcezanne_oiio.so beside the executable, loaded on first use, so the
-// commands that never need them start without OIIO's ~250 libraries.
+// The OpenImageIO plugin: the few things that need OIIO itself (idiff's colour
+// metrics for compare and bench; make_kernel and ImageBufAlgo::convolve as the
+// paint tests' reference) live in libcezanne_oiio.so beside the executable, loaded
+// on first use, so every other command starts without OIIO's ~250 libraries.
 #pragma once
 
 #include <string>

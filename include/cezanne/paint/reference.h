@@ -1,6 +1,6 @@
 // The reference image of one Hertzmann layer: the render (as sRGB 0..255) blurred
 // by a Gaussian, and the Sobel gradient of its luminance. The Gaussian is
-// OpenImageIO's (ImageBufAlgo::make_kernel "gaussian"); the convolutions are our
+// OpenImageIO's (ImageBufAlgo::make_kernel "gaussian", reproduced); the convolutions are our
 // own separable loops (Convolver::Fast), which give what ImageBufAlgo::convolve
 // gives (Convolver::Oiio, kept as the reference the tests hold them to) about ten
 // times faster.
@@ -24,8 +24,10 @@ enum class Convolver { Fast, Oiio };
 
 // The taps of OpenImageIO's "gaussian" kernel for `sigma` as make_kernel gives
 // them (width 4 sigma, ending at 2 sigma, rounded up to an odd count, summing to 1
-// up to rounding).
+// up to rounding), computed without loading OIIO.
 std::vector<float> gaussianTaps(double sigma);
+// The same taps from make_kernel itself, through the OIIO plugin (the reference).
+std::vector<float> oiioGaussianTaps(double sigma);
 
 // `source` holds width*height*channels floats. sigma <= 0.25 leaves it as is.
 // The edges are clamped, so a flat image stays flat up to its border.
