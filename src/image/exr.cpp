@@ -14,6 +14,7 @@
 #include <OpenEXR/ImfInputFile.h>
 #include <OpenEXR/ImfOutputFile.h>
 #include <OpenEXR/ImfStringAttribute.h>
+#include <OpenEXR/ImfThreading.h>
 #include <OpenEXR/ImfVecAttribute.h>
 #include <OpenEXR/ImfVersion.h>
 #include <png.h>
@@ -26,6 +27,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <system_error>
 
 namespace cz {
@@ -71,14 +73,20 @@ private:
     size_t pos_ = 0;
 };
 
-// Threads for compressing scanline blocks: the TBB limit in force (--threads); the
-// bytes do not depend on it. Small images stay on this thread.
-int compressionThreads(const Image& image) {
-    if (size_t(image.width) * image.height < 256 * 256) return 0;
-    const int arena = tbb::this_task_arena::max_concurrency();
-    const auto limit =
-        tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
-    return std::max(1, std::min({arena, int(limit), 8}));
+// Threads for compressing or decompressing scanline blocks: the TBB limit in force
+// (--threads), at most 8; the bytes do not depend on it. OpenEXR runs a file's
+// blocks on its global pool, sized here once. Small images stay on this thread.
+int exrThreads(size_t pixels) {
+    if (pixels < 256 * 256) return 0;
+    static const int threads = [] {
+        const int arena = tbb::this_task_arena::max_concurrency();
+        const auto limit =
+            tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+        const int n = std::max(1, std::min({arena, int(limit), 8}));
+        Imf::setGlobalThreadCount(n);
+        return n;
+    }();
+    return threads;
 }
 
 bool samePath(const fs::path& a, const fs::path& b) {
@@ -214,7 +222,7 @@ std::string encodeExr(const Image& image, const RenderMetadata& meta) {
 
     MemoryStream stream;
     try {
-        Imf::OutputFile file(stream, header, compressionThreads(image));
+        Imf::OutputFile file(stream, header, exrThreads(image.pixels.size()));
         file.setFrameBuffer(fb);
         file.writePixels(H);
     } catch (const std::exception& e) {
@@ -277,13 +285,17 @@ LoadedRender readRender(const fs::path& exrPath) {
 
     LoadedRender out;
     try {
-        Imf::InputFile in(file.c_str());
-        const Imf::Header& h = in.header();
-        const Imath::Box2i dw = h.dataWindow();
+        auto opened = std::make_unique<Imf::InputFile>(file.c_str(), 0);
+        const Imath::Box2i dw = opened->header().dataWindow();
         const long w = long(dw.max.x) - dw.min.x + 1, hgt = long(dw.max.y) - dw.min.y + 1;
         if (w <= 0 || hgt <= 0) throw InputError(SourceLoc{file, 0}, "", "not a 2D image");
         if (w > (1L << 20) || hgt > (1L << 20) || w * hgt > (1L << 30))
             throw InputError(SourceLoc{file, 0}, "", "image too large to read");
+        // A large image is read again with threads decompressing its blocks.
+        if (const int threads = exrThreads(size_t(w) * size_t(hgt)))
+            opened = std::make_unique<Imf::InputFile>(file.c_str(), threads);
+        Imf::InputFile& in = *opened;
+        const Imf::Header& h = in.header();
         for (int c = 0; c < kPixelChannels; ++c)
             out.present[c] = h.channels().findChannel(kChannelNames[c]) != nullptr;
         for (int c = 0; c < 3; ++c)
