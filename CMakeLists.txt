@@ -11,6 +11,7 @@ endif()
 option(CZ_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(CZ_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CZ_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
+option(CZ_BUILD_PYTHON "Build the Python module cezanne where pybind11 is found" ON)
 
 add_compile_options(-Wall -Wextra)
 if(CZ_SANITIZE)
@@ -44,6 +45,38 @@ target_link_libraries(cezanne_core PUBLIC
 add_executable(cezanne src/cli/main.cpp)
 target_link_libraries(cezanne PRIVATE cezanne_core)
 
+# The Python module (python/): build/python/cezanne/ holds the package, its
+# extension linked against the same core library (which must then be
+# position-independent). Built against Debian's Python (/usr/bin/python3) unless
+# Python_EXECUTABLE says otherwise.
+set(CZ_PYTHON_MODULE OFF)
+if(CZ_BUILD_PYTHON)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python 3 QUIET COMPONENTS Interpreter Development.Module)
+  if(Python_FOUND)
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(pybind11 CONFIG QUIET)
+  endif()
+  if(Python_FOUND AND pybind11_FOUND)
+    set(CZ_PYTHON_MODULE ON)
+  else()
+    message(STATUS "cezanne: no pybind11 or Python headers, the Python module is not built")
+  endif()
+endif()
+if(CZ_PYTHON_MODULE)
+  set_target_properties(cezanne_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  set(CZ_PYTHON_DIR ${CMAKE_CURRENT_BINARY_DIR}/python)
+  pybind11_add_module(cezanne_python NO_EXTRAS python/cezanne_module.cpp)
+  target_link_libraries(cezanne_python PRIVATE cezanne_core)
+  set_target_properties(cezanne_python PROPERTIES OUTPUT_NAME _cezanne
+    LIBRARY_OUTPUT_DIRECTORY ${CZ_PYTHON_DIR}/cezanne)
+  add_custom_command(TARGET cezanne_python POST_BUILD
+    COMMAND ${CMAKE_COMMAND} -E copy_if_different
+      ${CMAKE_CURRENT_SOURCE_DIR}/python/cezanne/__init__.py ${CZ_PYTHON_DIR}/cezanne/__init__.py)
+endif()
+
 if(CZ_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
@@ -57,6 +90,14 @@ if(CZ_BUILD_TESTS)
   include(GoogleTest)
   gtest_discover_tests(cezanne_tests DISCOVERY_TIMEOUT 60
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  if(CZ_PYTHON_MODULE)
+    # The pytest suite, in one process: the module against the CLI's outputs.
+    add_test(NAME python COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider
+      ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)
+    set_tests_properties(python PROPERTIES WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+      ENVIRONMENT "PYTHONPATH=${CZ_PYTHON_DIR};CZ_BINARY=$<TARGET_FILE:cezanne>;CZ_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}")
+    add_dependencies(cezanne_tests cezanne_python)
+  endif()
 endif()
 
 if(CZ_BUILD_BENCH)

@@ -26,6 +26,8 @@ json surfaceJson(const Surface& s) {
     return j;
 }
 
+}  // namespace
+
 json resolvedJson(const LoadedScene& ls) {
     const ResolvedScene& rs = ls.resolved;
     json j;
@@ -76,8 +78,6 @@ json resolvedJson(const LoadedScene& ls) {
     j["warnings"] = rs.warnings;
     return j;
 }
-
-}  // namespace
 
 Command addCheckCommand(CLI::App& app) {
     struct Options {

@@ -8,6 +8,8 @@
 #include "cezanne/scene/scene.h"
 #include "cezanne/trace/embree_scene.h"
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -36,6 +38,11 @@ struct LoadedScene {
 // projections (SPEC 7); throws InputError.
 std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
                                             const SceneOverrides& overrides);
+// The same from a scene already parsed (the Python module's scenes).
+std::unique_ptr<LoadedScene> resolveLoaded(Scene scene, const SceneOverrides& overrides);
+
+// Every resolved value, the object `check --json` prints.
+nlohmann::json resolvedJson(const LoadedScene& loaded);
 
 // Prints warnings to stderr ("cezanne: warning: ...") unless quiet.
 void printWarnings(const std::vector<std::string>& warnings, bool quiet);
