@@ -408,7 +408,7 @@ PYBIND11_MODULE(_cezanne, m) {
                  throw py::key_error("no channel '" + name + "'");
              }, py::arg("name"))
         .def_property_readonly_static("channel_names", [](py::object) { return kChannelNames; })
-        .def("write", [](const PyRender& r, const std::string& path) {
+        .def("write", [](const PyRender& r, const fs::path& path) {
                  py::gil_scoped_release release;
                  writeRender(path, *r.image, r.meta);
              }, py::arg("path"));

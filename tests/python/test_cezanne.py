@@ -166,7 +166,12 @@ def test_paint_equals_cli_paint(tmp_path):
 def test_channels_are_views_of_one_buffer():
     r = cezanne.load(SPHERICAL).render()
     R, rgba, Z = r.R, r.rgba, r.Z
-    assert not R.flags.owndata and np.shares_memory(R, rgba) and np.shares_memory(R, Z)
+    assert not R.flags.owndata and np.shares_memory(R, rgba)
+    # One interleaved buffer of 16 floats a pixel: Z four floats after R.
+    addr = lambda a: a.__array_interface__["data"][0]
+    assert addr(Z) - addr(R) == 16 and R.strides == (96 * 64, 64) and Z.strides == R.strides
+    rgba[0, 0, 0] = 0.25
+    assert r.R[0, 0] == 0.25
     assert R.shape == (72, 96) and rgba.shape == (72, 96, 4) and r.P.shape == (72, 96, 3)
     del r  # the arrays keep the render alive
     assert np.isfinite(rgba).all() and rgba[..., 3].max() == 1.0
@@ -177,7 +182,7 @@ def test_gil_released_while_rendering():
     done = {}
 
     def work():
-        done["r"] = scene.render(width=192, height=144, spp=4, threads=1)
+        done["r"] = scene.render(width=256, height=192, spp=4, threads=1)
 
     t = threading.Thread(target=work)
     stamps = []
@@ -185,7 +190,8 @@ def test_gil_released_while_rendering():
     while t.is_alive():
         stamps.append(time.perf_counter())
     t.join()
-    render_s = done["r"].stats["seconds"]
-    gaps = np.diff(stamps) if len(stamps) > 1 else np.array([render_s])
-    # Holding the GIL would stall this loop for the whole render.
-    assert gaps.max() < 0.5 * render_s, (gaps.max(), render_s)
+    stats = done["r"].stats
+    native_s = stats["seconds"] + stats["build_seconds"]
+    gaps = np.diff(stamps) if len(stamps) > 1 else np.array([native_s])
+    # Holding the GIL would stall this loop for the whole scene build and render.
+    assert gaps.max() < 0.5 * native_s, (gaps.max(), native_s)
