@@ -264,6 +264,38 @@ PyRender rasterScene(const SceneSource& src, double tol, bool gouraud, std::opti
     return r;
 }
 
+py::dict stmapScene(const SceneSource& src, std::optional<double> plateFov, double overscan,
+                    int threads) {
+    std::unique_ptr<LoadedScene> loaded;
+    StmapSettings settings;
+    settings.plateFov = plateFov;
+    settings.overscan = overscan;
+    Stmap map = runNative(threads, [&] {
+        loaded = loadSource(src);
+        return makeStmap(loaded->resolved, settings);
+    });
+    const auto [forwardMeta, inverseMeta] = stmapMetadata(src.name, loaded->resolved, map);
+    PyRender forward, inverse;
+    forward.image = std::make_shared<Image>(std::move(map.forward));
+    forward.meta = forwardMeta;
+    inverse.image = std::make_shared<Image>(std::move(map.inverse));
+    inverse.meta = inverseMeta;
+    py::dict plate;
+    plate["width"] = map.plate.width;
+    plate["height"] = map.plate.height;
+    plate["fov"] = map.plate.fov;
+    plate["overscan"] = map.plate.overscan;
+    plate["render_fov"] = map.plate.renderFov;
+    py::dict out;
+    out["map"] = forward;
+    out["inverse"] = inverse;
+    out["plate"] = plate;
+    out["projection"] = loaded->resolved.projections[size_t(map.projection)].model.name;
+    out["map_undefined"] = map.forwardUndefined;
+    out["inverse_undefined"] = map.inverseUndefined;
+    return out;
+}
+
 std::string checkScene(const SceneSource& src) {
     return runNative(1, [&] { return resolvedJson(*loadSource(src)).dump(2); });
 }
@@ -418,6 +450,8 @@ PYBIND11_MODULE(_cezanne, m) {
     m.def("raster", &rasterScene, py::arg("source"), py::arg("tol"), py::arg("gouraud"),
           py::arg("seed"), py::arg("threads"), py::arg("quiet"));
     m.def("check", &checkScene, py::arg("source"));
+    m.def("stmap", &stmapScene, py::arg("source"), py::arg("plate_fov"), py::arg("overscan"),
+          py::arg("threads"));
     m.def("compare", &compareAny, py::arg("a"), py::arg("b"), py::arg("threads") = 0);
     m.def("paint", &paintAny, py::arg("render"), py::arg("style") = "impressionist",
           py::arg("seed") = py::none(), py::arg("threads") = 0);

@@ -104,6 +104,14 @@ class Scene:
         return _cezanne.raster(self._source(width, height, spp), tol, gouraud, seed, threads,
                                quiet)
 
+    def stmap(self, plate_fov=None, overscan=1.0, width=None, height=None, threads=0):
+        """The STMap of `cezanne stmap` (docs/stmap.md): a dict with "map" (output
+        pixel -> plate position, a Render: R = s, G = t, A = defined), "inverse"
+        (plate pixel -> output position), "plate" (width, height, fov, overscan,
+        render_fov), "projection" and the counts of undefined pixels. Raises
+        SceneError where no single map exists."""
+        return _cezanne.stmap(self._source(width, height, None), plate_fov, overscan, threads)
+
     def check(self, width=None, height=None, spp=None):
         """Every resolved value: the dict `cezanne check --json` prints."""
         return _json.loads(_cezanne.check(self._source(width, height, spp)))

@@ -56,6 +56,24 @@ RenderMetadata renderMetadata(const std::string& sceneFile, const ResolvedScene&
     return meta;
 }
 
+std::array<RenderMetadata, 2> stmapMetadata(const std::string& sceneFile, const ResolvedScene& rs,
+                                            const Stmap& map) {
+    RenderMetadata meta = renderMetadata(sceneFile, rs, 0.0);
+    meta.extra.clear();  // no tolerance: nothing is traced
+    meta.hasResidual = false;
+    const PlateDesc& p = map.plate;
+    meta.extra.push_back({"cezanne:stmap:plateFov", std::to_string(p.fov)});
+    meta.extra.push_back({"cezanne:stmap:overscan", std::to_string(p.overscan)});
+    meta.extra.push_back({"cezanne:stmap:plateRenderFov", std::to_string(p.renderFov)});
+    meta.extra.push_back({"cezanne:stmap:plateSize",
+                          std::to_string(p.width) + " " + std::to_string(p.height)});
+    meta.extra.push_back({"cezanne:stmap:projection", rs.projections[size_t(map.projection)].model.name});
+    std::array<RenderMetadata, 2> out{meta, meta};
+    out[0].extra.push_back({"cezanne:stmap:map", "output pixel -> plate (s, t) in R, G"});
+    out[1].extra.push_back({"cezanne:stmap:map", "plate pixel -> output (s, t) in R, G"});
+    return out;
+}
+
 std::filesystem::path defaultOutput(const std::filesystem::path& sceneFile, const std::string& suffix) {
     return std::filesystem::path("results") / (sceneFile.stem().string() + suffix + ".exr");
 }

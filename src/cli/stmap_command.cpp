@@ -64,22 +64,11 @@ Command addStmapCommand(CLI::App& app) {
         settings.overscan = opt->overscan;
         const Stmap map = makeStmap(rs, settings);
 
-        RenderMetadata meta = renderMetadata(opt->scene, rs, 0.0);
-        meta.extra.clear();
-        meta.hasResidual = false;
-        const PlateDesc& p = map.plate;
-        meta.extra.push_back({"cezanne:stmap:plateFov", std::to_string(p.fov)});
-        meta.extra.push_back({"cezanne:stmap:overscan", std::to_string(p.overscan)});
-        meta.extra.push_back({"cezanne:stmap:plateRenderFov", std::to_string(p.renderFov)});
-        meta.extra.push_back({"cezanne:stmap:plateSize",
-                              std::to_string(p.width) + " " + std::to_string(p.height)});
-        meta.extra.push_back({"cezanne:stmap:projection", rs.projections[size_t(map.projection)].model.name});
-        RenderMetadata forwardMeta = meta, inverseMeta = meta;
-        forwardMeta.extra.push_back({"cezanne:stmap:map", "output pixel -> plate (s, t) in R, G"});
-        inverseMeta.extra.push_back({"cezanne:stmap:map", "plate pixel -> output (s, t) in R, G"});
+        const auto [forwardMeta, inverseMeta] = stmapMetadata(opt->scene, rs, map);
         writeRender(out, map.forward, forwardMeta);
         writeRender(inverseOut, map.inverse, inverseMeta);
 
+        const PlateDesc& p = map.plate;
         if (!common->quiet) {
             std::printf("%s: %dx%d map of projection '%s' to a %dx%d plate, fov %.6g deg "
                         "(plate fov %.6g, overscan %.4g)\n",

@@ -195,3 +195,20 @@ def test_gil_released_while_rendering():
     gaps = np.diff(stamps) if len(stamps) > 1 else np.array([native_s])
     # Holding the GIL would stall this loop for the whole scene build and render.
     assert gaps.max() < 0.5 * native_s, (gaps.max(), native_s)
+
+
+def test_stmap_equals_cli_maps(tmp_path):
+    out = tmp_path / "map.exr"
+    cli("stmap", SPHERICAL, "-o", out, "--overscan", 1.5, "--quiet")
+    m = cezanne.load(SPHERICAL).stmap(overscan=1.5)
+    assert (m["plate"]["width"], m["plate"]["height"]) == (144, 108)
+    for got, path in [(m["map"], out), (m["inverse"], tmp_path / "map.inverse.exr")]:
+        ref = cezanne.read(path)
+        for name in ["R", "G", "B", "A"]:
+            assert np.array_equal(getattr(got, name), getattr(ref, name)), name
+    ortho = os.path.join(VALIDATION, "orthographic.toml")
+    res = cli("stmap", ortho, "-o", tmp_path / "o.exr", check=False)
+    assert res.returncode == 2
+    with pytest.raises(cezanne.SceneError) as e:
+        cezanne.load(ortho).stmap()
+    assert "cezanne: error: " + str(e.value) == res.stderr.strip()

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "cezanne/cli/command.h"
+#include "cezanne/composite/stmap.h"
 #include "cezanne/image/exr.h"
 #include "cezanne/scene/resolve.h"
 #include "cezanne/scene/scene.h"
@@ -50,6 +51,12 @@ void printWarnings(const std::vector<std::string>& warnings, bool quiet);
 // The EXR header of a render of `sceneFile`: scene path, window, depth range
 // (SPEC 9) and the tolerance it was made with.
 RenderMetadata renderMetadata(const std::string& sceneFile, const ResolvedScene& rs, double tol);
+
+// The EXR headers of an STMap and of its inverse: the scene, window and depth
+// range, the plate (fov, overscan, size, the fov to render it with), the
+// projection and which way the map goes.
+std::array<RenderMetadata, 2> stmapMetadata(const std::string& sceneFile, const ResolvedScene& rs,
+                                            const Stmap& map);
 
 // results/<scene stem><suffix>.exr, relative to the working directory.
 std::filesystem::path defaultOutput(const std::filesystem::path& sceneFile, const std::string& suffix);
