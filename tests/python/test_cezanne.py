@@ -179,10 +179,12 @@ def test_channels_are_views_of_one_buffer():
 
 def test_gil_released_while_rendering():
     scene = cezanne.load(SPHERICAL)
-    done = {}
+    span = {}
 
     def work():
-        done["r"] = scene.render(width=256, height=192, spp=4, threads=1)
+        span["begin"] = time.perf_counter()
+        scene.render(width=256, height=192, spp=4, threads=1)
+        span["end"] = time.perf_counter()
 
     t = threading.Thread(target=work)
     stamps = []
@@ -190,11 +192,10 @@ def test_gil_released_while_rendering():
     while t.is_alive():
         stamps.append(time.perf_counter())
     t.join()
-    stats = done["r"].stats
-    native_s = stats["seconds"] + stats["build_seconds"]
-    gaps = np.diff(stamps) if len(stamps) > 1 else np.array([native_s])
-    # Holding the GIL would stall this loop for the whole scene build and render.
-    assert gaps.max() < 0.5 * native_s, (gaps.max(), native_s)
+    begin, end = span["begin"], span["end"]
+    inside = [begin] + [s for s in stamps if begin < s < end] + [end]
+    # This loop runs during the render only if the render lets go of the GIL.
+    assert np.diff(inside).max() < 0.5 * (end - begin), (np.diff(inside).max(), end - begin)
 
 
 def test_stmap_equals_cli_maps(tmp_path):
