@@ -72,9 +72,12 @@ if(CZ_PYTHON_MODULE)
   target_link_libraries(cezanne_python PRIVATE cezanne_core)
   set_target_properties(cezanne_python PROPERTIES OUTPUT_NAME _cezanne
     LIBRARY_OUTPUT_DIRECTORY ${CZ_PYTHON_DIR}/cezanne)
-  add_custom_command(TARGET cezanne_python POST_BUILD
-    COMMAND ${CMAKE_COMMAND} -E copy_if_different
-      ${CMAKE_CURRENT_SOURCE_DIR}/python/cezanne/__init__.py ${CZ_PYTHON_DIR}/cezanne/__init__.py)
+  add_custom_command(OUTPUT ${CZ_PYTHON_DIR}/cezanne/__init__.py
+    COMMAND ${CMAKE_COMMAND} -E copy
+      ${CMAKE_CURRENT_SOURCE_DIR}/python/cezanne/__init__.py ${CZ_PYTHON_DIR}/cezanne/__init__.py
+    DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/cezanne/__init__.py)
+  add_custom_target(cezanne_python_package ALL DEPENDS ${CZ_PYTHON_DIR}/cezanne/__init__.py)
+  add_dependencies(cezanne_python cezanne_python_package)
 endif()
 
 if(CZ_BUILD_TESTS)
