@@ -78,7 +78,8 @@ void addValue(const py::handle& v, const std::string& path, Add&& add) {
         addValue(v.attr("tolist")(), path, std::forward<Add>(add));
     } else {
         throw InputError(SourceLoc{}, path,
-                         "a " + py::str(py::type::of(v).attr("__name__")).cast<std::string>() +
+                         "a value of type " +
+                             py::str(py::type::of(v).attr("__name__")).cast<std::string>() +
                              " has no TOML form (expected a number, string, bool, list or dict)");
     }
 }
