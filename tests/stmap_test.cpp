@@ -101,26 +101,33 @@ WarpScore warpAndScore(const Image& plate, const Image& map, const Image& direct
 struct WarpCase {
     const char* scene;
     double overscan;
+    bool pivotAtEye = false;  // skew_pivot = 0: a skewed perspective whose rays meet at the eye
 };
 
 }  // namespace
 
 // The map of the perspective preset to a plate of the scene's own fov is the
 // identity: pixel (i, j) looks at ((i + 0.5) / W, 1 - (j + 0.5) / H), and back.
+// Landscape and portrait (the fov spans the shorter axis).
 TEST(Stmap, PerspectiveIsTheIdentity) {
-    const Scene scene = validationScene("perspective");
-    const Stmap map = mapOf(scene, {});
-    ASSERT_EQ(map.plate.width, map.forward.width);
-    double worst = 0;
-    for (const Image* img : {&map.forward, &map.inverse})
-        for (int j = 0; j < img->height; ++j)
-            for (int i = 0; i < img->width; ++i) {
-                const Pixel& p = img->at(i, j);
-                ASSERT_EQ(p.a, 1.0f);
-                worst = std::max({worst, std::abs(p.r - (i + 0.5) / img->width),
-                                  std::abs(p.g - (1.0 - (j + 0.5) / img->height))});
-            }
-    EXPECT_LT(worst, 1e-6);
+    for (const auto& [w, h] : {std::pair{96, 72}, std::pair{50, 80}}) {
+        Scene scene = validationScene("perspective");
+        scene.image.width = w;
+        scene.image.height = h;
+        const Stmap map = mapOf(scene, {});
+        ASSERT_EQ(map.plate.width, w);
+        ASSERT_EQ(map.plate.height, h);
+        double worst = 0;
+        for (const Image* img : {&map.forward, &map.inverse})
+            for (int j = 0; j < img->height; ++j)
+                for (int i = 0; i < img->width; ++i) {
+                    const Pixel& p = img->at(i, j);
+                    ASSERT_EQ(p.a, 1.0f);
+                    worst = std::max({worst, std::abs(p.r - (i + 0.5) / img->width),
+                                      std::abs(p.g - (1.0 - (j + 0.5) / img->height))});
+                }
+        EXPECT_LT(worst, 1e-6) << w << "x" << h;
+    }
 }
 
 // A plate with overscan 2 sees the same directions at half the normalised offset
@@ -175,9 +182,10 @@ TEST(Stmap, InverseUndoesTheMap) {
 // The warp test: the perspective plate, warped through the map, against the direct
 // render of the projection. A map for the wrong plate fov must score far worse.
 TEST(Stmap, WarpedPlateMatchesDirectRender) {
-    const WarpCase cases[] = {{"spherical", 1.5}, {"cylindrical", 1.5}};
+    const WarpCase cases[] = {{"spherical", 1.5}, {"cylindrical", 1.5}, {"skew-pivot", 2.0, true}};
     for (const WarpCase& c : cases) {
         Scene scene = validationScene(c.scene);
+        if (c.pivotAtEye) scene.projections[0].skewPivot = 0.0;
         scene.image.width = 192;
         scene.image.height = 144;
         StmapSettings s;
