@@ -17,6 +17,15 @@ import copy as _copy
 import json as _json
 import os as _os
 
+# compare() needs the OpenImageIO plugin, which the core looks for beside the
+# running executable: here that is Python, so point it at the build's copy
+# (build/libcezanne_oiio.so, two folders above this package) unless the user
+# already has.
+_plugin = _os.path.join(_os.path.dirname(_os.path.dirname(_os.path.dirname(
+    _os.path.abspath(__file__)))), "libcezanne_oiio.so")
+if not _os.environ.get("CEZANNE_OIIO_PLUGIN") and _os.path.exists(_plugin):
+    _os.environ["CEZANNE_OIIO_PLUGIN"] = _plugin
+
 from . import _cezanne
 from ._cezanne import Render, SceneError
 
