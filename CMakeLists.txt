@@ -11,6 +11,7 @@ endif()
 option(CZ_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(CZ_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CZ_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
+option(CZ_MPI "Build `render --mpi` when MPI (Open MPI) is found" ON)
 
 add_compile_options(-Wall -Wextra)
 if(CZ_SANITIZE)
@@ -40,6 +41,20 @@ target_include_directories(cezanne_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(cezanne_core PUBLIC
   embree TBB::tbb glm::glm tomlplusplus::tomlplusplus CLI11::CLI11 assimp::assimp
   PkgConfig::OIIO Threads::Threads nlohmann_json::nlohmann_json)
+
+# MPI is optional: without it `--mpi` says this build has none (docs/mpi.md).
+# Only the C API is used, from C++ (the C++ bindings are skipped).
+if(CZ_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON)
+  find_package(MPI COMPONENTS CXX)
+endif()
+if(MPI_CXX_FOUND)
+  target_link_libraries(cezanne_core PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(cezanne_core PRIVATE CZ_HAVE_MPI)
+  message(STATUS "cezanne: MPI on (${MPI_CXX_LIBRARIES})")
+else()
+  message(STATUS "cezanne: MPI off: `render --mpi` will refuse")
+endif()
 
 add_executable(cezanne src/cli/main.cpp)
 target_link_libraries(cezanne PRIVATE cezanne_core)

@@ -1,6 +1,7 @@
 // cezanne render: ray-trace a scene into an EXR (all channels) and a PNG.
 #include "cezanne/cli/command.h"
 #include "cezanne/cli/scene_setup.h"
+#include "cezanne/distrib/mpi_render.h"
 #include "cezanne/image/exr.h"
 #include "cezanne/paint/painter.h"
 #include "cezanne/paint/params.h"
@@ -8,6 +9,7 @@
 #include "cezanne/trace/render.h"
 
 #include <cstdio>
+#include <optional>
 
 namespace cz {
 
@@ -18,6 +20,7 @@ Command addRenderCommand(CLI::App& app) {
         double tol = 0.05;
         uint64_t seed = 0;
         bool paint = false;
+        bool mpi = false;
         std::string paintStyle = "impressionist";
         SceneOverrides overrides;
     };
@@ -34,12 +37,17 @@ Command addRenderCommand(CLI::App& app) {
     sub->add_option("--paint-style", opt->paintStyle,
                     "style of --paint (impressionist, expressionist, colorist-wash, pointillist; "
                     "`cezanne paint` takes every parameter)");
+    sub->add_flag("--mpi", opt->mpi,
+                  "split the tiles over the ranks of `mpirun -np N` (rank 0 writes; docs/mpi.md)");
     addSceneOverrides(sub, opt->overrides);
 
     cmd.run = [opt, common = cmd.common, sub]() -> int {
-        auto loaded = loadAndResolve(opt->scene, opt->overrides);
+        std::optional<MpiSession> mpi;
+        if (opt->mpi) mpi.emplace();
+        auto loaded = mpi ? mpiLoadAndResolve(*mpi, opt->scene, opt->overrides)
+                          : loadAndResolve(opt->scene, opt->overrides);
         const ResolvedScene& rs = loaded->resolved;
-        printWarnings(rs.warnings, common->quiet);
+        printWarnings(rs.warnings, common->quiet || (mpi && !mpi->root()));
         const std::filesystem::path out =
             opt->output.empty() ? defaultOutput(opt->scene, "") : std::filesystem::path(opt->output);
 
@@ -48,7 +56,10 @@ Command addRenderCommand(CLI::App& app) {
         settings.seed = sub->count("--seed") ? opt->seed : loaded->scene.image.seed;
         settings.quiet = common->quiet;
         RenderStats stats;
-        const Image image = renderImage(rs, *loaded->embree, settings, &stats);
+        MpiRenderReport mpiReport;
+        const Image image = mpi ? mpiRenderImage(*mpi, rs, *loaded->embree, settings, &stats, &mpiReport)
+                                : renderImage(rs, *loaded->embree, settings, &stats);
+        if (mpi && !mpi->root()) return 0;  // rank 0 writes and paints
 
         RenderMetadata meta = renderMetadata(opt->scene, rs, opt->tol);
         PaintParams paintParams;
@@ -88,6 +99,7 @@ Command addRenderCommand(CLI::App& app) {
                 std::printf("  flags: %ld fold, %ld not refined to tol, %ld without inverse\n",
                             stats.foldPixels, stats.unrefinedPixels, stats.noInversePixels);
         }
+        if (mpi) printMpiReport(*mpi, mpiReport, common->quiet);
         return 0;
     };
     return cmd;

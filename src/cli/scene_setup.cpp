@@ -19,7 +19,7 @@ void addSceneOverrides(CLI::App* sub, SceneOverrides& o) {
 }
 
 std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
-                                            const SceneOverrides& overrides) {
+                                            const SceneOverrides& overrides, bool fit) {
     auto loaded = std::make_unique<LoadedScene>();
     loaded->scene = loadScene(file);
     ImageDesc& img = loaded->scene.image;
@@ -31,7 +31,7 @@ std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
     const auto t0 = Clock::now();
     loaded->embree = std::make_unique<EmbreeScene>(loaded->resolved);
     const auto t1 = Clock::now();
-    fitProjections(loaded->resolved, *loaded->embree);
+    if (fit) fitProjections(loaded->resolved, *loaded->embree);
     loaded->buildSeconds = std::chrono::duration<double>(t1 - t0).count();
     loaded->fitSeconds = std::chrono::duration<double>(Clock::now() - t1).count();
     return loaded;

@@ -11,6 +11,7 @@
 #include <tbb/parallel_for.h>
 
 #include <chrono>
+#include <numeric>
 
 namespace cz {
 namespace {
@@ -57,11 +58,24 @@ struct TileStats {
 
 }  // namespace
 
+TileGrid tileGrid(const ResolvedScene& rs, const RenderSettings& settings) {
+    const int T = settings.tileSize;
+    return {T, (rs.width + T - 1) / T, (rs.height + T - 1) / T, rs.width, rs.height};
+}
+
 Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const RenderSettings& settings,
                   RenderStats* stats) {
+    Image image(rs.width, rs.height);
+    std::vector<int> tiles(size_t(tileGrid(rs, settings).count()));
+    std::iota(tiles.begin(), tiles.end(), 0);
+    renderTiles(rs, scene, settings, tiles, image.pixels.data(), TileLayout::Image, stats);
+    return image;
+}
+
+void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const RenderSettings& settings,
+                 std::span<const int> tiles, Pixel* out, TileLayout layout, RenderStats* stats) {
     const auto start = std::chrono::steady_clock::now();
     const int W = rs.width, H = rs.height, spp = rs.spp;
-    Image image(W, H);
     const Shader shader(rs, &scene);
     const PixelMetric metric{rs.window, W, H};
     const float tfar = 1.0f + settings.ray.chordOverlap;
@@ -82,10 +96,12 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         bounds[size_t(p)] = {b[0], b[1], cells ? &scene.subsetCells(p) : nullptr};
     }
 
-    const int T = settings.tileSize;
-    const int tilesX = (W + T - 1) / T, tilesY = (H + T - 1) / T;
-    std::vector<TileStats> tileStats(size_t(tilesX) * tilesY);
-    Progress progress("render", long(tilesX) * tilesY, settings.quiet);
+    const TileGrid grid = tileGrid(rs, settings);
+    const int T = grid.size, tilesX = grid.across;
+    std::vector<TileStats> tileStats(tiles.size());
+    std::vector<size_t> packedAt(tiles.size(), 0);  // TileLayout::Packed: where each tile starts in `out`
+    for (size_t k = 1; k < tiles.size(); ++k) packedAt[k] = packedAt[k - 1] + grid.pixels(tiles[k - 1]);
+    Progress progress("render", long(tiles.size()), settings.quiet);
 
     // Each tile's samples go through in batches: for every subset, one walker per
     // sample, and the walkers' next segments are sent to Embree together as one
@@ -403,8 +419,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         }
     };
 
-    tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
-        TileStats& ts = tileStats[size_t(tile)];
+    tbb::parallel_for(0, int(tiles.size()), [&](int slot) {
+        const int tile = tiles[size_t(slot)];
+        TileStats& ts = tileStats[size_t(slot)];
         const int tx = tile % tilesX, ty = tile / tilesX;
         const int i0 = tx * T, i1 = std::min(W, (tx + 1) * T);
         const int j0 = ty * T, j1 = std::min(H, (ty + 1) * T);
@@ -449,7 +466,9 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                 const double d = glm::length(samples[k].offset - Vec2(0.5));
                 if (d < bestDist) bestDist = d, center = &r;
             }
-            Pixel& px = image.at(i, j);
+            Pixel& px = layout == TileLayout::Image
+                            ? out[size_t(j) * size_t(W) + size_t(i)]
+                            : out[packedAt[size_t(slot)] + size_t(j - j0) * size_t(i1 - i0) + size_t(i - i0)];
             const Vec3 c = colorSum / double(spp);
             px.r = float(c.r), px.g = float(c.g), px.b = float(c.b);
             px.a = float(covered) / float(spp);
@@ -490,12 +509,11 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
             st.residualMax = std::max(st.residualMax, ts.residualMax);
             residualSum += ts.residualSum;
         }
-        st.pixels = long(W) * H;
+        for (int tile : tiles) st.pixels += long(grid.pixels(tile));
         st.samples = st.pixels * spp;
         st.residualMean = st.hits ? residualSum / double(st.hits) : 0.0;
         st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     }
-    return image;
 }
 
 }  // namespace cz

@@ -33,9 +33,10 @@ struct LoadedScene {
 };
 
 // Loads, applies the overrides, resolves, builds the Embree scenes and fits the
-// projections (SPEC 7); throws InputError.
+// projections (SPEC 7) unless `fit` is false (placements left identity); throws
+// InputError.
 std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
-                                            const SceneOverrides& overrides);
+                                            const SceneOverrides& overrides, bool fit = true);
 
 // Prints warnings to stderr ("cezanne: warning: ...") unless quiet.
 void printWarnings(const std::vector<std::string>& warnings, bool quiet);

@@ -8,7 +8,9 @@
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/warped_ray.h"
 
+#include <algorithm>
 #include <cstdint>
+#include <span>
 
 namespace cz {
 
@@ -48,5 +50,30 @@ struct RenderStats {
 
 Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const RenderSettings& settings,
                   RenderStats* stats);
+
+// The render's tiles: squares of `size` pixels (smaller at the right and bottom
+// edges), numbered row by row from the top left.
+struct TileGrid {
+    int size = 16, across = 0, down = 0, width = 0, height = 0;
+    int count() const { return across * down; }
+    int x0(int tile) const { return (tile % across) * size; }
+    int y0(int tile) const { return (tile / across) * size; }
+    int tileWidth(int tile) const { return std::min(width - x0(tile), size); }
+    int tileHeight(int tile) const { return std::min(height - y0(tile), size); }
+    size_t pixels(int tile) const { return size_t(tileWidth(tile)) * size_t(tileHeight(tile)); }
+};
+TileGrid tileGrid(const ResolvedScene& rs, const RenderSettings& settings);
+
+// Where renderTiles writes: into the whole image (out is width x height, row-major),
+// or packed (the tiles one after another in the order given, each row-major).
+enum class TileLayout { Image, Packed };
+
+// Renders the tiles `tiles` (TileGrid numbers) into `out`, whose pixels hold
+// Pixel{} on entry; renderImage is this over every tile. A pixel's samples are
+// seeded by the pixel and the seed alone, so its bytes do not depend on which
+// tiles are rendered with it, in which call, thread or process. `stats` covers
+// these tiles.
+void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const RenderSettings& settings,
+                 std::span<const int> tiles, Pixel* out, TileLayout layout, RenderStats* stats);
 
 }  // namespace cz
