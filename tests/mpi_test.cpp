@@ -139,6 +139,41 @@ TEST(Mpi, FittedWorkshopSameBytesAsOneProcess) {
     expectSameBytes("workshop");
 }
 
+// --paint after an MPI render paints on rank 0, from the gathered render: the
+// painting has the bytes of the one-process one.
+TEST(Mpi, PaintAfterMpiRenderSameBytes) {
+    SKIP_WITHOUT_MPI();
+    const fs::path dir = freshDir("paint");
+    Outcome r = run(render("default", dir / "one.exr", 1) + " --paint", dir / "one.log");
+    ASSERT_EQ(r.exitCode(), 0) << r.out;
+    r = run(mpirun(2) + render("default", dir / "mpi.exr", 1) + " --paint --mpi", dir / "mpi.log");
+    ASSERT_EQ(r.exitCode(), 0) << r.out;
+    for (const char* ext : {".exr", ".png", ".paint.exr", ".paint.png"}) {
+        const std::string one = readAll(dir / ("one" + std::string(ext)));
+        EXPECT_GT(one.size(), 100u) << ext;
+        EXPECT_TRUE(readAll(dir / ("mpi" + std::string(ext))) == one) << ext << " differs";
+    }
+    fs::remove_all(dir);
+}
+
+// More ranks than jobs: a 24x8 image has 2 tiles, so two of the four ranks get
+// none and are told at once that there is nothing to do.
+TEST(Mpi, MoreRanksThanTiles) {
+    SKIP_WITHOUT_MPI();
+    const fs::path dir = freshDir("few");
+    const std::string size = " --width 24 --height 8 --spp 2 --threads 1";
+    const std::string scene = std::string(CZ_BINARY) + " render " + scenePath("perspective") + size;
+    Outcome r = run(scene + " -o " + (dir / "one.exr").string(), dir / "one.log");
+    ASSERT_EQ(r.exitCode(), 0) << r.out;
+    r = run(mpirun(4) + scene + " --mpi -o " + (dir / "mpi.exr").string(), dir / "mpi.log");
+    ASSERT_EQ(r.exitCode(), 0) << r.out;
+    EXPECT_TRUE(readAll(dir / "mpi.exr") == readAll(dir / "one.exr"));
+    const std::vector<long> tiles = tilesPerRank(r.out);
+    ASSERT_EQ(tiles.size(), 4u) << r.out;
+    EXPECT_EQ(tiles[0] + tiles[1] + tiles[2] + tiles[3], 2) << r.out;
+    fs::remove_all(dir);
+}
+
 // Rank 1 dies by SIGKILL after sending its first tile (CZ_MPI_TEST_KILL), while
 // the second job rank 0 queued at it is still to do: the job fails, names rank
 // 1, writes nothing and keeps an earlier output; a run after it writes the

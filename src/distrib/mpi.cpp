@@ -206,8 +206,11 @@ JobsReport distributeJobs(const MpiSession& session, int count, const JobRunner&
             std::deque<std::pair<int, std::vector<std::byte>>> mine;
             {
                 std::unique_lock lock(mutex);
-                if (idle)  // nothing came last time: wait a little, woken by our own results
-                    ready.wait_for(lock, std::chrono::microseconds(100),
+                // Nothing came last time: wait a little, woken at once by our own
+                // results; a rank's result can wait that long, as its next job is
+                // queued at it already.
+                if (idle)
+                    ready.wait_for(lock, std::chrono::microseconds(500),
                                    [&] { return !localDone.empty() || localError; });
                 if (localError) std::rethrow_exception(localError);
                 mine.swap(localDone);

@@ -172,7 +172,7 @@ void printMpiReport(const MpiSession& session, const MpiRenderReport& report, bo
         std::chrono::duration<double>(std::chrono::steady_clock::now() - report.gathered).count();
     std::printf("  mpi: %d ranks, jobs of %d tiles, tiles per rank", session.size(), report.tilesPerJob);
     for (long n : report.tilesPerRank) std::printf(" %ld", n);
-    std::printf("; rank 0 gathering %.3f s, writing %.3f s\n", report.gatherSeconds, after);
+    std::printf("; rank 0 gathering %.4f s, writing %.4f s\n", report.gatherSeconds, after);
 }
 
 }  // namespace cz
