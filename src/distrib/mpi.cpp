@@ -133,33 +133,154 @@ void MpiSession::exitQuietly(int code) {
     std::exit(code);
 }
 
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using Result = std::pair<int, std::vector<std::byte>>;
+
+// A rank's jobs run on a thread of their own, so that they never wait for MPI,
+// which stays on the calling thread: it feeds `next` and takes the results.
+class JobThread {
+public:
+    // `next` blocks until there is a job, or returns -1 when there are no more.
+    JobThread(const JobRunner& run, std::function<int()> next)
+        : thread_([this, &run, next = std::move(next)] {
+              try {
+                  for (int job; (job = next()) >= 0;) {
+                      std::vector<std::byte> bytes = run(job);
+                      std::lock_guard lock(mutex_);
+                      results_.emplace_back(job, std::move(bytes));
+                      ready_.notify_one();
+                  }
+              } catch (...) {
+                  std::lock_guard lock(mutex_);
+                  error_ = std::current_exception();
+              }
+              std::lock_guard lock(mutex_);
+              finished_ = true;
+              ready_.notify_one();
+          }) {}
+    ~JobThread() {
+        if (thread_.joinable()) thread_.join();
+    }
+
+    // The results so far; waits up to `wait` for one when there are none.
+    // Rethrows a job's exception.
+    std::deque<Result> take(std::chrono::microseconds wait) {
+        std::unique_lock lock(mutex_);
+        if (wait.count() > 0 && results_.empty() && !finished_)
+            ready_.wait_for(lock, wait, [&] { return !results_.empty() || finished_; });
+        if (error_) std::rethrow_exception(error_);
+        std::deque<Result> out;
+        out.swap(results_);
+        return out;
+    }
+    bool finished() {
+        std::lock_guard lock(mutex_);
+        return finished_ && results_.empty();
+    }
+
+private:
+    std::mutex mutex_;
+    std::condition_variable ready_;
+    std::deque<Result> results_;
+    std::exception_ptr error_;
+    bool finished_ = false;
+    std::thread thread_;  // last: starts when the rest is made
+};
+
+// How long the MPI thread sleeps when nothing came: a result can wait that long,
+// as the rank's next jobs are queued at it already.
+constexpr std::chrono::microseconds kIdleWait(500);
+// Jobs handed to a rank and not yet back: one running, the rest queued, so a
+// rank does not wait when rank 0 is slow to answer (on a busy machine, whole
+// scheduler slices).
+constexpr int kJobsAhead = 3;
+
+[[noreturn]] void abortWith(const MpiSession& session, std::exception_ptr e) {
+    int code = 1;
+    const std::string what = describe(e, &code);
+    session.abort(code, what);
+}
+
+// A rank other than 0: jobs come from rank 0, results go back, until it says
+// there are no more.
+void workerJobs(const MpiSession& session, const JobRunner& run) {
+    const int lastResult = killAfter(session.rank());
+    std::mutex queue;  // jobs and noMore
+    std::deque<int> jobs;
+    bool noMore = false;
+    std::condition_variable jobReady;
+    // Declared before the try: a failure aborts with the job thread still running
+    // (joining it would wait for jobs that never come).
+    JobThread worker(run, [&]() -> int {
+        std::unique_lock lock(queue);
+        jobReady.wait(lock, [&] { return !jobs.empty() || noMore; });
+        if (jobs.empty()) return -1;
+        const int job = jobs.front();
+        jobs.pop_front();
+        return job;
+    });
+
+    struct Sending {
+        Result result;
+        int header[2];
+        MPI_Request requests[2];
+    };
+    std::deque<Sending> sending;
+    int sent = 0;
+    try {
+        bool idle = false;
+        for (;;) {
+            idle = true;
+            int flag = 0;
+            MPI_Iprobe(0, kTagJob, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
+            while (flag) {
+                int job = -1;
+                MPI_Recv(&job, 1, MPI_INT, 0, kTagJob, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+                {
+                    std::lock_guard lock(queue);
+                    if (job < 0) noMore = true;
+                    else jobs.push_back(job);
+                }
+                jobReady.notify_all();
+                idle = false;
+                MPI_Iprobe(0, kTagJob, MPI_COMM_WORLD, &flag, MPI_STATUS_IGNORE);
+            }
+            for (Result& r : worker.take(idle && sending.empty() ? kIdleWait : std::chrono::microseconds(0))) {
+                Sending& s = sending.emplace_back();
+                s.result = std::move(r);
+                s.header[0] = s.result.first, s.header[1] = messageSize(s.result.second.size());
+                MPI_Isend(s.header, 2, MPI_INT, 0, kTagResult, MPI_COMM_WORLD, &s.requests[0]);
+                MPI_Isend(s.result.second.data(), s.header[1], MPI_BYTE, 0, kTagResult, MPI_COMM_WORLD,
+                          &s.requests[1]);
+                idle = false;
+            }
+            while (!sending.empty()) {  // in order: the kill hook counts whole results
+                int complete = 0;
+                MPI_Testall(2, sending.front().requests, &complete, MPI_STATUSES_IGNORE);
+                if (!complete) break;
+                sending.pop_front();
+                if (++sent == lastResult) std::raise(SIGKILL);
+            }
+            if (noMore && sending.empty() && worker.finished()) break;
+            if (idle && !sending.empty()) std::this_thread::sleep_for(std::chrono::microseconds(100));
+        }
+    } catch (...) {
+        abortWith(session, std::current_exception());
+    }
+}
+
+}  // namespace
+
 JobsReport distributeJobs(const MpiSession& session, int count, const JobRunner& run,
                           const JobCollector& collect) {
     JobsReport report;
-    const int R = session.size();
-    if (!session.root()) {  // take jobs until rank 0 says there are none
-        const int lastResult = killAfter(session.rank());
-        int sent = 0;
-        for (;;) {
-            int job = -1;
-            MPI_Recv(&job, 1, MPI_INT, 0, kTagJob, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-            if (job < 0) break;
-            std::vector<std::byte> bytes;
-            try {
-                bytes = run(job);
-            } catch (...) {
-                int code = 1;
-                const std::string what = describe(std::current_exception(), &code);
-                session.abort(code, what);
-            }
-            const int header[2] = {job, messageSize(bytes.size())};
-            MPI_Send(header, 2, MPI_INT, 0, kTagResult, MPI_COMM_WORLD);
-            MPI_Send(bytes.data(), header[1], MPI_BYTE, 0, kTagResult, MPI_COMM_WORLD);
-            if (++sent == lastResult) std::raise(SIGKILL);
-        }
+    if (!session.root()) {
+        workerJobs(session, run);
         return report;
     }
-
+    const int R = session.size();
     report.jobsPerRank.assign(size_t(R), 0);
     report.rankOfJob.assign(size_t(std::max(count, 0)), -1);
     std::atomic<int> next{0};
@@ -174,78 +295,64 @@ JobsReport distributeJobs(const MpiSession& session, int count, const JobRunner&
         if (job < 0) doneSent[size_t(rank)] = 1;
         MPI_Send(&job, 1, MPI_INT, rank, kTagJob, MPI_COMM_WORLD);
     };
-    for (int r = 1; r < R; ++r) feed(r), feed(r);  // one to run, one queued
+    for (int k = 0; k < kJobsAhead; ++k)
+        for (int r = 1; r < R; ++r) feed(r);
 
-    // Rank 0's own share, on a second thread: MPI stays on this one.
-    std::mutex mutex;
-    std::condition_variable ready;
-    std::deque<std::pair<int, std::vector<std::byte>>> localDone;
-    std::exception_ptr localError;
-    std::thread local([&] {
-        try {
-            for (int job; (job = take()) >= 0;) {
-                std::vector<std::byte> bytes = run(job);
-                std::lock_guard lock(mutex);
-                localDone.emplace_back(job, std::move(bytes));
-                ready.notify_one();
-            }
-        } catch (...) {
-            std::lock_guard lock(mutex);
-            localError = std::current_exception();
-            ready.notify_one();
-        }
-    });
-
-    using Clock = std::chrono::steady_clock;
     auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     int collected = 0;
-    bool idle = false;
-    std::vector<std::byte> buffer;
+    auto done = [&](int job, int rank, std::span<const std::byte> bytes) {
+        const auto t = Clock::now();
+        collect(job, bytes);
+        report.collectSeconds += since(t);
+        ++report.jobsPerRank[size_t(rank)], ++collected;
+        report.rankOfJob[size_t(job)] = rank;
+    };
+    struct Receiving {
+        int job, from;
+        std::vector<std::byte> bytes;
+        MPI_Request request;
+    };
+    std::deque<Receiving> receiving;
+    JobThread mine(run, take);  // rank 0's own share; before the try, as in workerJobs
     try {
+        bool idle = false;
         while (collected < count) {
-            std::deque<std::pair<int, std::vector<std::byte>>> mine;
-            {
-                std::unique_lock lock(mutex);
-                // Nothing came last time: wait a little, woken at once by our own
-                // results; a rank's result can wait that long, as its next job is
-                // queued at it already.
-                if (idle)
-                    ready.wait_for(lock, std::chrono::microseconds(500),
-                                   [&] { return !localDone.empty() || localError; });
-                if (localError) std::rethrow_exception(localError);
-                mine.swap(localDone);
-            }
-            idle = mine.empty();
-            for (auto& [job, bytes] : mine) {
-                const auto t = Clock::now();
-                collect(job, bytes);
-                report.collectSeconds += since(t);
-                ++report.jobsPerRank[0], ++collected;
-                report.rankOfJob[size_t(job)] = 0;
-            }
+            for (auto& [job, bytes] : mine.take(idle ? kIdleWait : std::chrono::microseconds(0)))
+                done(job, 0, bytes);
+            idle = true;
             int flag = 0;
             MPI_Status status;
             MPI_Iprobe(MPI_ANY_SOURCE, kTagResult, MPI_COMM_WORLD, &flag, &status);
-            if (!flag) continue;
-            idle = false;
-            const auto t = Clock::now();
-            const int from = status.MPI_SOURCE;
-            int header[2];
-            MPI_Recv(header, 2, MPI_INT, from, kTagResult, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-            buffer.resize(size_t(header[1]));
-            MPI_Recv(buffer.data(), header[1], MPI_BYTE, from, kTagResult, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-            feed(from);  // before collecting: the rank has its next job sooner
-            collect(header[0], buffer);
-            report.collectSeconds += since(t);
-            ++report.jobsPerRank[size_t(from)], ++collected;
-            report.rankOfJob[size_t(header[0])] = from;
+            while (flag) {  // a header: post the receive of its bytes, give the rank its next job
+                const auto t = Clock::now();
+                int header[2];
+                const int from = status.MPI_SOURCE;
+                MPI_Recv(header, 2, MPI_INT, from, kTagResult, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+                if (header[0] < 0 || header[0] >= count || header[1] < 0)
+                    throw RenderError("rank " + std::to_string(from) + " sent a result for no job");
+                Receiving& r = receiving.emplace_back(Receiving{header[0], from, {}, MPI_REQUEST_NULL});
+                r.bytes.resize(size_t(header[1]));
+                MPI_Irecv(r.bytes.data(), header[1], MPI_BYTE, from, kTagResult, MPI_COMM_WORLD, &r.request);
+                feed(from);
+                report.collectSeconds += since(t);
+                idle = false;
+                MPI_Iprobe(MPI_ANY_SOURCE, kTagResult, MPI_COMM_WORLD, &flag, &status);
+            }
+            for (auto it = receiving.begin(); it != receiving.end();) {
+                int complete = 0;
+                MPI_Test(&it->request, &complete, MPI_STATUS_IGNORE);
+                if (!complete) {
+                    ++it;
+                    continue;
+                }
+                done(it->job, it->from, it->bytes);
+                it = receiving.erase(it);
+                idle = false;
+            }
         }
     } catch (...) {
-        int code = 1;
-        const std::string what = describe(std::current_exception(), &code);
-        session.abort(code, what);
+        abortWith(session, std::current_exception());
     }
-    local.join();
     for (int r = 1; r < R; ++r) feed(r);  // ranks whose last result came before the jobs ran out
     return report;
 }

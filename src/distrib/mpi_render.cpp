@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <exception>
 #include <memory>
 #include <mutex>
@@ -62,6 +63,12 @@ struct StatSums {
     }
 };
 
+double processCpuSeconds() {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
 }  // namespace
 
 std::unique_ptr<LoadedScene> mpiLoadAndResolve(MpiSession& session, const std::filesystem::path& file,
@@ -105,6 +112,7 @@ std::unique_ptr<LoadedScene> mpiLoadAndResolve(MpiSession& session, const std::f
 Image mpiRenderImage(const MpiSession& session, const ResolvedScene& rs, const EmbreeScene& scene,
                      const RenderSettings& settings, RenderStats* stats, MpiRenderReport* report) {
     const auto start = std::chrono::steady_clock::now();
+    const double cpuStart = processCpuSeconds();
     const TileGrid grid = tileGrid(rs, settings);
     const int tiles = grid.count();
     const int threads =
@@ -149,6 +157,9 @@ Image mpiRenderImage(const MpiSession& session, const ResolvedScene& rs, const E
     const JobsReport done = distributeJobs(session, jobs, run, collect);
     progress.finish();
 
+    std::vector<double> cpu(size_t(session.size()), 0.0);
+    cpu[size_t(session.rank())] = processCpuSeconds() - cpuStart;
+    session.sumOverRanks(cpu);
     session.sumOverRanks(mine.sums);
     session.maxOverRanks(mine.maxima);
     if (stats) {
@@ -161,6 +172,7 @@ Image mpiRenderImage(const MpiSession& session, const ResolvedScene& rs, const E
         report->tilesPerRank.assign(done.jobsPerRank.size(), 0);
         for (size_t job = 0; job < done.rankOfJob.size(); ++job)
             report->tilesPerRank[size_t(done.rankOfJob[job])] += long(jobTiles(int(job)).size());
+        report->cpuSecondsPerRank = cpu;
         report->gathered = std::chrono::steady_clock::now();
     }
     return image;
@@ -173,6 +185,9 @@ void printMpiReport(const MpiSession& session, const MpiRenderReport& report, bo
     std::printf("  mpi: %d ranks, jobs of %d tiles, tiles per rank", session.size(), report.tilesPerJob);
     for (long n : report.tilesPerRank) std::printf(" %ld", n);
     std::printf("; rank 0 gathering %.4f s, writing %.4f s\n", report.gatherSeconds, after);
+    std::printf("  mpi: render CPU seconds per rank");
+    for (double s : report.cpuSecondsPerRank) std::printf(" %.3f", s);
+    std::printf("\n");
 }
 
 }  // namespace cz

@@ -25,6 +25,7 @@ struct MpiRenderReport {
     int tilesPerJob = 0;
     std::vector<long> tilesPerRank;  // rank 0 only
     double gatherSeconds = 0.0;      // rank 0 receiving tiles and copying them into the image
+    std::vector<double> cpuSecondsPerRank;  // each rank's process CPU time in the render
     std::chrono::steady_clock::time_point gathered;  // when the image was whole on rank 0
 };
 
