@@ -91,8 +91,26 @@ MpiSession::MpiSession() {
     MPI_Comm_size(MPI_COMM_WORLD, &size_);
 }
 
+namespace {
+
+// A barrier that sleeps while it waits: MPI's own spin, and a rank that has
+// finished would take a core from rank 0 while it writes the outputs.
+void sleepingBarrier() {
+    MPI_Request request;
+    MPI_Ibarrier(MPI_COMM_WORLD, &request);
+    for (int done = 0;;) {
+        MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+        if (done) return;
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+}
+
+}  // namespace
+
 MpiSession::~MpiSession() {
-    if (!finalized_) MPI_Finalize();
+    if (finalized_) return;
+    sleepingBarrier();
+    MPI_Finalize();
 }
 
 int MpiSession::broadcast(int value) const {
@@ -128,6 +146,7 @@ void MpiSession::abort(int code, const std::string& what) const {
 }
 
 void MpiSession::exitQuietly(int code) {
+    sleepingBarrier();
     MPI_Finalize();
     finalized_ = true;
     std::exit(code);

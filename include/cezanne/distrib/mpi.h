@@ -55,13 +55,15 @@ struct JobsReport {
 };
 
 // Runs jobs 0 .. count-1 once each, over every rank of `session`. Rank 0 hands
-// the next job to whichever rank has finished one (two kept queued at each rank,
-// so none waits for the next), and runs jobs itself on a second thread, so ranks
-// that finish first take more. `run(job)` runs on the rank given the job (never
-// calling MPI) and returns bytes for rank 0; `collect(job, bytes)` is called on
-// rank 0, on its calling thread, once per job, in the order results arrive (not
-// job order). Every rank calls distributeJobs with the same count. A job that
-// throws ends the whole job (MpiSession::abort) with a message naming its rank.
+// the next job to whichever rank has finished one (three handed ahead to each
+// rank, so none waits for rank 0 to answer), and runs jobs itself, so ranks that
+// finish first take more. On every rank the jobs run one after another on a
+// thread of their own while the calling thread does the MPI: `run(job)` runs on
+// the rank given the job, must not call MPI, and returns bytes for rank 0;
+// `collect(job, bytes)` is called on rank 0, on its calling thread, once per job,
+// in the order results arrive (not job order). Every rank calls distributeJobs
+// with the same count. A job that throws ends the whole job (MpiSession::abort)
+// with a message naming its rank.
 // For `cezanne sweep --mpi`: one job per cell (a whole render), `collect`
 // writing or keeping the cell on rank 0.
 //
