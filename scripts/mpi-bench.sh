@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Scaling of `cezanne render --mpi`: one process, then 1 and 2 ranks of mpirun,
 # 1 thread each, interleaved round after round; prints each run, then the best
-# and spread of each, the speed-up, rank 0's gathering and writing, and checks
+# and spread of each, the speed-up, rank 0's gathering and writing, the ranks'
+# CPU seconds in the render (all ranks together), and checks
 # that every output has the bytes of the one-process render (docs/mpi.md).
 #
 #   scripts/mpi-bench.sh [SCENE] [ROUNDS]      (default scenes/perspective.toml, 3)
@@ -36,9 +37,11 @@ run() {  # run NAME COMMAND...
     render=$(sed -n 's/.*spp, \([0-9.]*\) s$/\1/p' "$log" | head -1)
     gather=$(sed -n 's/.*gathering \([0-9.]*\) s.*/\1/p' "$log")
     write=$(sed -n 's/.*writing \([0-9.]*\) s.*/\1/p' "$log")
-    echo "$name $(awk "BEGIN{print $t1 - $t0}") $render ${gather:--} ${write:--}" >> "$OUT/runs"
-    printf '  %-8s wall %7.2f s  render %7.3f s  gather %s s  write %s s\n' "$name" \
-        "$(awk "BEGIN{print $t1 - $t0}")" "$render" "${gather:--}" "${write:--}"
+    cpu=$(sed -n 's/.*CPU seconds per rank //p' "$log")  # each rank's, summed below
+    cpusum=$(echo "${cpu:-}" | awk '{ s = 0; for (i = 1; i <= NF; ++i) s += $i; print NF ? s : "-" }')
+    echo "$name $(awk "BEGIN{print $t1 - $t0}") $render ${gather:--} ${write:--} $cpusum" >> "$OUT/runs"
+    printf '  %-8s wall %7.2f s  render %7.3f s  gather %s s  write %s s  CPU per rank %s\n' "$name" \
+        "$(awk "BEGIN{print $t1 - $t0}")" "$render" "${gather:--}" "${write:--}" "${cpu:--}"
     cmp -s "$OUT/$name.exr" "$OUT/one.exr" && cmp -s "$OUT/${name}.png" "$OUT/one.png" ||
         { echo "mpi-bench: $name differs from the one-process render" >&2; exit 1; }
 }
@@ -51,16 +54,16 @@ done
 
 # Best (smallest) render time of each, its spread, and the speed-up.
 awk -v tiles="$TILES" -v ranks="$RANKS" '
-{ n[$1]++; if (!($1 in best) || $3 < best[$1]) { best[$1] = $3; wall[$1] = $2; g[$1] = $4; w[$1] = $5 }
+{ n[$1]++; if (!($1 in best) || $3 < best[$1]) { best[$1] = $3; wall[$1] = $2; g[$1] = $4; w[$1] = $5; cpu[$1] = $6 }
   if (!($1 in worst) || $3 > worst[$1]) worst[$1] = $3 }
 END {
-  printf "\n%-8s %10s %10s %9s %10s %10s %9s\n", "config", "render s", "worst s", "spread", "gather s", "write s", "speed-up"
+  printf "\n%-8s %10s %10s %9s %10s %10s %9s %9s\n", "config", "render s", "worst s", "spread", "gather s", "write s", "CPU s", "speed-up"
   split("one " ranks, order, " ")
   for (k = 1; k in order; ++k) {
     c = (k == 1) ? "one" : "mpi" order[k]
     if (!(c in best)) continue
-    printf "%-8s %10.3f %10.3f %8.1f%% %10s %10s %8.2fx\n", c, best[c], worst[c],
-           100 * (worst[c] - best[c]) / best[c], g[c], w[c], best["mpi1"] / best[c]
+    printf "%-8s %10.3f %10.3f %8.1f%% %10s %10s %9s %8.2fx\n", c, best[c], worst[c],
+           100 * (worst[c] - best[c]) / best[c], g[c], w[c], cpu[c], best["mpi1"] / best[c]
   }
   printf "\nper tile (1 rank, 1 thread): %.3f ms; rank 0 gathering per tile at 2 ranks: %.4f ms\n",
          1000 * best["mpi1"] / tiles, ("mpi2" in g) ? 1000 * g["mpi2"] / tiles : 0

@@ -117,7 +117,7 @@ Image mpiRenderImage(const MpiSession& session, const ResolvedScene& rs, const E
     const int tiles = grid.count();
     const int threads =
         int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
-    int perJob = std::max(1, std::min(2 * threads, tiles / (8 * session.size())));
+    int perJob = std::max(1, std::min(4 * threads, tiles / (8 * session.size())));
     if (const char* v = std::getenv("CZ_MPI_TILES_PER_JOB")) perJob = std::max(1, std::atoi(v));
     const int jobs = (tiles + perJob - 1) / perJob;
     auto jobTiles = [&](int job) {
@@ -146,8 +146,14 @@ Image mpiRenderImage(const MpiSession& session, const ResolvedScene& rs, const E
     if (session.root()) image = Image(rs.width, rs.height);
     Progress progress("render", tiles, settings.quiet || !session.root());
     auto collect = [&](int job, std::span<const std::byte> bytes) {
+        const std::vector<int> list = jobTiles(job);
+        size_t n = 0;
+        for (int t : list) n += grid.pixels(t);
+        if (bytes.size() != n * sizeof(Pixel))
+            throw RenderError("job " + std::to_string(job) + " came back with " + std::to_string(bytes.size()) +
+                              " bytes, not the " + std::to_string(n * sizeof(Pixel)) + " of its pixels");
         const Pixel* px = reinterpret_cast<const Pixel*>(bytes.data());
-        for (int t : jobTiles(job)) {
+        for (int t : list) {
             const int w = grid.tileWidth(t), h = grid.tileHeight(t);
             for (int y = 0; y < h; ++y, px += w)
                 std::memcpy(&image.at(grid.x0(t), grid.y0(t) + y), px, size_t(w) * sizeof(Pixel));

@@ -32,7 +32,7 @@ struct MpiRenderReport {
 // The render of renderImage, its tiles handed out to the ranks in jobs of a few
 // consecutive tiles (distributeJobs), gathered on rank 0. Returns the image on
 // rank 0 and an empty one elsewhere; `stats` is the whole frame's, on rank 0.
-// CZ_MPI_TILES_PER_JOB sets the job size (default: twice the threads, fewer when
+// CZ_MPI_TILES_PER_JOB sets the job size (default: four per thread, fewer when
 // there are under 8 jobs per rank).
 Image mpiRenderImage(const MpiSession& session, const ResolvedScene& rs, const EmbreeScene& scene,
                      const RenderSettings& settings, RenderStats* stats, MpiRenderReport* report);
