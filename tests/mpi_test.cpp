@@ -31,10 +31,9 @@ bool haveMpirun() { return std::system("command -v mpirun > /dev/null 2>&1") == 
 
 // Shared memory between the ranks, no network (CI has none beyond loopback), and
 // root allowed (CI runs as root).
-std::string mpirun(int ranks) {
+std::string mpirun(int ranks, const std::string& extra = "") {
     return "mpirun --allow-run-as-root --oversubscribe --mca btl self,vader "
-           "--mca btl_vader_single_copy_mechanism none -x CZ_MPI_TEST_KILL -np " +
-           std::to_string(ranks) + " ";
+           "--mca btl_vader_single_copy_mechanism none " + extra + " -np " + std::to_string(ranks) + " ";
 }
 
 std::string readAll(const fs::path& p) {
@@ -184,8 +183,9 @@ TEST(Mpi, KilledRankFailsTheJobAndLeavesNoOutput) {
     const fs::path logs = freshDir("fault_logs");
     const fs::path out = dir / "out.exr";
     const std::string cmd = mpirun(2) + render("default", out, 1) + " --mpi";
+    const std::string killed = mpirun(2, "-x CZ_MPI_TEST_KILL=1:1") + render("default", out, 1) + " --mpi";
 
-    Outcome r = run("CZ_MPI_TEST_KILL=1:1 " + cmd, logs / "killed.log");
+    Outcome r = run(killed, logs / "killed.log");
     EXPECT_NE(r.exitCode(), 0) << r.out;
     EXPECT_NE(r.out.find("rank 1"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("signal 9"), std::string::npos) << r.out;
@@ -199,7 +199,7 @@ TEST(Mpi, KilledRankFailsTheJobAndLeavesNoOutput) {
     EXPECT_TRUE(exr == readAll(dir / "one.exr"));
 
     // A failed job over an existing output leaves it as it was, and nothing else.
-    r = run("CZ_MPI_TEST_KILL=1:1 " + cmd, logs / "killed.log");
+    r = run(killed, logs / "killed.log");
     EXPECT_NE(r.exitCode(), 0) << r.out;
     EXPECT_TRUE(readAll(out) == exr);
     EXPECT_TRUE(readAll(dir / "out.png") == png);
