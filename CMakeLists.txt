@@ -12,6 +12,7 @@ option(CZ_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(CZ_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CZ_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 option(CZ_BUILD_PYTHON "Build the Python module cezanne where pybind11 is found" ON)
+option(CZ_MPI "Build `render --mpi` when MPI (Open MPI) is found" ON)
 
 add_compile_options(-Wall -Wextra)
 if(CZ_SANITIZE)
@@ -54,6 +55,20 @@ target_include_directories(cezanne_oiio PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(cezanne_oiio PRIVATE PkgConfig::OIIO)
 set_target_properties(cezanne_oiio PROPERTIES PREFIX "lib" OUTPUT_NAME cezanne_oiio
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+# MPI is optional: without it `--mpi` says this build has none (docs/mpi.md).
+# Only the C API is used, from C++ (the C++ bindings are skipped).
+if(CZ_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON)
+  find_package(MPI COMPONENTS CXX)
+endif()
+if(MPI_CXX_FOUND)
+  target_link_libraries(cezanne_core PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(cezanne_core PRIVATE CZ_HAVE_MPI)
+  message(STATUS "cezanne: MPI on (${MPI_CXX_LIBRARIES})")
+else()
+  message(STATUS "cezanne: MPI off: `render --mpi` will refuse")
+endif()
 
 add_executable(cezanne src/cli/main.cpp)
 target_link_libraries(cezanne PRIVATE cezanne_core)

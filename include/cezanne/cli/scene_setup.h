@@ -36,11 +36,13 @@ struct LoadedScene {
 };
 
 // Loads, applies the overrides, resolves, builds the Embree scenes and fits the
-// projections (SPEC 7); throws InputError.
+// projections (SPEC 7) unless `fit` is false (placements left identity); throws
+// InputError.
 std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
-                                            const SceneOverrides& overrides);
+                                            const SceneOverrides& overrides, bool fit = true);
 // The same from a scene already parsed (the Python module's scenes).
-std::unique_ptr<LoadedScene> resolveLoaded(Scene scene, const SceneOverrides& overrides);
+std::unique_ptr<LoadedScene> resolveLoaded(Scene scene, const SceneOverrides& overrides,
+                                          bool fit = true);
 
 // Every resolved value, the object `check --json` prints.
 nlohmann::json resolvedJson(const LoadedScene& loaded);
