@@ -7,6 +7,7 @@
 #include "cezanne/trace/render.h"
 
 #include <filesystem>
+#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -174,4 +175,212 @@ TEST(Fit, RenderAgreesWithRasterOnMultiProjectionScenes) {
         EXPECT_LE(double(differ) / traced.pixels.size(), 0.01) << name;
         EXPECT_GT(fromSecond, 20) << name;  // the second subset is in the picture
     }
+}
+
+// ---------------------------------------------------------------------------
+// The fitted region is cropped by the window (and its fit_margin), the manual
+// controls and fit = "translate", and the degenerate and empty cases.
+
+namespace {
+
+// The centroid (screen units) of the pixels of projection `p` in an unfitted
+// render of `rs` over `window`, at `width` x `height` pixels.
+Vec2 renderedCentroid(const Setup& s, int p, const Window& window, int width, int height, long* count = nullptr) {
+    ResolvedScene rs = s.rs;
+    for (auto& rp : rs.projections) rp.placement = Similarity{};
+    rs.window = window, rs.width = width, rs.height = height, rs.spp = 1;
+    RenderSettings set;
+    set.quiet = true;
+    set.shade = false;
+    const Image img = renderImage(rs, *s.es, set, nullptr);
+    Vec2 sum(0.0);
+    long n = 0;
+    for (int j = 0; j < height; ++j)
+        for (int i = 0; i < width; ++i)
+            if (img.at(i, j).projectionId == float(p)) sum += window.screenPoint(i + 0.5, j + 0.5, width, height), ++n;
+    if (count) *count = n;
+    return n ? sum / double(n) : Vec2(0.0);
+}
+
+// A sphere half outside the window's right edge, in a projection identical to
+// the default one, plus `extra` keys on that projection.
+std::string halfOutside(const std::string& extra) {
+    return std::string(kCamera) +
+           "[[object]]\nshape = \"box\"\nmin = [-2, -2, -9]\nmax = [-1, -1.5, -8]\n"
+           "[[object]]\nshape = \"sphere\"\ncenter = [3.3, 0.3, -6]\nradius = 1.2\nprojection = \"b\"\n"
+           "[[projection]]\nname = \"a\"\n[[projection]]\nname = \"b\"\n" + extra;
+}
+
+double pixelSize(const ResolvedScene& rs) { return (rs.window.xmax - rs.window.xmin) / rs.width; }
+
+}  // namespace
+
+// The sphere's visible part is what is fitted: both centroids are the centroid
+// of its pixels inside the window (the whole disk's lies at the window's edge,
+// where the old uncropped fit put them), and a fit_margin of 0.5 takes in the
+// part of the disk inside the window enlarged by half its size a side.
+TEST(Fit, RegionIsCroppedByTheWindowAndItsMargin) {
+    auto s = setup(halfOutside(""));
+    const Similarity& f = s->rs.projections[1].placement;
+    const Window& win = s->rs.window;
+    const Vec2 seen = renderedCentroid(*s, 1, win, 320, 240);
+    const double px = pixelSize(s->rs);
+    EXPECT_LT(f.cd.x, win.xmax - 0.05 * (win.xmax - win.xmin));
+    EXPECT_NEAR(f.cd.x, seen.x, px);
+    EXPECT_NEAR(f.cd.y, seen.y, px);
+    EXPECT_NEAR(glm::length(f.ci - f.cd), 0.0, 1e-9);  // the same projection: the same region
+    EXPECT_NEAR(f.k, 1.0, 1e-9);
+
+    auto m = setup(halfOutside("fit_margin = 0.5\n"));
+    const Similarity& g = m->rs.projections[1].placement;
+    const Window wide = fitCanvas(win, 0.5);
+    EXPECT_NEAR(wide.xmax - wide.xmin, 2.0 * (win.xmax - win.xmin), 1e-12);
+    const Vec2 seenWide = renderedCentroid(*m, 1, wide, 640, 480);
+    EXPECT_GT(g.cd.x, f.cd.x + 2.0 * px);  // more of the disk, to the right
+    EXPECT_NEAR(g.cd.x, seenWide.x, px);
+    EXPECT_NEAR(g.cd.y, seenWide.y, px);
+    EXPECT_EQ(m->rs.projections[1].fitControls.margin, 0.5);
+}
+
+// fit_offset adds to c_d, fit_rotate multiplies R, fit_scale multiplies k, on
+// top of the inertial fit; fit = "translate" keeps R = I and k = 1 and the
+// centroids of the inertial fit.
+TEST(Fit, ManualControlsAndTranslateMode) {
+    const std::string scene = std::string(kCamera) +
+        "[[object]]\nshape = \"box\"\nmin = [-2, -2, -9]\nmax = [-1, -1.5, -8]\n"
+        "[[object]]\nshape = \"box\"\nmin = [-1.5, -0.8, -7]\nmax = [1.8, 0.1, -5]\nprojection = \"b\"\n"
+        "[[projection]]\nname = \"a\"\n[[projection]]\nname = \"b\"\npreset = \"oblique\"\n";
+    auto plain = setup(scene);
+    const Similarity& f = plain->rs.projections[1].placement;
+    ASSERT_FALSE(f.degenerate);
+    EXPECT_GT(std::abs(f.k - 1.0), 0.01);  // oblique against perspective: a real fit to adjust
+
+    auto manual = setup(scene + "fit_offset = [0.25, -0.5]\nfit_rotate = 30\nfit_scale = 1.5\n");
+    const Similarity& g = manual->rs.projections[1].placement;
+    EXPECT_NEAR(g.cd.x, f.cd.x + 0.25, 1e-12);
+    EXPECT_NEAR(g.cd.y, f.cd.y - 0.5, 1e-12);
+    EXPECT_NEAR(glm::length(g.ci - f.ci), 0.0, 1e-12);
+    EXPECT_NEAR(g.k, 1.5 * f.k, 1e-12);
+    const Mat2 expect = rotation(30.0) * f.R;
+    for (int a = 0; a < 2; ++a)
+        for (int b = 0; b < 2; ++b) EXPECT_NEAR(g.R[a][b], expect[a][b], 1e-12);
+    // rotation() is counter-clockwise: the x axis turns toward +y.
+    EXPECT_NEAR((rotation(90.0) * Vec2(1.0, 0.0)).y, 1.0, 1e-12);
+    // The adjusted placement still maps c_i onto the (moved) c_d.
+    EXPECT_NEAR(glm::length(g.apply(g.ci) - (f.cd + Vec2(0.25, -0.5))), 0.0, 1e-12);
+
+    auto translate = setup(scene + "fit = \"translate\"\n");
+    const ResolvedProjection& tp = translate->rs.projections[1];
+    EXPECT_TRUE(tp.fit);
+    EXPECT_TRUE(tp.fitControls.translateOnly);
+    EXPECT_EQ(tp.placement.R, Mat2(1.0));
+    EXPECT_EQ(tp.placement.k, 1.0);
+    EXPECT_FALSE(tp.placement.degenerate);
+    EXPECT_NEAR(glm::length(tp.placement.ci - f.ci), 0.0, 1e-12);
+    EXPECT_NEAR(glm::length(tp.placement.cd - f.cd), 0.0, 1e-12);
+    EXPECT_GT(glm::length(tp.placement.cd - tp.placement.ci), 0.01);  // it does move
+}
+
+// A nearly isotropic region (a sphere a little off the axis) drops the
+// rotation only: k is the circles' ratio and c_d is the visible
+// region's centroid, as in a non-degenerate fit.
+TEST(Fit, DegenerateKeepsTranslationAndScale) {
+    auto s = setup(std::string(kCamera) +
+                   "[[object]]\nshape = \"box\"\nmin = [-2, -2, -9]\nmax = [2, -1.5, -8]\n"
+                   "[[object]]\nshape = \"sphere\"\ncenter = [-0.3, 0.2, -5]\nradius = 1\nprojection = \"ball\"\n"
+                   "[[projection]]\nname = \"main\"\n"
+                   "[[projection]]\nname = \"ball\"\npreset = \"spherical\"\nn = -0.5\nfit_rotate = 0\n");
+    const Similarity& f = s->rs.projections[1].placement;
+    ASSERT_TRUE(f.degenerate);
+    EXPECT_EQ(f.R, Mat2(1.0));
+    EXPECT_GT(std::abs(f.k - 1.0), 0.05);  // the scale still applies
+    const Vec2 seen = renderedCentroid(*s, 1, s->rs.window, 320, 240);
+    EXPECT_NEAR(f.cd.x, seen.x, pixelSize(s->rs));
+    EXPECT_NEAR(f.cd.y, seen.y, pixelSize(s->rs));
+    EXPECT_GT(glm::length(f.cd - f.ci), 0.01);  // and the translation
+    bool warned = false;
+    for (const auto& w : s->rs.warnings) warned |= w.find("isotropic") != std::string::npos;
+    EXPECT_TRUE(warned);
+}
+
+// A subset wholly outside the window under its own projection (skewed 18
+// screen units to the right) has an empty region: the identity, with a warning
+// (the old fit, on the whole image, fitted it).
+TEST(Fit, EmptyRegionGivesIdentity) {
+    auto s = setup(std::string(kCamera) +
+                   "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -6]\nradius = 1\n"
+                   "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -6]\nradius = 0.5\nprojection = \"away\"\n"
+                   "[[projection]]\nname = \"main\"\n"
+                   "[[projection]]\nname = \"away\"\nskew = [3, 0, 1]\nskew_pivot = 0\n");
+    const Similarity& f = s->rs.projections[1].placement;
+    EXPECT_EQ(f.k, 1.0);
+    EXPECT_EQ(f.R, Mat2(1.0));
+    EXPECT_EQ(f.ci, Vec2(0.0));
+    EXPECT_EQ(f.cd, Vec2(0.0));
+    bool warned = false;
+    for (const auto& w : s->rs.warnings) warned |= w.find("covers nothing inside the window") != std::string::npos;
+    EXPECT_TRUE(warned);
+}
+
+// Each fit key is checked: type, finiteness and range, one line naming it.
+TEST(Fit, BadFitKeysAreInputErrors) {
+    const std::string base = std::string(kCamera) + "[[object]]\nshape = \"sphere\"\n"
+                             "[[projection]]\nname = \"a\"\n[[projection]]\nname = \"b\"\n";
+    const std::pair<const char*, const char*> cases[] = {
+        {"fit = \"rotate\"\n", "projection[1].fit"},
+        {"fit = 1\n", "projection[1].fit"},
+        {"fit_margin = -0.1\n", "projection[1].fit_margin"},
+        {"fit_margin = 100\n", "projection[1].fit_margin"},
+        {"fit_margin = nan\n", "projection[1].fit_margin"},
+        {"fit_offset = [1]\n", "projection[1].fit_offset"},
+        {"fit_offset = [1, inf]\n", "projection[1].fit_offset"},
+        {"fit_offset = 0.5\n", "projection[1].fit_offset"},
+        {"fit_rotate = \"90\"\n", "projection[1].fit_rotate"},
+        {"fit_rotate = inf\n", "projection[1].fit_rotate"},
+        {"fit_scale = 0\n", "projection[1].fit_scale"},
+        {"fit_scale = -2\n", "projection[1].fit_scale"},
+        {"fit_scale = [1, 2]\n", "projection[1].fit_scale"},
+    };
+    for (const auto& [keys, key] : cases) {
+        try {
+            parseScene(base + keys, "bad.toml", ".");
+            ADD_FAILURE() << "accepted: " << keys;
+        } catch (const InputError& e) {
+            const std::string what = e.what();
+            EXPECT_NE(what.find(key), std::string::npos) << what;
+            EXPECT_NE(what.find("bad.toml:"), std::string::npos) << what;
+            EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+        }
+    }
+    // Manual keys where nothing is fitted are warned about, not applied.
+    const Scene off = parseScene(base + "fit = false\nfit_scale = 2\n", "off.toml", ".");
+    bool warned = false;
+    for (const auto& w : off.warnings) warned |= w.find("fit = false") != std::string::npos;
+    EXPECT_TRUE(warned);
+}
+
+// check --json reports every projection's fit with the mode and the controls,
+// and the isotropic warning.
+TEST(Fit, CheckJsonReportsTheFit) {
+    const auto dir = std::filesystem::temp_directory_path() / "cz_fit_json";
+    std::filesystem::create_directories(dir);
+    const auto scene = dir / "s.toml";
+    {
+        std::ofstream out(scene);
+        out << kCamera
+            << "[[object]]\nshape = \"box\"\nmin = [-2, -2, -9]\nmax = [2, -1.5, -8]\n"
+               "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -5]\nradius = 1\nprojection = \"ball\"\n"
+               "[[projection]]\nname = \"main\"\n"
+               "[[projection]]\nname = \"ball\"\npreset = \"spherical\"\nn = -0.5\n"
+               "fit_margin = 0.25\nfit_offset = [0.1, 0.2]\nfit_rotate = 15\nfit_scale = 0.8\n";
+    }
+    const auto json = dir / "s.json";
+    const std::string cmd = std::string(CZ_BINARY) + " check --json " + scene.string() + " > " + json.string();
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    std::ifstream in(json);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (const char* key : {"\"mode\": \"inertial\"", "\"margin\": 0.25", "\"rotate\": 15.0", "\"scale\": 0.8",
+                            "\"degenerate\": true", "\"offset\": [", "nearly isotropic"})
+        EXPECT_NE(text.find(key), std::string::npos) << key;
+    std::filesystem::remove_all(dir);
 }

@@ -47,6 +47,8 @@ json resolvedJson(const LoadedScene& ls) {
         json c = json::array();
         for (const Vec2& ci : m.C) c.push_back(vec(ci));
         const Similarity& f = rp.placement;
+        const FitControls& fc = rp.fitControls;
+        const bool fitted = rp.fit && &rp != &rs.projections.front();  // p_d is never fitted
         j["projections"].push_back({
             {"name", m.name},
             {"n", m.n},
@@ -57,11 +59,16 @@ json resolvedJson(const LoadedScene& ls) {
             {"straight_rays", m.raysAreStraight()},
             {"fit",
              {{"enabled", rp.fit},
+              {"mode", !fitted ? "off" : fc.translateOnly ? "translate" : "inertial"},
               {"c_i", vec(f.ci)},
               {"c_d", vec(f.cd)},
               {"R", {{f.R[0][0], f.R[1][0]}, {f.R[0][1], f.R[1][1]}}},
               {"k", f.k},
-              {"degenerate", f.degenerate}}},
+              {"degenerate", f.degenerate},
+              {"margin", fc.margin},
+              {"offset", vec(fc.offset)},
+              {"rotate", fc.rotate},
+              {"scale", fc.scale}}},
             {"layer", rp.layer},
             {"objects", rp.objectCount},
         });

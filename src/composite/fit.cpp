@@ -2,9 +2,7 @@
 // the similarity (SPEC 7).
 #include "cezanne/composite/fit.h"
 
-#include "cezanne/trace/warped_ray.h"
-
-#include <tbb/parallel_for.h>
+#include "cezanne/trace/render.h"
 
 #include <algorithm>
 #include <cstdint>
@@ -12,77 +10,69 @@
 namespace cz {
 namespace {
 
-// Coverage of `subset` under `proj` on a canvas window, `nx` by `ny` cells.
+// Coverage of `subset` under `proj` on a canvas window, `nx` by `ny` cells: the
+// renderer itself over that window, one sample a cell at its center, that subset
+// alone and unshaded.
 std::vector<uint8_t> coverage(const ResolvedScene& rs, const EmbreeScene& scene, int subset,
                               const Projection& proj, const Window& canvas, int nx, int ny) {
+    ResolvedScene alone = rs;
+    alone.window = canvas;
+    alone.width = nx, alone.height = ny, alone.spp = 1;
+    alone.projections[size_t(subset)].model = proj;
+    alone.projections[size_t(subset)].placement = Similarity{};
+    RenderSettings set;
+    set.ray.tol = 0.25;  // in cells: fitting needs the region, not sub-pixel hits
+    set.quiet = true;
+    set.shade = false;
+    set.subset = subset;
+    const Image img = renderImage(alone, scene, set, nullptr);
     std::vector<uint8_t> mask(size_t(nx) * ny, 0);
-    const auto range = scene.subsetDepthRange(subset);
-    const double z0 = std::max(range[0], rs.nearClip), z1 = range[1];
-    const auto b = scene.subsetBounds(subset);
-    const EyeBox box{b[0], b[1]};
-    // Chord tolerance in canvas cells: fitting needs the region, not sub-pixel hits.
-    const PixelMetric metric{canvas, nx, ny};
-    WarpedRaySettings set;
-    set.tol = 0.25;
-    tbb::parallel_for(0, ny, [&](int j) {
-        for (int i = 0; i < nx; ++i) {
-            const Vec2 X = canvas.screenPoint(i + 0.5, j + 0.5, nx, ny);
-            auto intersect = [&](const Vec3& org, const Vec3& dir, SegmentHit& hit) {
-                return scene.intersect(subset, org, dir, 0.0f, 1.0f + set.chordOverlap, hit);
-            };
-            auto near = [&](const Vec3& c, double r) { return scene.anyWithin(subset, c, r); };
-            mask[size_t(j) * nx + i] =
-                traceWarpedRay(proj, X, z0, z1, box, metric, set, intersect, near).hit;
-        }
-    });
+    for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) mask[size_t(j) * nx + i] = img.at(i, j).objectId >= 0.0f;
     return mask;
-}
-
-// The window of half size (halfW, halfH) about `center`.
-Window around(const Vec2& center, double halfW, double halfH) {
-    return {center.x - halfW, center.x + halfW, center.y - halfH, center.y + halfH};
 }
 
 }  // namespace
 
+Window fitCanvas(const Window& w, double margin) {
+    const double dx = margin * (w.xmax - w.xmin), dy = margin * (w.ymax - w.ymin);
+    return {w.xmin - dx, w.xmax + dx, w.ymin - dy, w.ymax + dy};
+}
+
 Region imageSubset(const ResolvedScene& rs, const EmbreeScene& scene, int subset,
-                   const Projection& proj, int resolution) {
+                   const Projection& proj, const Window& canvas, int resolution, double minCell) {
     Region region;
-    const Window& win = rs.window;
-    const Vec2 mid(0.5 * (win.xmin + win.xmax), 0.5 * (win.ymin + win.ymax));
-    const double aspect = (win.xmax - win.xmin) / (win.ymax - win.ymin);
-    double halfW = 1.5 * (win.xmax - win.xmin), halfH = 1.5 * (win.ymax - win.ymin);
-    const int nx0 = 160, ny0 = std::max(8, int(160 / aspect));
+    const double cw = canvas.xmax - canvas.xmin, ch = canvas.ymax - canvas.ymin;
+    // Pass 1: the canvas in cells of about 4 pixels (at most 640 across), for the
+    // region's box.
+    const double spanX = cw / (rs.window.xmax - rs.window.xmin), spanY = ch / (rs.window.ymax - rs.window.ymin);
+    const int nx0 = std::clamp(int(std::ceil(0.25 * rs.width * spanX)), 8, 640);
+    const int ny0 = std::clamp(int(std::ceil(0.25 * rs.height * spanY)), 8, 640);
+    const auto coarse = coverage(rs, scene, subset, proj, canvas, nx0, ny0);
+    int iLo = nx0, iHi = -1, jLo = ny0, jHi = -1;
+    for (int j = 0; j < ny0; ++j)
+        for (int i = 0; i < nx0; ++i)
+            if (coarse[size_t(j) * nx0 + i])
+                iLo = std::min(iLo, i), iHi = std::max(iHi, i), jLo = std::min(jLo, j), jHi = std::max(jHi, j);
+    if (iHi < 0) return region;  // nothing inside the canvas
 
-    // Pass 1: grow the canvas until the region stops touching its border.
-    int iLo = 0, iHi = -1, jLo = 0, jHi = -1;
-    Window canvas;
-    for (int attempt = 0; attempt < 5; ++attempt) {
-        canvas = around(mid, halfW, halfH);
-        const auto mask = coverage(rs, scene, subset, proj, canvas, nx0, ny0);
-        iLo = nx0, iHi = -1, jLo = ny0, jHi = -1;
-        for (int j = 0; j < ny0; ++j)
-            for (int i = 0; i < nx0; ++i)
-                if (mask[size_t(j) * nx0 + i])
-                    iLo = std::min(iLo, i), iHi = std::max(iHi, i), jLo = std::min(jLo, j), jHi = std::max(jHi, j);
-        if (iHi < 0) return region;  // nothing visible at all
-        region.cropped = iLo == 0 || jLo == 0 || iHi == nx0 - 1 || jHi == ny0 - 1;
-        if (!region.cropped) break;
-        halfW *= 3.0, halfH *= 3.0;
-    }
-
-    // Pass 2: the region's box (padded by a cell) at full resolution, square cells.
-    const Vec2 lo = canvas.screenPoint(iLo - 1.0, jHi + 2.0, nx0, ny0);
-    const Vec2 hi = canvas.screenPoint(iHi + 2.0, jLo - 1.0, nx0, ny0);
+    // Pass 2: that box, padded by a coarse cell and kept inside the canvas, in
+    // square cells: `resolution` across its longer side, none smaller than minCell.
+    Vec2 lo = canvas.screenPoint(iLo - 1.0, jHi + 2.0, nx0, ny0);
+    Vec2 hi = canvas.screenPoint(iHi + 2.0, jLo - 1.0, nx0, ny0);
+    lo = glm::max(lo, Vec2(canvas.xmin, canvas.ymin)), hi = glm::min(hi, Vec2(canvas.xmax, canvas.ymax));
     const double w = hi.x - lo.x, h = hi.y - lo.y;
-    const double cellSize = std::max(w, h) / resolution;
+    const double cellSize = std::max(std::max(w, h) / resolution, minCell);
     const int nx = std::max(1, int(std::ceil(w / cellSize))), ny = std::max(1, int(std::ceil(h / cellSize)));
     const Window fine{lo.x, lo.x + nx * cellSize, lo.y, lo.y + ny * cellSize};
     const auto mask = coverage(rs, scene, subset, proj, fine, nx, ny);
     region.cell = {cellSize, cellSize};
     for (int j = 0; j < ny; ++j)
-        for (int i = 0; i < nx; ++i)
-            if (mask[size_t(j) * nx + i]) region.points.push_back(fine.screenPoint(i + 0.5, j + 0.5, nx, ny));
+        for (int i = 0; i < nx; ++i) {
+            if (!mask[size_t(j) * nx + i]) continue;
+            const Vec2 X = fine.screenPoint(i + 0.5, j + 0.5, nx, ny);
+            if (X.x <= canvas.xmax && X.y >= canvas.ymin) region.points.push_back(X);
+        }
     return region;
 }
 
@@ -173,7 +163,7 @@ Similarity fitRegions(const RegionMoments& src, const RegionMoments& dst) {
     auto isotropic = [](const RegionMoments& m) {
         return !(m.l1 + m.l2 > 0.0) || (m.l1 - m.l2) / (m.l1 + m.l2) < 0.05;
     };
-    if (isotropic(src) || isotropic(dst)) {
+    if (isotropic(src) || isotropic(dst)) {  // no unique axes: R = I, translation and k stay
         f.degenerate = true;
         return f;
     }
@@ -183,22 +173,47 @@ Similarity fitRegions(const RegionMoments& src, const RegionMoments& dst) {
     return f;
 }
 
+Mat2 rotation(double degrees) {
+    const double a = degrees * kPi / 180.0, c = std::cos(a), s = std::sin(a);
+    return Mat2(c, s, -s, c);  // columns (c, s) and (-s, c)
+}
+
+Similarity adjustFit(Similarity f, const FitControls& c) {
+    if (c.rotate != 0.0) f.R = rotation(c.rotate) * f.R;
+    f.k *= c.scale;
+    f.cd += c.offset;
+    return f;
+}
+
 void fitProjections(ResolvedScene& rs, const EmbreeScene& scene) {
+    const Window canvasBase = rs.window;
+    // The fine pass's cells need be no smaller than a pixel: the viewer sees no finer.
+    const double pixel = std::min((rs.window.xmax - rs.window.xmin) / rs.width,
+                                  (rs.window.ymax - rs.window.ymin) / rs.height);
     for (size_t p = 1; p < rs.projections.size(); ++p) {
         ResolvedProjection& rp = rs.projections[p];
         if (!rp.fit || scene.subsetEmpty(int(p))) continue;
-        const Region own = imageSubset(rs, scene, int(p), rp.model);
-        const Region target = imageSubset(rs, scene, int(p), rs.projections[0].model);
+        const FitControls& c = rp.fitControls;
+        const Window canvas = fitCanvas(canvasBase, c.margin);
+        const Region own = imageSubset(rs, scene, int(p), rp.model, canvas, 320, pixel);
+        const Region target = imageSubset(rs, scene, int(p), rs.projections[0].model, canvas, 320, pixel);
         const std::string name = "projection '" + rp.model.name + "': ";
+        Similarity f;
         if (own.points.empty() || target.points.empty()) {
-            rs.warnings.push_back(name + "its subset is not visible; drawn unfitted");
-            continue;
+            const char* under = own.points.empty() ? "its own projection" : "the default projection";
+            rs.warnings.push_back(name + "its subset covers nothing inside the window" +
+                                  (c.margin > 0.0 ? " and its fit_margin" : "") + " under " + under +
+                                  ": the fit is the identity");
+        } else if (c.translateOnly) {
+            f.ci = regionMoments(own).centroid;
+            f.cd = regionMoments(target).centroid;
+        } else {
+            f = fitRegions(regionMoments(own), regionMoments(target));
+            if (f.degenerate)
+                rs.warnings.push_back(name + "its region is nearly isotropic: no unique inertia axes, "
+                                             "R = identity (translation and scale still apply)");
         }
-        if (own.cropped || target.cropped)
-            rs.warnings.push_back(name + "its region is unbounded on the screen; fitted to a cropped region");
-        rp.placement = fitRegions(regionMoments(own), regionMoments(target));
-        if (rp.placement.degenerate)
-            rs.warnings.push_back(name + "its region is nearly isotropic: no unique inertia axes, R = identity");
+        rp.placement = adjustFit(f, c);
     }
 }
 

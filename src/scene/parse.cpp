@@ -389,6 +389,38 @@ SurfaceDesc readSurface(TableReader& r) {
     return s;
 }
 
+// fit, fit_margin, fit_offset, fit_rotate, fit_scale (SPEC 7). The default
+// projection is never fitted, and fit = false draws unfitted: manual keys there
+// are warned about, not applied.
+void readFit(TableReader& r, ProjectionDesc& p, size_t index) {
+    FitControls& c = p.fitControls;
+    if (const toml::node* n = r.take("fit")) {
+        const std::string what = "true, false or \"translate\"";
+        if (const auto* b = n->as_boolean()) {
+            p.fit = b->get();
+        } else if (const auto* s = n->as_string(); s && s->get() == "translate") {
+            c.translateOnly = true;
+        } else {
+            r.expected("fit", *n, what);
+        }
+    }
+    if (auto v = r.number("fit_margin", "a number in [0, 10] (a fraction of the window a side)",
+                          [](double m) { return m >= 0.0 && m <= 10.0; }))
+        c.margin = *v;
+    if (auto v = r.numbers<2>("fit_offset", "[dx, dy] (2 numbers, screen units)"))
+        c.offset = Vec2((*v)[0], (*v)[1]);
+    if (auto v = r.number("fit_rotate", "a number of degrees")) c.rotate = *v;
+    if (auto v = r.number("fit_scale", "a number > 0", positive)) c.scale = *v;
+    const bool given = r.has("fit_margin") || c.manual();
+    if (index == 0 && (given || c.translateOnly)) {
+        r.warn("fit", "projection \"" + p.name + "\" is the default projection, which is never "
+                      "fitted: its fit keys are ignored");
+    } else if (!p.fit && given) {
+        r.warn("fit", "projection \"" + p.name + "\" has fit = false: fit_margin, fit_offset, "
+                      "fit_rotate and fit_scale are ignored");
+    }
+}
+
 ProjectionDesc readProjection(TableReader& r, size_t index) {
     ProjectionDesc p;
     p.loc = r.loc();
@@ -446,7 +478,7 @@ ProjectionDesc readProjection(TableReader& r, size_t index) {
         if (!(w[0] < w[1]) || !(w[2] < w[3])) r.expected("window", *n, what);
         p.window = w;
     }
-    if (auto v = r.boolean("fit")) p.fit = *v;
+    readFit(r, p, index);
     if (auto v = r.integer("layer", "an integer", fitsInt)) p.layer = int(*v);
     r.finish();
     return p;

@@ -167,6 +167,7 @@ ResolvedScene resolveScene(const Scene& scene) {
         m.zNear = rs.zNear;
         m.zFar = rs.zFar;
         rp.fit = d.fit;
+        rp.fitControls = d.fitControls;
         rp.layer = d.layer;
         rs.projections.push_back(std::move(rp));
 

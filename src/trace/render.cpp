@@ -152,7 +152,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         auto& owner = sc.owner;
         auto& walkers = sc.walkers;
         for (int p = 0; p < P; ++p) {
-            if (scene.subsetEmpty(p)) continue;
+            if (scene.subsetEmpty(p) || (settings.subset >= 0 && p != settings.subset)) continue;
             const Share share = sc.share[size_t(p)];
             if (share == Share::Culled) {  // every ray has its curve, and misses
                 ts.subsetRays += long(n), ts.tracedRays += long(n), ts.culledRays += long(n);
@@ -327,7 +327,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
         for (int p = 0; p < P; ++p) {
             const Projection& model = rs.projections[size_t(p)].model;
             const double z0 = ranges[size_t(p)][0], z1 = ranges[size_t(p)][1];
-            if (scene.subsetEmpty(p)) continue;
+            if (scene.subsetEmpty(p) || (settings.subset >= 0 && p != settings.subset)) continue;
             const bool plane = std::holds_alternative<PlaneSurface>(model.surface);
             if (settings.planTiles && tilePlannable(model)) {
                 for (int b = 0; b < blocksPerTile; ++b) {

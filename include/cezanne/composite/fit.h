@@ -2,9 +2,12 @@
 // fitted subset's own picture onto the default projection's picture.
 //
 // Each subset is imaged alone under its projection p_i and under p_d by the ray
-// tracer itself (its id coverage, no shading), on a canvas enlarged until the
-// covered region no longer touches the border, so the region is not cropped by
-// the window; the moments are then taken over the covered pixels.
+// tracer itself (its id coverage, no shading), inside the window enlarged by
+// fit_margin: the fit is made on what the viewer sees, not on parts that only
+// exist far outside the picture. A coarse pass finds the region's box and a fine
+// one images that box at the resolution the fit needs (no finer than a pixel).
+// The moments are then taken over the covered cells, and the manual adjustment
+// (fit_offset, fit_rotate, fit_scale) is applied last.
 #pragma once
 
 #include "cezanne/scene/resolve.h"
@@ -19,7 +22,6 @@ namespace cz {
 struct Region {
     std::vector<Vec2> points;
     Vec2 cell{1.0, 1.0};
-    bool cropped = false;  // still touched the canvas border at the largest canvas
 };
 
 struct RegionMoments {
@@ -45,14 +47,26 @@ Circle smallestEnclosingCircle(std::vector<Vec2> points);
 // the centroids; degenerate (R = I) when either region is nearly isotropic.
 Similarity fitRegions(const RegionMoments& source, const RegionMoments& target);
 
-// The region subset `subset` covers when traced alone under projection `proj`
-// (identity placement), at about `resolution` cells across.
+// The window enlarged by `margin` (a fraction of its width and height) on each side.
+Window fitCanvas(const Window& window, double margin);
+
+// The region subset `subset` covers inside `canvas` when traced alone under
+// projection `proj` (identity placement): its box at about `resolution` cells
+// across, cells no smaller than `minCell` (screen units).
 Region imageSubset(const ResolvedScene& rs, const EmbreeScene& scene, int subset,
-                   const Projection& proj, int resolution = 320);
+                   const Projection& proj, const Window& canvas, int resolution = 320,
+                   double minCell = 0.0);
+
+// Step 6 of the fit: fit_rotate multiplies R, fit_scale multiplies k, fit_offset
+// is added to c_d.
+Similarity adjustFit(Similarity fit, const FitControls& controls);
+
+// The rotation by `degrees` counter-clockwise.
+Mat2 rotation(double degrees);
 
 // Fills ResolvedProjection::placement for every projection after the first with
-// fit = true and a non-empty subset (others keep the identity). Warnings go to
-// rs.warnings.
+// fit = true or "translate" and a non-empty subset (others keep the identity).
+// Warnings (empty region, isotropic region) go to rs.warnings.
 void fitProjections(ResolvedScene& rs, const EmbreeScene& scene);
 
 }  // namespace cz

@@ -64,6 +64,7 @@ struct Similarity {
 struct ResolvedProjection {
     Projection model;    // n, C, surface, skew, pivot, depth range
     bool fit = true;
+    FitControls fitControls;  // mode, fit_margin and the manual adjustment
     int layer = 0;
     Similarity placement;  // identity for the default projection and fit = false
     int objectCount = 0;   // objects in this subset

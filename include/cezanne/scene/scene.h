@@ -98,6 +98,18 @@ struct SurfaceDesc {
     std::optional<std::array<std::array<double, 4>, 4>> depths;  // bezier, depths[row][col], row 0 = top
 };
 
+// How a fitted projection's subset is placed (SPEC 7): the mode and the manual
+// adjustment applied after the fit.
+struct FitControls {
+    bool translateOnly = false;  // fit = "translate": R = I, k = 1, centroids only
+    double margin = 0.0;         // fit_margin: the window enlarged by this fraction a side
+    Vec2 offset{0.0, 0.0};       // fit_offset, screen units, added to c_d
+    double rotate = 0.0;         // fit_rotate, degrees counter-clockwise, multiplies R
+    double scale = 1.0;          // fit_scale, multiplies k
+
+    bool manual() const { return offset != Vec2(0.0) || rotate != 0.0 || scale != 1.0; }
+};
+
 struct ProjectionDesc {
     std::string name;
     std::optional<std::string> preset;
@@ -107,7 +119,8 @@ struct ProjectionDesc {
     std::optional<double> skewPivot;               // z_k
     std::optional<SurfaceDesc> surface;
     std::optional<std::array<double, 4>> window;   // xmin, xmax, ymin, ymax
-    bool fit = true;
+    bool fit = true;                               // false: drawn unfitted
+    FitControls fitControls;
     int layer = 0;
     SourceLoc loc;                                 // of the [[projection]] table
 };

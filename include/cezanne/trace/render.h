@@ -23,6 +23,7 @@ struct RenderSettings {
     int planBlock = 16;      // pixels on a side of a block that shares one plan (at most tileSize)
     bool chordStreams = true;  // rays whose chords are known (straight, or a trusted plan) skip
                                // the walker (ChordStream); the same picture either way
+    int subset = -1;         // >= 0: trace that projection subset alone (fitting's coverage images)
     bool occupancy = true;   // chords, slabs and plans through empty cells of the subset's
                              // grid (EmbreeScene::subsetCells) are dropped, never traced
 };
