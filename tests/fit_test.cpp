@@ -384,3 +384,71 @@ TEST(Fit, CheckJsonReportsTheFit) {
         EXPECT_NE(text.find(key), std::string::npos) << key;
     std::filesystem::remove_all(dir);
 }
+
+// projection_groups splits a mesh by OBJ group (and, for names that are not
+// groups, by material): groups "left" and "right" share the material "wall",
+// so only a group key can tell them apart.
+TEST(Fit, ProjectionGroupsSplitAMeshByGroupAndMaterial) {
+    const std::filesystem::path models = std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "models";
+    const std::string head = std::string(kCamera) +
+        "[[projection]]\nname = \"main\"\n[[projection]]\nname = \"b\"\nfit = false\n"
+        "[[projection]]\nname = \"c\"\nfit = false\n"
+        "[[object]]\nname = \"ball\"\nshape = \"sphere\"\ncenter = [0, -2, -9]\nradius = 0.3\n"
+        "[[object]]\nname = \"houses\"\nshape = \"mesh\"\nfile = \"two-houses.obj\"\ntranslate = [0, -0.8, -6]\n";
+    const Scene s = parseScene(head + "projection_groups = { right = \"b\", tile = \"c\" }\n"
+                               "[[object]]\nname = \"last\"\nshape = \"sphere\"\ncenter = [2, 2, -9]\nradius = 0.2\n",
+                               "groups.toml", models);
+    // The file's objects keep their indices; the parts follow them.
+    ASSERT_EQ(s.objects.size(), 5u);
+    EXPECT_EQ(s.objects[1].name, "houses");
+    EXPECT_EQ(s.objects[2].name, "last");
+    EXPECT_EQ(s.objects[3].name, "houses:b");
+    EXPECT_EQ(s.objects[4].name, "houses:c");
+    const int want[5] = {0, 0, 0, 1, 2};
+    for (size_t i = 0; i < 5; ++i) EXPECT_EQ(s.objects[i].projection, want[i]) << i;
+    auto mesh = [&](size_t i) { return std::get<TriangleMesh>(s.objects[i].geometry); };
+    EXPECT_EQ(mesh(1).triangles.size(), 12u);  // left
+    EXPECT_EQ(mesh(3).triangles.size(), 12u);  // right
+    EXPECT_EQ(mesh(4).triangles.size(), 12u);  // roof
+    for (const Vec3& p : mesh(1).positions) EXPECT_LT(p.x, 0.0);  // left box only
+    for (const Vec3& p : mesh(3).positions) EXPECT_GT(p.x, 0.0);
+    for (const Vec3& p : mesh(4).positions) EXPECT_GT(p.y, 0.6);
+
+    // Rendered, each part's pixels carry its projection.
+    ResolvedScene rs = resolveScene(s);
+    EmbreeScene es(rs);
+    RenderSettings set;
+    set.quiet = true;
+    const Image img = renderImage(rs, es, set, nullptr);
+    long seen[3] = {0, 0, 0};
+    const std::pair<float, float> partOf[3] = {{1.0f, 0.0f}, {3.0f, 1.0f}, {4.0f, 2.0f}};
+    for (int j = 0; j < img.height; ++j)
+        for (int i = 0; i < img.width; ++i)
+            for (size_t k = 0; k < 3; ++k) {
+                if (img.at(i, j).objectId != partOf[k].first) continue;
+                EXPECT_EQ(img.at(i, j).projectionId, partOf[k].second);
+                ++seen[k];
+            }
+    for (long n : seen) EXPECT_GT(n, 20);
+
+    // Unknown names and projections are errors naming the key.
+    for (const auto& [groups, what] : std::initializer_list<std::pair<const char*, const char*>>{
+             {"projection_groups = { chimney = \"b\" }\n", "projection_groups.\"chimney\""},
+             {"projection_groups = { left = \"nope\" }\n", "projection_groups.\"left\""},
+             {"projection_groups = { left = 3 }\n", "projection_groups.\"left\""},
+             {"projection_groups = \"left\"\n", "projection_groups"}}) {
+        try {
+            parseScene(head + groups, "groups.toml", models);
+            ADD_FAILURE() << "accepted: " << groups;
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find("groups.toml:"), std::string::npos) << e.what();
+        }
+    }
+    try {
+        parseScene(std::string(kCamera) + "[[object]]\nshape = \"box\"\nprojection_groups = { a = \"b\" }\n", "g.toml", ".");
+        ADD_FAILURE() << "projection_groups accepted on a box";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("object[0].projection_groups"), std::string::npos) << e.what();
+    }
+}

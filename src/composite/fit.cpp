@@ -185,6 +185,10 @@ Similarity adjustFit(Similarity f, const FitControls& c) {
     return f;
 }
 
+// Cells across the longer side of a region's box: the enclosing circle's radius
+// is then within about 0.5% (a cell's half diagonal over the radius).
+constexpr int kFitResolution = 200;
+
 void fitProjections(ResolvedScene& rs, const EmbreeScene& scene) {
     const Window canvasBase = rs.window;
     // The fine pass's cells need be no smaller than a pixel: the viewer sees no finer.
@@ -195,8 +199,8 @@ void fitProjections(ResolvedScene& rs, const EmbreeScene& scene) {
         if (!rp.fit || scene.subsetEmpty(int(p))) continue;
         const FitControls& c = rp.fitControls;
         const Window canvas = fitCanvas(canvasBase, c.margin);
-        const Region own = imageSubset(rs, scene, int(p), rp.model, canvas, 320, pixel);
-        const Region target = imageSubset(rs, scene, int(p), rs.projections[0].model, canvas, 320, pixel);
+        const Region own = imageSubset(rs, scene, int(p), rp.model, canvas, kFitResolution, pixel);
+        const Region target = imageSubset(rs, scene, int(p), rs.projections[0].model, canvas, kFitResolution, pixel);
         const std::string name = "projection '" + rp.model.name + "': ";
         Similarity f;
         if (own.points.empty() || target.points.empty()) {

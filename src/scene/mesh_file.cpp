@@ -39,7 +39,7 @@ void repairNormals(TriangleMesh& mesh) {
 }  // namespace
 
 TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& loc,
-                          const std::string& key) {
+                          const std::string& key, MeshGroups* groups) {
     const std::string name = file.string();
     std::error_code ec;
     if (!std::filesystem::exists(file, ec)) {
@@ -55,6 +55,8 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
     Assimp::Importer importer;
     // Points and lines carry no surface: let assimp drop them.
     importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+    // Pre-transforming joins meshes of one material unless told to keep them.
+    if (groups) importer.SetPropertyBool(AI_CONFIG_PP_PTV_KEEP_HIERARCHY, true);
     const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                            aiProcess_GenSmoothNormals | aiProcess_PreTransformVertices |
                            aiProcess_SortByPType;
@@ -69,6 +71,14 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
         const aiMesh* am = scene->mMeshes[m];
         if ((am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) == 0) continue;
         const uint32_t base = static_cast<uint32_t>(mesh.positions.size());
+        const uint32_t part = groups ? uint32_t(groups->names.size()) : 0u;
+        if (groups) {
+            aiString material;
+            if (am->mMaterialIndex < scene->mNumMaterials)
+                scene->mMaterials[am->mMaterialIndex]->Get(AI_MATKEY_NAME, material);
+            groups->names.emplace_back(am->mName.C_Str());
+            groups->materials.emplace_back(material.C_Str());
+        }
         for (unsigned v = 0; v < am->mNumVertices; ++v) {
             const aiVector3D& p = am->mVertices[v];
             const Vec3 pos(p.x, p.y, p.z);
@@ -90,6 +100,7 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
             if (face.mNumIndices != 3) continue;
             mesh.triangles.push_back({base + face.mIndices[0], base + face.mIndices[1],
                                       base + face.mIndices[2]});
+            if (groups) groups->part.push_back(part);
         }
     }
     if (mesh.triangles.empty()) {

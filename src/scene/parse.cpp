@@ -9,6 +9,7 @@
 #include <toml++/toml.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <climits>
 #include <cmath>
 #include <fstream>
@@ -544,7 +545,8 @@ double readPositive(TableReader& r, std::string_view key, double fallback) {
     return r.number(key, "a number > 0", positive).value_or(fallback);
 }
 
-Geometry readGeometry(TableReader& r, const std::string& shape, const Transform& t) {
+Geometry readGeometry(TableReader& r, const std::string& shape, const Transform& t,
+                      MeshGroups* groups = nullptr) {
     const Mat4 m = t.matrix();
     auto finishMesh = [&](TriangleMesh mesh) -> Geometry {
         transformMesh(mesh, m);
@@ -596,7 +598,7 @@ Geometry readGeometry(TableReader& r, const std::string& shape, const Transform&
     }
     std::filesystem::path path(file->as_string()->get());
     if (path.is_relative()) path = r.context().baseDir / path;
-    return finishMesh(loadMeshFile(path, r.locOf(*file), r.keyPath("file")));
+    return finishMesh(loadMeshFile(path, r.locOf(*file), r.keyPath("file"), groups));
 }
 
 template <class T>
@@ -613,7 +615,85 @@ std::string namesOf(const auto& items) {
     return out.empty() ? "none defined" : out;
 }
 
-Object readObject(TableReader& r, size_t index, const Scene& scene) {
+// The triangles of `mesh` whose label is `value`, with only the vertices they use.
+TriangleMesh meshPart(const TriangleMesh& mesh, const std::vector<int>& label, int value) {
+    TriangleMesh part;
+    std::vector<uint32_t> remap(mesh.positions.size(), UINT32_MAX);
+    const bool smooth = mesh.normals.size() == mesh.positions.size();
+    for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+        if (label[t] != value) continue;
+        std::array<uint32_t, 3> tri{};
+        for (size_t k = 0; k < 3; ++k) {
+            const uint32_t v = mesh.triangles[t][k];
+            if (remap[v] == UINT32_MAX) {
+                remap[v] = uint32_t(part.positions.size());
+                part.positions.push_back(mesh.positions[v]);
+                if (smooth) part.normals.push_back(mesh.normals[v]);
+            }
+            tri[k] = remap[v];
+        }
+        part.triangles.push_back(tri);
+    }
+    return part;
+}
+
+// projection_groups = { "group or material name" = "projection" } on a mesh
+// object: each triangle of a named OBJ group (assimp's mesh name) or, failing
+// that, of a named material goes to that projection; the rest stay in the
+// object's own. The object keeps the part with the lowest projection index;
+// each other part becomes an object "NAME:PROJECTION" in `parts`.
+void splitByGroups(TableReader& r, const toml::table& table, const MeshGroups& groups, Object& obj,
+                   const Scene& scene, std::vector<Object>& parts) {
+    const std::string key = "projection_groups";
+    const TriangleMesh& mesh = std::get<TriangleMesh>(obj.geometry);
+    std::map<std::string, int> byName, byMaterial;  // part name -> projection
+    for (auto&& [k, v] : table) {
+        const std::string name(k.str());
+        const std::string path = r.keyPath(key) + ".\"" + name + "\"";
+        const auto* str = v.as_string();
+        if (!str) throw InputError(r.locOf(v), path, "expected the name of a [[projection]], got " + describe(v));
+        const int proj = findByName(scene.projections, str->get());
+        if (proj < 0)
+            throw InputError(r.locOf(v), path, "expected the name of a [[projection]] (" +
+                                                   namesOf(scene.projections) + "), got \"" + str->get() + "\"");
+        const bool isGroup = std::find(groups.names.begin(), groups.names.end(), name) != groups.names.end();
+        const bool isMaterial =
+            std::find(groups.materials.begin(), groups.materials.end(), name) != groups.materials.end();
+        if (!isGroup && !isMaterial) {
+            std::set<std::string> known(groups.names.begin(), groups.names.end());
+            known.insert(groups.materials.begin(), groups.materials.end());
+            std::string list;
+            for (const std::string& g : known) list += (list.empty() ? "\"" : ", \"") + g + "\"";
+            throw InputError(r.locOf(v), path, "expected the name of a group or material of the mesh file (" + list +
+                                                   "), got \"" + name + "\"");
+        }
+        (isGroup ? byName : byMaterial)[name] = proj;
+    }
+    std::vector<int> label(mesh.triangles.size(), obj.projection);
+    for (size_t t = 0; t < label.size(); ++t) {
+        const uint32_t part = groups.part[t];
+        if (auto it = byName.find(groups.names[part]); it != byName.end()) label[t] = it->second;
+        else if (auto m = byMaterial.find(groups.materials[part]); m != byMaterial.end()) label[t] = m->second;
+    }
+    std::set<int> used(label.begin(), label.end());
+    const TriangleMesh whole = mesh;
+    bool first = true;
+    for (int proj : used) {
+        if (first) {
+            obj.projection = proj;
+            obj.geometry = meshPart(whole, label, proj);
+            first = false;
+            continue;
+        }
+        Object part = obj;
+        part.name = obj.name + ":" + scene.projections[size_t(proj)].name;
+        part.projection = proj;
+        part.geometry = meshPart(whole, label, proj);
+        parts.push_back(std::move(part));
+    }
+}
+
+Object readObject(TableReader& r, size_t index, const Scene& scene, std::vector<Object>& parts) {
     Object obj;
     obj.loc = r.loc();
     obj.name = "object" + std::to_string(index);
@@ -643,7 +723,13 @@ Object readObject(TableReader& r, size_t index, const Scene& scene) {
     }
     const Transform t = readTransform(r);
     readRepeat(r, obj);
-    obj.geometry = readGeometry(r, obj.shape, t);
+    const toml::table* groupTable = r.table("projection_groups");
+    if (groupTable && obj.shape != "mesh")
+        r.fail("projection_groups", "applies to shape = \"mesh\" only: expected no projection_groups on a " +
+                                        obj.shape);
+    MeshGroups groups;
+    obj.geometry = readGeometry(r, obj.shape, t, groupTable ? &groups : nullptr);
+    if (groupTable) splitByGroups(r, *groupTable, groups, obj, scene, parts);
     r.finish();
     return obj;
 }
@@ -722,13 +808,17 @@ Scene readScene(const toml::table& root, Context& ctx) {
     forEachEntry(ctx, root, "light", [&](TableReader& r, size_t) {
         scene.lights.push_back(readLight(r));
     });
+    // Parts of meshes split by projection_groups follow the file's objects, so
+    // those keep their indices (objectId).
+    std::vector<Object> parts;
     forEachEntry(ctx, root, "object", [&](TableReader& r, size_t i) {
-        Object obj = readObject(r, i, scene);
+        Object obj = readObject(r, i, scene, parts);
         if (findByName(scene.objects, obj.name) >= 0) {
             r.warn("name", "duplicate object name \"" + obj.name + "\"");
         }
         scene.objects.push_back(std::move(obj));
     });
+    for (Object& part : parts) scene.objects.push_back(std::move(part));
 
     static const std::set<std::string> known = {"image", "camera", "material", "light",
                                                 "object", "projection"};

@@ -10,10 +10,20 @@
 
 namespace cz {
 
+// The parts of a mesh file a triangle came from (OBJ groups and materials, as
+// assimp names its meshes and their materials), for projection_groups.
+struct MeshGroups {
+    std::vector<std::string> names;      // per part: the assimp mesh's name (an OBJ group or object)
+    std::vector<std::string> materials;  // per part: its material's name
+    std::vector<uint32_t> part;          // per triangle: its part
+};
+
 // Every mesh of the file is merged into one TriangleMesh with one normal per vertex.
+// With `groups`, meshes that share a material are kept apart and each triangle's
+// part is recorded.
 // A missing, unreadable, unloadable or empty file, or a vertex that is NaN or inf,
 // is an InputError reported at `loc` under `key` (the scene's `file` key).
 TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& loc,
-                          const std::string& key);
+                          const std::string& key, MeshGroups* groups = nullptr);
 
 }  // namespace cz
