@@ -17,7 +17,8 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     std::vector<cz::Command> commands = {
         cz::addRenderCommand(app), cz::addRasterCommand(app), cz::addCompareCommand(app),
-        cz::addPaintCommand(app),  cz::addCheckCommand(app),  cz::addBenchCommand(app)};
+        cz::addPaintCommand(app),  cz::addCheckCommand(app),  cz::addBenchCommand(app),
+        cz::addSweepCommand(app)};
 
     try {
         app.parse(argc, argv);

@@ -20,8 +20,12 @@ void addSceneOverrides(CLI::App* sub, SceneOverrides& o) {
 
 std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
                                             const SceneOverrides& overrides) {
+    return resolveLoaded(loadScene(file), overrides);
+}
+
+std::unique_ptr<LoadedScene> resolveLoaded(Scene scene, const SceneOverrides& overrides) {
     auto loaded = std::make_unique<LoadedScene>();
-    loaded->scene = loadScene(file);
+    loaded->scene = std::move(scene);
     ImageDesc& img = loaded->scene.image;
     if (overrides.width) img.width = *overrides.width;
     if (overrides.height) img.height = *overrides.height;

@@ -2,6 +2,7 @@
 // own reader; a TableReader wraps one TOML table, checks each value it hands out and
 // remembers which keys were read, so the keys nobody asked for can be warned about.
 #include "cezanne/scene/parse.h"
+#include "cezanne/scene/parse_table.h"
 
 #include "cezanne/scene/mesh_file.h"
 #include "cezanne/scene/shapes.h"
@@ -843,24 +844,18 @@ Scene readScene(const toml::table& root, Context& ctx) {
 
 }  // namespace
 
-Scene parseScene(const std::string& text, const std::string& displayName,
-                 const std::filesystem::path& baseDir) {
-    toml::table root;
+namespace {
+
+toml::table parseToml(const std::string& text, const std::string& displayName) {
     try {
-        root = toml::parse(text, displayName);
+        return toml::parse(text, displayName);
     } catch (const toml::parse_error& e) {
         throw InputError(SourceLoc{displayName, int(e.source().begin.line)}, "",
                          "TOML syntax error: " + std::string(e.description()));
     }
-    std::vector<std::string> warnings;
-    Context ctx{displayName, baseDir.empty() ? std::filesystem::path(".") : baseDir, warnings};
-    Scene scene = readScene(root, ctx);
-    scene.warnings = std::move(warnings);
-    scene.file = displayName;
-    return scene;
 }
 
-Scene loadScene(const std::filesystem::path& file) {
+std::string readSceneText(const std::filesystem::path& file) {
     const std::string name = file.string();
     std::error_code ec;
     if (!std::filesystem::exists(file, ec)) {
@@ -872,7 +867,32 @@ Scene loadScene(const std::filesystem::path& file) {
     }
     std::ostringstream text;
     text << in.rdbuf();
-    Scene scene = parseScene(text.str(), name, file.parent_path());
+    return text.str();
+}
+
+}  // namespace
+
+Scene parseSceneTable(const toml::table& root, const std::string& displayName,
+                      const std::filesystem::path& baseDir) {
+    std::vector<std::string> warnings;
+    Context ctx{displayName, baseDir.empty() ? std::filesystem::path(".") : baseDir, warnings};
+    Scene scene = readScene(root, ctx);
+    scene.warnings = std::move(warnings);
+    scene.file = displayName;
+    return scene;
+}
+
+Scene parseScene(const std::string& text, const std::string& displayName,
+                 const std::filesystem::path& baseDir) {
+    return parseSceneTable(parseToml(text, displayName), displayName, baseDir);
+}
+
+toml::table loadSceneTable(const std::filesystem::path& file) {
+    return parseToml(readSceneText(file), file.string());
+}
+
+Scene loadScene(const std::filesystem::path& file) {
+    Scene scene = parseScene(readSceneText(file), file.string(), file.parent_path());
     scene.file = file;
     return scene;
 }

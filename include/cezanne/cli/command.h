@@ -31,5 +31,6 @@ Command addCompareCommand(CLI::App& app);
 Command addPaintCommand(CLI::App& app);
 Command addCheckCommand(CLI::App& app);
 Command addBenchCommand(CLI::App& app);
+Command addSweepCommand(CLI::App& app);
 
 }  // namespace cz

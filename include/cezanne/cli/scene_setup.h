@@ -37,6 +37,9 @@ struct LoadedScene {
 std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
                                             const SceneOverrides& overrides);
 
+// The same for a scene already read (the overrides applied to it here).
+std::unique_ptr<LoadedScene> resolveLoaded(Scene scene, const SceneOverrides& overrides);
+
 // Prints warnings to stderr ("cezanne: warning: ...") unless quiet.
 void printWarnings(const std::vector<std::string>& warnings, bool quiet);
 
