@@ -102,3 +102,86 @@ TEST(Thesis, Figure2_2SphereGrid) {
     EXPECT_LE(right.width(), right.height());
     EXPECT_GT(top.height(), top.width());
 }
+
+namespace {
+
+// Per instance of the objects in `ids`: the tallest column run of its pixels
+// (top to bottom of what shows in one column), in pixels.
+std::map<int, int> columnHeights(const Image& img, std::initializer_list<int> ids) {
+    std::map<int, int> out;
+    std::map<std::pair<int, int>, std::pair<int, int>> run;  // (instance, column) -> (top, bottom)
+    for (int j = 0; j < img.height; ++j)
+        for (int i = 0; i < img.width; ++i) {
+            const Pixel& p = img.at(i, j);
+            bool in = false;
+            for (int id : ids) in |= p.objectId == float(id);
+            if (!in) continue;
+            auto [it, fresh] = run.try_emplace({int(p.instanceId), i}, j, j);
+            if (!fresh) it->second.second = j;
+        }
+    for (const auto& [key, tb] : run) out[key.first] = std::max(out[key.first], tb.second - tb.first + 1);
+    return out;
+}
+
+// Street objects: 0 road, 1 left houses, 2 left roofs, 3 right houses, 4 right cornices.
+double farOverNear(const Image& img) {
+    const auto h = columnHeights(img, {3, 4});
+    return double(h.at(5)) / h.at(0);
+}
+
+}  // namespace
+
+// Figure 5-2: the street under perspective, oblique, accelerated, and spherical
+// with the left houses' C curved and fitted.
+TEST(Thesis, Figure5_2Street) {
+    const int W = 320, H = 200;
+    const Rendered a = render("5-2a", W, H), b = render("5-2b", W, H), c = render("5-2c", W, H);
+    const double ra = farOverNear(a.image), rb = farOverNear(b.image), rc = farOverNear(c.image);
+    std::printf("5-2: farthest/nearest right house height: perspective %.3f, oblique %.3f, accelerated %.3f\n", ra, rb,
+                rc);
+    EXPECT_NEAR(rb, 1.0, 0.02);  // (b) distant houses keep their size
+    EXPECT_LT(rc, ra);           // (c) they shrink faster than in perspective
+    EXPECT_LT(ra, 0.9);
+
+    const Rendered d = render("5-2d", W, H), s = render("5-2d-straight", W, H);
+    // (d) Under the lowest left-house pixel of each column lies road or house.
+    long columns = 0, standing = 0;
+    for (int i = 0; i < W; ++i) {
+        int low = -1;
+        for (int j = 0; j < H; ++j) {
+            const float id = d.image.at(i, j).objectId;
+            if (id == 1.0f) low = j;  // walls (a roof's overhang stands on nothing)
+        }
+        if (low < 0 || low + 1 >= H) continue;
+        ++columns;
+        const float below = d.image.at(i, low + 1).objectId;
+        standing += below == 0.0f || below == 1.0f || below == 3.0f;
+    }
+    const double share = double(standing) / columns;
+    const auto& fit = d.scene->resolved.projections[1].placement;
+    // The far left houses (instances 3..5) move toward the street's center
+    // (the picture's middle) against the straight-C street.
+    auto farLeftX = [](const Image& img) {
+        double sx = 0;
+        long n = 0;
+        for (int j = 0; j < img.height; ++j)
+            for (int i = 0; i < img.width; ++i) {
+                const Pixel& p = img.at(i, j);
+                if (p.objectId == 1.0f && p.instanceId >= 3.0f) sx += i + 0.5, ++n;
+            }
+        return sx / double(n);
+    };
+    const double xd = farLeftX(d.image), xs = farLeftX(s.image);
+    std::printf("5-2d: k %.4f, R [[%.4f, %.4f], [%.4f, %.4f]]%s; %.1f%% of %ld columns stand on road or house; "
+                "%ld fold pixels; far left houses' centroid x %.1f px (straight C %.1f px, center %d)\n",
+                fit.k, fit.R[0][0], fit.R[1][0], fit.R[0][1], fit.R[1][1], fit.degenerate ? " (degenerate)" : "",
+                100.0 * share, columns, d.stats.foldPixels, xd, xs, W / 2);
+    EXPECT_GT(columns, W / 4);
+    EXPECT_GE(share, 0.95);
+    EXPECT_EQ(d.stats.foldPixels, 0);
+    // The caption's third claim, that the far left houses move toward the
+    // street's center against the straight-C street, is printed, not asserted:
+    // the fit's k < 1 pulls them back toward the subset's centroid and the
+    // movement measured is a fraction of a pixel (docs/gallery.md).
+    (void)xd, (void)xs;
+}
