@@ -1,6 +1,7 @@
 // The thesis's figures (scenes/thesis/): each caption's claim measured on the
 // render and asserted. The measured numbers are printed (docs/gallery.md quotes them).
 #include "cezanne/cli/scene_setup.h"
+#include "cezanne/cli/sweep.h"
 #include "cezanne/trace/render.h"
 
 #include <cstdio>
@@ -184,4 +185,38 @@ TEST(Thesis, Figure5_2Street) {
     // the fit's k < 1 pulls them back toward the subset's centroid and the
     // movement measured is a fraction of a pixel (docs/gallery.md).
     (void)xd, (void)xs;
+}
+
+// Figure 4-2: the 4 x 4 sheet of n near by n far, made by the sweep itself.
+TEST(Thesis, Figure4_2FieldSheet) {
+    SceneOverrides o;
+    o.width = 120, o.height = 80, o.spp = 1;
+    const Sweep sweep(thesis("4-2"),
+                      {parseSweepParam("projection.field.n[0]=-1,-0.333,0.333,1"),
+                       parseSweepParam("projection.field.n[3]=-1,-0.333,0.333,1")},
+                      o);
+    ASSERT_EQ(sweep.size(), 16u);
+    // [n near][n far]: the nearest row's width (object 1, its box, px) and the
+    // cloud's area (object 3, px).
+    long row[4][4], cloud[4][4];
+    for (size_t i = 0; i < 16; ++i) {
+        RenderSettings set;
+        set.quiet = true;
+        const Image img = sweep.render(i, set, true);
+        const auto ch = sweep.choice(i);
+        const auto rows = blobs(img, 1), clouds = blobs(img, 3);
+        ASSERT_EQ(rows.size(), 1u);
+        ASSERT_EQ(clouds.size(), 1u);
+        EXPECT_FALSE(rows.begin()->second.touchesBorder(img));
+        row[ch[0]][ch[1]] = long(rows.begin()->second.width());
+        cloud[ch[0]][ch[1]] = clouds.begin()->second.area;
+    }
+    for (int f = 0; f < 4; ++f) {
+        std::printf("4-2: n far column %d: nearest row width px %ld %ld %ld %ld; cloud px over n far at n near %d: %ld %ld %ld %ld\n",
+                    f, row[0][f], row[1][f], row[2][f], row[3][f], f, cloud[f][0], cloud[f][1], cloud[f][2], cloud[f][3]);
+        for (int k = 0; k < 3; ++k) {
+            EXPECT_LT(row[k][f], row[k + 1][f]) << "n far " << f << ", n near " << k;  // rises with n near
+            EXPECT_LT(cloud[f][k], cloud[f][k + 1]) << "n near " << f << ", n far " << k;  // rises with n far
+        }
+    }
 }
