@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -362,7 +363,7 @@ TEST(Fit, BadFitKeysAreInputErrors) {
 // check --json reports every projection's fit with the mode and the controls,
 // and the isotropic warning.
 TEST(Fit, CheckJsonReportsTheFit) {
-    const auto dir = std::filesystem::temp_directory_path() / "cz_fit_json";
+    const auto dir = std::filesystem::temp_directory_path() / ("cz_fit_json_" + std::to_string(::getpid()));
     std::filesystem::create_directories(dir);
     const auto scene = dir / "s.toml";
     {
