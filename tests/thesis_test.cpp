@@ -220,3 +220,35 @@ TEST(Thesis, Figure4_2FieldSheet) {
         }
     }
 }
+
+namespace {
+
+// The table top's (object 0, faces up) widths in px at its back and front
+// edges: the rows `inset` in from its topmost and bottommost rows.
+std::pair<int, int> tableEdges(const Image& img, int inset) {
+    std::vector<int> width(size_t(img.height), 0);
+    for (int j = 0; j < img.height; ++j)
+        for (int i = 0; i < img.width; ++i) {
+            const Pixel& p = img.at(i, j);
+            width[size_t(j)] += p.objectId == 0.0f && p.ny > 0.9f;
+        }
+    int top = -1, bottom = -1;
+    for (int j = 0; j < img.height; ++j)
+        if (width[size_t(j)] > 0) bottom = j, top = top < 0 ? j : top;
+    return {width[size_t(top + inset)], width[size_t(bottom - inset)]};
+}
+
+}  // namespace
+
+// Figure 2-3: a square table with four people, perspective against oblique.
+TEST(Thesis, Figure2_3Table) {
+    const Rendered a = render("2-3a", 320, 240), b = render("2-3b", 320, 240);
+    const auto [backA, frontA] = tableEdges(a.image, 2);
+    const auto [backB, frontB] = tableEdges(b.image, 2);
+    const double ra = double(backA) / frontA, rb = double(backB) / frontB;
+    std::printf("2-3: back/front edge length: perspective %d/%d = %.3f, oblique %d/%d = %.3f\n", backA, frontA, ra,
+                backB, frontB, rb);
+    EXPECT_NEAR(rb, 1.0, 0.01);  // oblique: the same length
+    EXPECT_LT(ra, 0.95);         // perspective: the back edge is shorter
+    EXPECT_GT(frontB, 80);       // wide enough for a 1% measurement
+}
