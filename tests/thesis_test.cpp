@@ -252,3 +252,25 @@ TEST(Thesis, Figure2_3Table) {
     EXPECT_LT(ra, 0.95);         // perspective: the back edge is shorter
     EXPECT_GT(frontB, 80);       // wide enough for a 1% measurement
 }
+
+// Figure 2-4: the altarpiece under perspective and inverse perspective.
+// Objects: 0 back panel, 1 and 2 wings, 3 near candle, 4 far candle.
+TEST(Thesis, Figure2_4Altarpiece) {
+    auto sideFaces = [](const Image& img) {
+        long n = 0;
+        for (const Pixel& p : img.pixels) n += (p.objectId == 1.0f || p.objectId == 2.0f) && std::abs(p.nx) > 0.9f;
+        return n;
+    };
+    const Rendered a = render("2-4a", 320, 240), b = render("2-4b", 320, 240);
+    const long sa = sideFaces(a.image), sb = sideFaces(b.image);
+    const auto ca = blobs(a.image, 3), fa = blobs(a.image, 4), cb = blobs(b.image, 3), fb = blobs(b.image, 4);
+    ASSERT_EQ(cb.size(), 1u);
+    ASSERT_EQ(fb.size(), 1u);
+    const double farOverNearA = double(fa.at(0).area) / ca.at(0).area;
+    const double farOverNearB = double(fb.at(0).area) / cb.at(0).area;
+    std::printf("2-4: wings' side-face pixels: perspective %ld, inverse %ld; far/near candle area: perspective %.3f, "
+                "inverse %.3f\n", sa, sb, farOverNearA, farOverNearB);
+    EXPECT_GT(sb, sa);
+    EXPECT_GT(farOverNearB, 1.0);  // the far candle is drawn larger than the near one
+    EXPECT_LT(farOverNearA, 1.0);
+}
