@@ -274,3 +274,19 @@ TEST(Thesis, Figure2_4Altarpiece) {
     EXPECT_GT(farOverNearB, 1.0);  // the far candle is drawn larger than the near one
     EXPECT_LT(farOverNearA, 1.0);
 }
+
+// Figure 2-5: a row of trees (objects 1 crowns and 2 trunks, one instance a tree).
+TEST(Thesis, Figure2_5Trees) {
+    auto showing = [](const Image& img) {
+        std::map<int, long> px;
+        for (const Pixel& p : img.pixels)
+            if (p.objectId == 1.0f || p.objectId == 2.0f) ++px[int(p.instanceId)];
+        int n = 0;
+        for (const auto& [id, count] : px) n += count >= 20;
+        return n;
+    };
+    const Rendered a = render("2-5a", 320, 200), b = render("2-5b", 320, 200);
+    const int na = showing(a.image), nb = showing(b.image);
+    std::printf("2-5: trees showing at least 20 px: straight orthogonals %d, curved %d (of 16)\n", na, nb);
+    EXPECT_GT(nb, na);
+}
