@@ -290,3 +290,28 @@ TEST(Thesis, Figure2_5Trees) {
     std::printf("2-5: trees showing at least 20 px: straight orthogonals %d, curved %d (of 16)\n", na, nb);
     EXPECT_GT(nb, na);
 }
+
+// Figure 5-1: the locomotive proxy. Objects: 0 boiler, 1 cab, 2 front wheel, 3 rear wheel.
+TEST(Thesis, Figure5_1Locomotive) {
+    struct Measure {
+        double frontOverRear;
+        long cabSide;
+    };
+    auto measure = [](const std::string& name) {
+        const Rendered r = render(name, 320, 200);
+        long front = 0, rear = 0, cab = 0;
+        for (const Pixel& p : r.image.pixels) {
+            front += p.objectId == 2.0f, rear += p.objectId == 3.0f;
+            cab += p.objectId == 1.0f && p.nx > 0.9f;  // the cab's side toward the viewer
+        }
+        return Measure{double(front) / double(rear), cab};
+    };
+    const Measure a = measure("5-1a"), b = measure("5-1b"), c = measure("5-1c"), d = measure("5-1d");
+    std::printf("5-1: front/rear wheel area: perspective %.3f, spherical %.3f, inverse %.3f (rear/front %.3f against "
+                "%.3f); cab side px: perspective %ld, curved orthogonals %ld\n",
+                a.frontOverRear, b.frontOverRear, c.frontOverRear, 1.0 / c.frontOverRear, 1.0 / a.frontOverRear,
+                a.cabSide, d.cabSide);
+    EXPECT_GT(b.frontOverRear, a.frontOverRear);              // (b)
+    EXPECT_GT(1.0 / c.frontOverRear, 1.0 / a.frontOverRear);  // (c)
+    EXPECT_GT(d.cabSide, a.cabSide);                          // (d)
+}
