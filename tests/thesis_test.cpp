@@ -2,11 +2,13 @@
 // render and asserted. The measured numbers are printed (docs/gallery.md quotes them).
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/cli/sweep.h"
+#include "cezanne/raster/raster.h"
 #include "cezanne/trace/render.h"
 
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -314,4 +316,39 @@ TEST(Thesis, Figure5_1Locomotive) {
     EXPECT_GT(b.frontOverRear, a.frontOverRear);              // (b)
     EXPECT_GT(1.0 / c.frontOverRear, 1.0 / a.frontOverRear);  // (c)
     EXPECT_GT(d.cabSide, a.cabSide);                          // (d)
+}
+
+// Figure 2-6: the still life, every part in its own fitted projection.
+TEST(Thesis, Figure2_6StillLife) {
+    SceneOverrides o;
+    o.width = 320, o.height = 240, o.spp = 1;
+    const auto loaded = loadAndResolve(thesis("2-6"), o);
+    const ResolvedScene& rs = loaded->resolved;
+    ASSERT_EQ(rs.projections.size(), 5u);
+    for (size_t p = 1; p < rs.projections.size(); ++p) {
+        const Similarity& f = rs.projections[p].placement;
+        std::printf("2-6: %s: k %.3f, R [[%.3f, %.3f], [%.3f, %.3f]]%s\n", rs.projections[p].model.name.c_str(), f.k,
+                    f.R[0][0], f.R[1][0], f.R[0][1], f.R[1][1], f.degenerate ? " (degenerate)" : "");
+        // Fitted: a placement that is not the identity (the fit ran and found a region).
+        EXPECT_TRUE(rs.projections[p].fit);
+        EXPECT_GT(glm::length(f.cd - f.ci) + std::abs(f.k - 1.0), 1e-3) << rs.projections[p].model.name;
+    }
+    EXPECT_TRUE(rs.warnings.empty());
+    RenderSettings rset;
+    rset.quiet = true;
+    RasterSettings aset;
+    aset.quiet = true;
+    const Image traced = renderImage(rs, *loaded->embree, rset, nullptr);
+    const Image raster = rasterImage(rs, *loaded->embree, aset, nullptr);
+    long differ = 0;
+    std::set<float> projections;
+    for (size_t i = 0; i < traced.pixels.size(); ++i) {
+        const Pixel &a = traced.pixels[i], &b = raster.pixels[i];
+        differ += a.objectId != b.objectId || a.instanceId != b.instanceId;
+        projections.insert(a.projectionId);
+    }
+    const double share = double(differ) / double(traced.pixels.size());
+    std::printf("2-6: tracer and raster ids differ on %.3f%% of pixels\n", 100.0 * share);
+    EXPECT_LE(share, 0.005);
+    EXPECT_EQ(projections.size(), 6u);  // the background and all five projections show
 }
