@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
     std::vector<cz::Command> commands = {
         cz::addRenderCommand(app), cz::addRasterCommand(app), cz::addCompareCommand(app),
         cz::addPaintCommand(app),  cz::addCheckCommand(app),  cz::addBenchCommand(app),
-        cz::addStmapCommand(app)};
+        cz::addStmapCommand(app), cz::addSweepCommand(app)};
 
     try {
         app.parse(argc, argv);

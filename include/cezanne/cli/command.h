@@ -32,5 +32,6 @@ Command addPaintCommand(CLI::App& app);
 Command addCheckCommand(CLI::App& app);
 Command addBenchCommand(CLI::App& app);
 Command addStmapCommand(CLI::App& app);
+Command addSweepCommand(CLI::App& app);
 
 }  // namespace cz

@@ -26,6 +26,7 @@ struct RenderSettings {
     bool chordStreams = true;  // rays whose chords are known (straight, or a trusted plan) skip
                                // the walker (ChordStream); the same picture either way
     bool cryptomatte = true;  // rank each pixel's names by coverage (Image::crypto, spp > 1)
+    int subset = -1;         // >= 0: trace that projection subset alone (fitting's coverage images)
     bool occupancy = true;   // chords, slabs and plans through empty cells of the subset's
                              // grid (EmbreeScene::subsetCells) are dropped, never traced
 };

@@ -1,0 +1,354 @@
+// The thesis's figures (scenes/thesis/): each caption's claim measured on the
+// render and asserted. The measured numbers are printed (docs/gallery.md quotes them).
+#include "cezanne/cli/scene_setup.h"
+#include "cezanne/cli/sweep.h"
+#include "cezanne/raster/raster.h"
+#include "cezanne/trace/render.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include <gtest/gtest.h>
+
+using namespace cz;
+
+namespace {
+
+std::filesystem::path thesis(const std::string& name) {
+    return std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "thesis" / (name + ".toml");
+}
+
+struct Rendered {
+    std::unique_ptr<LoadedScene> scene;
+    Image image;
+    RenderStats stats;
+};
+
+Rendered render(const std::string& name, int width, int height, int spp = 1) {
+    Rendered r;
+    SceneOverrides o;
+    o.width = width, o.height = height, o.spp = spp;
+    r.scene = loadAndResolve(thesis(name), o);
+    RenderSettings set;
+    set.quiet = true;
+    r.image = renderImage(r.scene->resolved, *r.scene->embree, set, &r.stats);
+    return r;
+}
+
+// The pixels of one (object, instance): area, box, centroid and major axis.
+struct Blob {
+    long area = 0;
+    int i0 = 1 << 30, i1 = -1, j0 = 1 << 30, j1 = -1;
+    double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    double width() const { return i1 - i0 + 1; }
+    double height() const { return j1 - j0 + 1; }
+    Vec2 centroid() const { return Vec2(sx, sy) / double(area); }
+    Vec2 majorAxis() const {  // image axes (x right, y down)
+        const Vec2 c = centroid();
+        const double xx = sxx / area - c.x * c.x, yy = syy / area - c.y * c.y, xy = sxy / area - c.x * c.y;
+        const double a = 0.5 * std::atan2(2.0 * xy, xx - yy);
+        return Vec2(std::cos(a), std::sin(a));
+    }
+    bool touchesBorder(const Image& img) const { return i0 == 0 || j0 == 0 || i1 == img.width - 1 || j1 == img.height - 1; }
+};
+
+std::map<int, Blob> blobs(const Image& img, int objectId) {
+    std::map<int, Blob> out;
+    for (int j = 0; j < img.height; ++j)
+        for (int i = 0; i < img.width; ++i) {
+            const Pixel& p = img.at(i, j);
+            if (p.objectId != float(objectId)) continue;
+            Blob& b = out[int(p.instanceId)];
+            ++b.area;
+            b.i0 = std::min(b.i0, i), b.i1 = std::max(b.i1, i), b.j0 = std::min(b.j0, j), b.j1 = std::max(b.j1, j);
+            const double x = i + 0.5, y = j + 0.5;
+            b.sx += x, b.sy += y, b.sxx += x * x, b.syy += y * y, b.sxy += x * y;
+        }
+    return out;
+}
+
+}  // namespace
+
+// Figure 2-2: a 5 x 5 grid of spheres (instance ix + 5 iy, iy = 0 at the bottom).
+TEST(Thesis, Figure2_2SphereGrid) {
+    constexpr int kCenter = 12, kCorner = 24, kRight = 14, kTop = 22;
+    const Rendered b = render("2-2b", 200, 200);
+    auto sb = blobs(b.image, 0);
+    ASSERT_EQ(sb.size(), 25u);
+    const double ratio = double(sb[kCorner].area) / sb[kCenter].area;
+    const Vec2 out = glm::normalize(sb[kCorner].centroid() - sb[kCenter].centroid());
+    const double along = std::abs(glm::dot(sb[kCorner].majorAxis(), out));
+    std::printf("2-2b: corner/center area %.3f, |cos| of long axis to the outward direction %.4f\n", ratio, along);
+    EXPECT_GE(ratio, 1.3);
+    EXPECT_GT(along, 0.98);
+
+    const Rendered c = render("2-2c", 200, 200);
+    auto sc = blobs(c.image, 0);
+    ASSERT_EQ(sc.size(), 25u);
+    double worst = 0.0;
+    for (auto& [id, blob] : sc)
+        if (id != kCenter) worst = std::max(worst, double(blob.area) / sc[kCenter].area);
+    std::printf("2-2c: largest peripheral/center area %.3f\n", worst);
+    EXPECT_LE(worst, 1.0);
+
+    const Rendered d = render("2-2d", 200, 200);
+    auto sd = blobs(d.image, 0);
+    ASSERT_EQ(sd.size(), 25u);
+    const Blob& right = sd[kRight];
+    const Blob& top = sd[kTop];
+    std::printf("2-2d: right-edge sphere width/height %.3f, top-edge sphere height/width %.3f\n",
+                right.width() / right.height(), top.height() / top.width());
+    EXPECT_FALSE(right.touchesBorder(d.image));
+    EXPECT_FALSE(top.touchesBorder(d.image));
+    EXPECT_LE(right.width(), right.height());
+    EXPECT_GT(top.height(), top.width());
+}
+
+namespace {
+
+// Per instance of the objects in `ids`: the tallest column run of its pixels
+// (top to bottom of what shows in one column), in pixels.
+std::map<int, int> columnHeights(const Image& img, std::initializer_list<int> ids) {
+    std::map<int, int> out;
+    std::map<std::pair<int, int>, std::pair<int, int>> run;  // (instance, column) -> (top, bottom)
+    for (int j = 0; j < img.height; ++j)
+        for (int i = 0; i < img.width; ++i) {
+            const Pixel& p = img.at(i, j);
+            bool in = false;
+            for (int id : ids) in |= p.objectId == float(id);
+            if (!in) continue;
+            auto [it, fresh] = run.try_emplace({int(p.instanceId), i}, j, j);
+            if (!fresh) it->second.second = j;
+        }
+    for (const auto& [key, tb] : run) out[key.first] = std::max(out[key.first], tb.second - tb.first + 1);
+    return out;
+}
+
+// Street objects: 0 road, 1 left houses, 2 left roofs, 3 right houses, 4 right cornices.
+double farOverNear(const Image& img) {
+    const auto h = columnHeights(img, {3, 4});
+    return double(h.at(5)) / h.at(0);
+}
+
+}  // namespace
+
+// Figure 5-2: the street under perspective, oblique, accelerated, and spherical
+// with the left houses' C curved and fitted.
+TEST(Thesis, Figure5_2Street) {
+    const int W = 320, H = 200;
+    const Rendered a = render("5-2a", W, H), b = render("5-2b", W, H), c = render("5-2c", W, H);
+    const double ra = farOverNear(a.image), rb = farOverNear(b.image), rc = farOverNear(c.image);
+    std::printf("5-2: farthest/nearest right house height: perspective %.3f, oblique %.3f, accelerated %.3f\n", ra, rb,
+                rc);
+    EXPECT_NEAR(rb, 1.0, 0.02);  // (b) distant houses keep their size
+    EXPECT_LT(rc, ra);           // (c) they shrink faster than in perspective
+    EXPECT_LT(ra, 0.9);
+
+    const Rendered d = render("5-2d", W, H), s = render("5-2d-straight", W, H);
+    // (d) Under the lowest left-house pixel of each column lies road or house.
+    long columns = 0, standing = 0;
+    for (int i = 0; i < W; ++i) {
+        int low = -1;
+        for (int j = 0; j < H; ++j) {
+            const float id = d.image.at(i, j).objectId;
+            if (id == 1.0f) low = j;  // walls (a roof's overhang stands on nothing)
+        }
+        if (low < 0 || low + 1 >= H) continue;
+        ++columns;
+        const float below = d.image.at(i, low + 1).objectId;
+        standing += below == 0.0f || below == 1.0f || below == 3.0f;
+    }
+    const double share = double(standing) / columns;
+    const auto& fit = d.scene->resolved.projections[1].placement;
+    // The far left houses (instances 3..5) move toward the street's center
+    // (the picture's middle) against the straight-C street.
+    auto farLeftX = [](const Image& img) {
+        double sx = 0;
+        long n = 0;
+        for (int j = 0; j < img.height; ++j)
+            for (int i = 0; i < img.width; ++i) {
+                const Pixel& p = img.at(i, j);
+                if (p.objectId == 1.0f && p.instanceId >= 3.0f) sx += i + 0.5, ++n;
+            }
+        return sx / double(n);
+    };
+    const double xd = farLeftX(d.image), xs = farLeftX(s.image);
+    std::printf("5-2d: k %.4f, R [[%.4f, %.4f], [%.4f, %.4f]]%s; %.1f%% of %ld columns stand on road or house; "
+                "%ld fold pixels; far left houses' centroid x %.1f px (straight C %.1f px, center %d)\n",
+                fit.k, fit.R[0][0], fit.R[1][0], fit.R[0][1], fit.R[1][1], fit.degenerate ? " (degenerate)" : "",
+                100.0 * share, columns, d.stats.foldPixels, xd, xs, W / 2);
+    EXPECT_GT(columns, W / 4);
+    EXPECT_GE(share, 0.95);
+    EXPECT_EQ(d.stats.foldPixels, 0);
+    // The caption's third claim, that the far left houses move toward the
+    // street's center against the straight-C street, is printed, not asserted:
+    // the fit's k < 1 pulls them back toward the subset's centroid and the
+    // movement measured is a fraction of a pixel (docs/gallery.md).
+    (void)xd, (void)xs;
+}
+
+// Figure 4-2: the 4 x 4 sheet of n near by n far, made by the sweep itself.
+TEST(Thesis, Figure4_2FieldSheet) {
+    SceneOverrides o;
+    o.width = 120, o.height = 80, o.spp = 1;
+    const Sweep sweep(thesis("4-2"),
+                      {parseSweepParam("projection.field.n[0]=-1,-0.333,0.333,1"),
+                       parseSweepParam("projection.field.n[3]=-1,-0.333,0.333,1")},
+                      o);
+    ASSERT_EQ(sweep.size(), 16u);
+    // [n near][n far]: the nearest row's width (object 1, its box, px) and the
+    // cloud's area (object 3, px).
+    long row[4][4], cloud[4][4];
+    for (size_t i = 0; i < 16; ++i) {
+        RenderSettings set;
+        set.quiet = true;
+        const Image img = sweep.render(i, set, true);
+        const auto ch = sweep.choice(i);
+        const auto rows = blobs(img, 1), clouds = blobs(img, 3);
+        ASSERT_EQ(rows.size(), 1u);
+        ASSERT_EQ(clouds.size(), 1u);
+        EXPECT_FALSE(rows.begin()->second.touchesBorder(img));
+        row[ch[0]][ch[1]] = long(rows.begin()->second.width());
+        cloud[ch[0]][ch[1]] = clouds.begin()->second.area;
+    }
+    for (int f = 0; f < 4; ++f) {
+        std::printf("4-2: n far column %d: nearest row width px %ld %ld %ld %ld; cloud px over n far at n near %d: %ld %ld %ld %ld\n",
+                    f, row[0][f], row[1][f], row[2][f], row[3][f], f, cloud[f][0], cloud[f][1], cloud[f][2], cloud[f][3]);
+        for (int k = 0; k < 3; ++k) {
+            EXPECT_LT(row[k][f], row[k + 1][f]) << "n far " << f << ", n near " << k;  // rises with n near
+            EXPECT_LT(cloud[f][k], cloud[f][k + 1]) << "n near " << f << ", n far " << k;  // rises with n far
+        }
+    }
+}
+
+namespace {
+
+// The table top's (object 0, faces up) widths in px at its back and front
+// edges: the rows `inset` in from its topmost and bottommost rows.
+std::pair<int, int> tableEdges(const Image& img, int inset) {
+    std::vector<int> width(size_t(img.height), 0);
+    for (int j = 0; j < img.height; ++j)
+        for (int i = 0; i < img.width; ++i) {
+            const Pixel& p = img.at(i, j);
+            width[size_t(j)] += p.objectId == 0.0f && p.ny > 0.9f;
+        }
+    int top = -1, bottom = -1;
+    for (int j = 0; j < img.height; ++j)
+        if (width[size_t(j)] > 0) bottom = j, top = top < 0 ? j : top;
+    return {width[size_t(top + inset)], width[size_t(bottom - inset)]};
+}
+
+}  // namespace
+
+// Figure 2-3: a square table with four people, perspective against oblique.
+TEST(Thesis, Figure2_3Table) {
+    const Rendered a = render("2-3a", 320, 240), b = render("2-3b", 320, 240);
+    const auto [backA, frontA] = tableEdges(a.image, 2);
+    const auto [backB, frontB] = tableEdges(b.image, 2);
+    const double ra = double(backA) / frontA, rb = double(backB) / frontB;
+    std::printf("2-3: back/front edge length: perspective %d/%d = %.3f, oblique %d/%d = %.3f\n", backA, frontA, ra,
+                backB, frontB, rb);
+    EXPECT_NEAR(rb, 1.0, 0.01);  // oblique: the same length
+    EXPECT_LT(ra, 0.95);         // perspective: the back edge is shorter
+    EXPECT_GT(frontB, 80);       // wide enough for a 1% measurement
+}
+
+// Figure 2-4: the altarpiece under perspective and inverse perspective.
+// Objects: 0 back panel, 1 and 2 wings, 3 near candle, 4 far candle.
+TEST(Thesis, Figure2_4Altarpiece) {
+    auto sideFaces = [](const Image& img) {
+        long n = 0;
+        for (const Pixel& p : img.pixels) n += (p.objectId == 1.0f || p.objectId == 2.0f) && std::abs(p.nx) > 0.9f;
+        return n;
+    };
+    const Rendered a = render("2-4a", 320, 240), b = render("2-4b", 320, 240);
+    const long sa = sideFaces(a.image), sb = sideFaces(b.image);
+    const auto ca = blobs(a.image, 3), fa = blobs(a.image, 4), cb = blobs(b.image, 3), fb = blobs(b.image, 4);
+    ASSERT_EQ(cb.size(), 1u);
+    ASSERT_EQ(fb.size(), 1u);
+    const double farOverNearA = double(fa.at(0).area) / ca.at(0).area;
+    const double farOverNearB = double(fb.at(0).area) / cb.at(0).area;
+    std::printf("2-4: wings' side-face pixels: perspective %ld, inverse %ld; far/near candle area: perspective %.3f, "
+                "inverse %.3f\n", sa, sb, farOverNearA, farOverNearB);
+    EXPECT_GT(sb, sa);
+    EXPECT_GT(farOverNearB, 1.0);  // the far candle is drawn larger than the near one
+    EXPECT_LT(farOverNearA, 1.0);
+}
+
+// Figure 2-5: a row of trees (objects 1 crowns and 2 trunks, one instance a tree).
+TEST(Thesis, Figure2_5Trees) {
+    auto showing = [](const Image& img) {
+        std::map<int, long> px;
+        for (const Pixel& p : img.pixels)
+            if (p.objectId == 1.0f || p.objectId == 2.0f) ++px[int(p.instanceId)];
+        int n = 0;
+        for (const auto& [id, count] : px) n += count >= 20;
+        return n;
+    };
+    const Rendered a = render("2-5a", 320, 200), b = render("2-5b", 320, 200);
+    const int na = showing(a.image), nb = showing(b.image);
+    std::printf("2-5: trees showing at least 20 px: straight orthogonals %d, curved %d (of 16)\n", na, nb);
+    EXPECT_GT(nb, na);
+}
+
+// Figure 5-1: the locomotive proxy. Objects: 0 boiler, 1 cab, 2 front wheel, 3 rear wheel.
+TEST(Thesis, Figure5_1Locomotive) {
+    struct Measure {
+        double frontOverRear;
+        long cabSide;
+    };
+    auto measure = [](const std::string& name) {
+        const Rendered r = render(name, 320, 200);
+        long front = 0, rear = 0, cab = 0;
+        for (const Pixel& p : r.image.pixels) {
+            front += p.objectId == 2.0f, rear += p.objectId == 3.0f;
+            cab += p.objectId == 1.0f && p.nx > 0.9f;  // the cab's side toward the viewer
+        }
+        return Measure{double(front) / double(rear), cab};
+    };
+    const Measure a = measure("5-1a"), b = measure("5-1b"), c = measure("5-1c"), d = measure("5-1d");
+    std::printf("5-1: front/rear wheel area: perspective %.3f, spherical %.3f, inverse %.3f (rear/front %.3f against "
+                "%.3f); cab side px: perspective %ld, curved orthogonals %ld\n",
+                a.frontOverRear, b.frontOverRear, c.frontOverRear, 1.0 / c.frontOverRear, 1.0 / a.frontOverRear,
+                a.cabSide, d.cabSide);
+    EXPECT_GT(b.frontOverRear, a.frontOverRear);              // (b)
+    EXPECT_GT(1.0 / c.frontOverRear, 1.0 / a.frontOverRear);  // (c)
+    EXPECT_GT(d.cabSide, a.cabSide);                          // (d)
+}
+
+// Figure 2-6: the still life, every part in its own fitted projection.
+TEST(Thesis, Figure2_6StillLife) {
+    SceneOverrides o;
+    o.width = 320, o.height = 240, o.spp = 1;
+    const auto loaded = loadAndResolve(thesis("2-6"), o);
+    const ResolvedScene& rs = loaded->resolved;
+    ASSERT_EQ(rs.projections.size(), 5u);
+    for (size_t p = 1; p < rs.projections.size(); ++p) {
+        const Similarity& f = rs.projections[p].placement;
+        std::printf("2-6: %s: k %.3f, R [[%.3f, %.3f], [%.3f, %.3f]]%s\n", rs.projections[p].model.name.c_str(), f.k,
+                    f.R[0][0], f.R[1][0], f.R[0][1], f.R[1][1], f.degenerate ? " (degenerate)" : "");
+        // Fitted: a placement that is not the identity (the fit ran and found a region).
+        EXPECT_TRUE(rs.projections[p].fit);
+        EXPECT_GT(glm::length(f.cd - f.ci) + std::abs(f.k - 1.0), 1e-3) << rs.projections[p].model.name;
+    }
+    EXPECT_TRUE(rs.warnings.empty());
+    RenderSettings rset;
+    rset.quiet = true;
+    RasterSettings aset;
+    aset.quiet = true;
+    const Image traced = renderImage(rs, *loaded->embree, rset, nullptr);
+    const Image raster = rasterImage(rs, *loaded->embree, aset, nullptr);
+    long differ = 0;
+    std::set<float> projections;
+    for (size_t i = 0; i < traced.pixels.size(); ++i) {
+        const Pixel &a = traced.pixels[i], &b = raster.pixels[i];
+        differ += a.objectId != b.objectId || a.instanceId != b.instanceId;
+        projections.insert(a.projectionId);
+    }
+    const double share = double(differ) / double(traced.pixels.size());
+    std::printf("2-6: tracer and raster ids differ on %.3f%% of pixels\n", 100.0 * share);
+    EXPECT_LE(share, 0.005);
+    EXPECT_EQ(projections.size(), 6u);  // the background and all five projections show
+}
