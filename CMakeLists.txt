@@ -30,6 +30,9 @@ find_package(nlohmann_json 3 REQUIRED)
 # take it through pkg-config instead.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# The editor (src/edit/): cpp-httplib for its server, libpng for its frames.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(PNG REQUIRED)
 
 # One library per pipeline stage would be tidy but slow to link on 2 cores;
 # one core library holds every stage, each in its own folder.
@@ -40,6 +43,17 @@ target_include_directories(cezanne_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inclu
 target_link_libraries(cezanne_core PUBLIC
   embree TBB::tbb glm::glm tomlplusplus::tomlplusplus CLI11::CLI11 assimp::assimp
   PkgConfig::OIIO Threads::Threads nlohmann_json::nlohmann_json)
+# The editor's page (src/edit/web/), embedded at build time.
+file(GLOB CZ_WEB_FILES CONFIGURE_DEPENDS src/edit/web/*)
+list(JOIN CZ_WEB_FILES "|" CZ_WEB_FILES_JOINED)
+set(CZ_WEB_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/web_assets.cpp)
+add_custom_command(OUTPUT ${CZ_WEB_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${CZ_WEB_CPP} -DFILES=${CZ_WEB_FILES_JOINED}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_web.cmake
+  DEPENDS ${CZ_WEB_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_web.cmake
+  COMMENT "Embedding the editor page" VERBATIM)
+target_sources(cezanne_core PRIVATE ${CZ_WEB_CPP})
+target_link_libraries(cezanne_core PUBLIC PkgConfig::HTTPLIB PNG::PNG)
 
 add_executable(cezanne src/cli/main.cpp)
 target_link_libraries(cezanne PRIVATE cezanne_core)
@@ -57,6 +71,10 @@ if(CZ_BUILD_TESTS)
   include(GoogleTest)
   gtest_discover_tests(cezanne_tests DISCOVERY_TIMEOUT 60
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # The editor in headless Chromium; SKIP (77) where Chromium is not installed.
+  add_test(NAME EditorBrowser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/editor_browser_test.py
+           $<TARGET_FILE:cezanne> ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(EditorBrowser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 if(CZ_BUILD_BENCH)

@@ -18,6 +18,8 @@ int main(int argc, char** argv) {
     std::vector<cz::Command> commands = {
         cz::addRenderCommand(app), cz::addRasterCommand(app), cz::addCompareCommand(app),
         cz::addPaintCommand(app),  cz::addCheckCommand(app),  cz::addBenchCommand(app)};
+    commands.push_back(cz::addWarpCommand(app));
+    commands.push_back(cz::addEditCommand(app));
 
     try {
         app.parse(argc, argv);

@@ -404,6 +404,7 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
     };
 
     tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
+        if (settings.cancel && settings.cancel->load(std::memory_order_relaxed)) return;
         TileStats& ts = tileStats[size_t(tile)];
         const int tx = tile % tilesX, ty = tile / tilesX;
         const int i0 = tx * T, i1 = std::min(W, (tx + 1) * T);
@@ -445,6 +446,11 @@ Image renderImage(const ResolvedScene& rs, const EmbreeScene& scene, const Rende
                                                        r.hit.segment.objectId})
                                        : Vec3(1.0);
                 }
+                if (settings.shadeInputs)
+                    (*settings.shadeInputs)[(size_t(j) * size_t(W) + size_t(i)) * size_t(spp) + (k - first)] =
+                        r.hit.hit ? ShadePoint{r.hit.p, r.hit.segment.normal, r.hit.direction,
+                                               r.hit.segment.objectId}
+                                  : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), Vec3(0.0, 0.0, 1.0), -1};
                 colorSum += c;
                 const double d = glm::length(samples[k].offset - Vec2(0.5));
                 if (d < bestDist) bestDist = d, center = &r;

@@ -31,5 +31,7 @@ Command addCompareCommand(CLI::App& app);
 Command addPaintCommand(CLI::App& app);
 Command addCheckCommand(CLI::App& app);
 Command addBenchCommand(CLI::App& app);
+Command addWarpCommand(CLI::App& app);  // src/cli/warp_command.cpp
+Command addEditCommand(CLI::App& app);  // src/cli/edit_command.cpp
 
 }  // namespace cz

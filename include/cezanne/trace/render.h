@@ -8,9 +8,13 @@
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/warped_ray.h"
 
+#include <atomic>
 #include <cstdint>
+#include <vector>
 
 namespace cz {
+
+struct ShadePoint;  // trace/shade.h
 
 struct RenderSettings {
     WarpedRaySettings ray;   // tol and limits
@@ -25,6 +29,12 @@ struct RenderSettings {
                                // the walker (ChordStream); the same picture either way
     bool occupancy = true;   // chords, slabs and plans through empty cells of the subset's
                              // grid (EmbreeScene::subsetCells) are dropped, never traced
+    // The editor's hooks (src/edit/): once `cancel` is set, tiles not yet begun are
+    // skipped (the image is then partial: the caller drops it); `shadeInputs`, sized
+    // W * H * spp, receives every sample's shading input at ((j W + i) spp + s),
+    // objectId -1 for a miss, so that a material or light edit can reshade.
+    const std::atomic<bool>* cancel = nullptr;
+    std::vector<ShadePoint>* shadeInputs = nullptr;
 };
 
 struct RenderStats {

@@ -1,0 +1,729 @@
+// The editing session: document, history, validation, and the latest-wins render
+// worker with its progressive stages and shading reuse.
+#include "cezanne/edit/session.h"
+
+#include "cezanne/cli/scene_setup.h"
+#include "cezanne/common/error.h"
+#include "cezanne/composite/fit.h"
+#include "cezanne/edit/frame_image.h"
+#include "cezanne/edit/warp.h"
+#include "cezanne/paint/painter.h"
+#include "cezanne/paint/params.h"
+#include "cezanne/raster/raster.h"
+#include "cezanne/scene/parse.h"
+#include "cezanne/trace/render.h"
+#include "cezanne/trace/shade.h"
+
+#include <tbb/parallel_for.h>
+#include <toml++/toml.h>
+
+#include <atomic>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace cz {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr size_t kMaxHistory = 1000;   // versions kept for undo
+constexpr size_t kMaxChanges = 1000;   // keys in one edit
+constexpr size_t kMaxPathDepth = 8;
+constexpr size_t kMaxKeyLength = 128;
+constexpr int kMaxIndex = 100000;
+const std::set<std::string> kViews = {"traced", "raster", "paint", "z", "residual", "flags", "ids"};
+
+[[noreturn]] void refuse(int status, const std::string& message) { throw EditRefused{status, message}; }
+
+// The document as TOML text: what Save writes and what the parser validates, so
+// that a refused edit names a line of the file Save would write.
+std::string serialize(const toml::table& doc) {
+    std::ostringstream out;
+    out << "# Written by cezanne edit (comments of the original are not kept).\n";
+    out << doc << "\n";
+    return out.str();
+}
+
+// JSON value -> TOML, appended to `out` (not a template: one function for every
+// nesting depth).
+void pushJson(toml::array& out, const json& j, const std::string& where, int depth) {
+    if (depth > 8) refuse(400, where + ": nested too deeply");
+    if (j.is_boolean()) out.push_back(j.get<bool>());
+    else if (j.is_number_integer() || j.is_number_unsigned()) {
+        if (j.is_number_unsigned() && j.get<uint64_t>() > uint64_t(INT64_MAX)) refuse(400, where + ": integer too large");
+        out.push_back(j.get<int64_t>());
+    } else if (j.is_number_float()) {
+        const double v = j.get<double>();
+        if (!std::isfinite(v)) refuse(400, where + ": expected a finite number");
+        out.push_back(v);
+    } else if (j.is_string()) out.push_back(j.get<std::string>());
+    else if (j.is_array()) {
+        toml::array arr;
+        for (const json& e : j) pushJson(arr, e, where, depth + 1);
+        out.push_back(std::move(arr));
+    } else if (j.is_object()) {
+        toml::table t;
+        for (auto it = j.begin(); it != j.end(); ++it) {
+            toml::array one;
+            pushJson(one, it.value(), where + "." + it.key(), depth + 1);
+            t.insert_or_assign(it.key(), std::move(*one.get(0)));
+        }
+        out.push_back(std::move(t));
+    } else refuse(400, where + ": expected a number, string, boolean, array or table");
+}
+
+// A one-element array holding the TOML of `j`.
+toml::array tomlOf(const json& j, const std::string& where) {
+    toml::array one;
+    pushJson(one, j, where, 0);
+    return one;
+}
+
+bool isIndex(const std::string& s, int* out) {
+    if (s.empty() || s.size() > 6) return false;
+    for (char c : s)
+        if (c < '0' || c > '9') return false;
+    *out = std::stoi(s);
+    return *out <= kMaxIndex;
+}
+
+std::vector<std::string> splitPath(const std::string& path) {
+    if (path.empty()) refuse(400, "empty key path");
+    std::vector<std::string> parts;
+    size_t start = 0;
+    while (true) {
+        const size_t dot = path.find('.', start);
+        parts.push_back(path.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+        if (parts.back().empty()) refuse(400, "key path '" + path + "': empty part");
+        if (parts.back().size() > kMaxKeyLength) refuse(400, "key path '" + path + "': part too long");
+        if (dot == std::string::npos) break;
+        start = dot + 1;
+    }
+    if (parts.size() > kMaxPathDepth) refuse(400, "key path '" + path + "': too deep");
+    return parts;
+}
+
+// Sets (or with null removes) `path` in `doc`, making the tables and arrays of
+// tables on the way.
+void applyChange(toml::table& doc, const std::string& path, const json& value) {
+    const std::vector<std::string> parts = splitPath(path);
+    toml::node* cur = &doc;
+    for (size_t k = 0; k + 1 < parts.size(); ++k) {
+        const std::string& key = parts[k];
+        int nextIndex = 0;
+        const bool nextIsIndex = isIndex(parts[k + 1], &nextIndex);
+        if (toml::table* t = cur->as_table()) {
+            toml::node* child = t->get(key);
+            if (!child) {
+                if (value.is_null()) return;  // removing what is not there
+                if (nextIsIndex) t->insert_or_assign(key, toml::array{});
+                else t->insert_or_assign(key, toml::table{});
+                child = t->get(key);
+            }
+            cur = child;
+        } else if (toml::array* a = cur->as_array()) {
+            int index = 0;
+            if (!isIndex(key, &index)) refuse(400, "key path '" + path + "': '" + key + "' is not an index");
+            if (size_t(index) == a->size() && !value.is_null()) {
+                if (nextIsIndex) a->push_back(toml::array{});
+                else a->push_back(toml::table{});
+            }
+            if (size_t(index) >= a->size())
+                refuse(400, "key path '" + path + "': index " + key + " past the end (" +
+                                std::to_string(a->size()) + " entries)");
+            cur = a->get(size_t(index));
+        } else {
+            refuse(400, "key path '" + path + "': '" + parts[k - 1] + "' is a value, not a table");
+        }
+    }
+    const std::string& last = parts.back();
+    if (toml::table* t = cur->as_table()) {
+        if (value.is_null()) t->erase(last);
+        else {
+            toml::array one = tomlOf(value, path);
+            t->insert_or_assign(last, std::move(*one.get(0)));
+        }
+    } else if (toml::array* a = cur->as_array()) {
+        int index = 0;
+        if (!isIndex(last, &index)) refuse(400, "key path '" + path + "': '" + last + "' is not an index");
+        if (size_t(index) > a->size() || (value.is_null() && size_t(index) == a->size()))
+            refuse(400, "key path '" + path + "': index " + last + " past the end");
+        if (value.is_null()) {
+            a->erase(a->begin() + index);
+        } else {
+            toml::array one = tomlOf(value, path);
+            if (size_t(index) == a->size()) a->push_back(std::move(*one.get(0)));
+            else a->replace(a->begin() + index, std::move(*one.get(0)));
+        }
+    } else {
+        refuse(400, "key path '" + path + "': its parent is a value, not a table");
+    }
+}
+
+// The document without what only shading reads: two versions equal here differ
+// at most in materials and lights, so the traced geometry still holds.
+toml::table geometryPart(const toml::table& doc) {
+    toml::table t = doc;
+    t.erase("material");
+    t.erase("light");
+    return t;
+}
+
+json vec(const Vec2& v) { return json::array({v.x, v.y}); }
+json vec(const Vec3& v) { return json::array({v.x, v.y, v.z}); }
+
+json surfaceJson(const Surface& s) {
+    json j;
+    j["kind"] = surfaceKind(s);
+    if (const auto* p = std::get_if<PlaneSurface>(&s)) j["distance"] = p->distance;
+    if (const auto* p = std::get_if<SphereSurface>(&s)) j["radius"] = p->radius;
+    if (const auto* p = std::get_if<CylinderSurface>(&s)) j["radius"] = p->radius;
+    if (const auto* p = std::get_if<BezierSurface>(&s)) j["depths"] = p->depths;
+    return j;
+}
+
+// n(z) and C(z) sampled over the depth range by the projection's own functions,
+// for the function window to draw.
+json curvesJson(const Projection& pm, double zNear, double zFar) {
+    json z = json::array(), n = json::array(), cx = json::array(), cy = json::array();
+    constexpr int kSamples = 64;
+    for (int k = 0; k <= kSamples; ++k) {
+        const double zk = zNear + (zFar - zNear) * k / kSamples;
+        const Vec2 c = pm.centerAt(zk);
+        z.push_back(zk), n.push_back(pm.nAt(zk)), cx.push_back(c.x), cy.push_back(c.y);
+    }
+    return {{"z", z}, {"n", n}, {"cx", cx}, {"cy", cy}};
+}
+
+// The surface seen from above (x, z over the horizontal field of view) and from
+// the side (y, z over the vertical one), by the surface's own depth function.
+json profileJson(const Surface& surface, double halfA, double halfB) {
+    json top = json::array(), side = json::array();
+    constexpr int kSamples = 32;
+    for (int k = 0; k <= kSamples; ++k) {
+        const double a = std::tan(-halfA + 2.0 * halfA * k / kSamples);
+        const double zt = surfaceDepthAt(surface, Vec2(a, 0.0), 1.0);
+        top.push_back({zt * a, zt});
+        const double b = std::tan(-halfB + 2.0 * halfB * k / kSamples);
+        const double zs = surfaceDepthAt(surface, Vec2(0.0, b), 1.0);
+        side.push_back({zs * b, zs});
+    }
+    return {{"top", top}, {"side", side}};
+}
+
+// A scene fitted at one resolution: what a render needs, kept together.
+struct Built {
+    std::unique_ptr<Scene> scene;
+    ResolvedScene rs;
+    std::unique_ptr<EmbreeScene> embree;
+};
+
+// As loadAndResolve (cli/scene_setup.cpp) does after reading the file.
+std::unique_ptr<Built> build(const Scene& base, int width, int height, int spp) {
+    auto b = std::make_unique<Built>();
+    b->scene = std::make_unique<Scene>(base);
+    b->scene->image.width = width, b->scene->image.height = height, b->scene->image.spp = spp;
+    b->rs = resolveScene(*b->scene);
+    b->embree = std::make_unique<EmbreeScene>(b->rs);
+    fitProjections(b->rs, *b->embree);
+    return b;
+}
+
+}  // namespace
+
+struct EditSession::Impl {
+    fs::path file;           // as given
+    std::string displayName; // in messages
+    Options options;
+
+    mutable std::mutex mu;
+    std::vector<toml::table> history;
+    size_t current = 0;
+    uint64_t version = 0;            // bumped by every accepted change and view switch
+    std::shared_ptr<const Scene> scene;  // the current version, parsed
+    std::string view = "traced";
+    std::set<fs::path> created;      // new files this session saved (may be saved again)
+    SessionStats stats;
+    std::string lastError;           // of the worker
+
+    // Worker.
+    struct Job {
+        uint64_t version = 0;
+        toml::table doc;
+        std::shared_ptr<const Scene> scene;
+        std::string view;
+    };
+    std::optional<Job> pending;
+    std::condition_variable workCv;
+    std::atomic<bool> cancel{false};
+    bool stop = false;
+    bool held = false;
+    std::thread worker;
+
+    // Frames.
+    mutable std::condition_variable frameCv;
+    std::shared_ptr<const EditFrame> latest;
+    uint64_t frameSeq = 0;
+
+    // The last final traced render (worker's; read under mu).
+    struct Final {
+        uint64_t version = 0;
+        toml::table doc;
+        std::unique_ptr<Built> built;
+        std::vector<ShadePoint> inputs;
+        Image image;
+    };
+    std::unique_ptr<Final> final;
+
+    // The warped scene of a version (transform window).
+    mutable std::mutex warpMu;
+    mutable uint64_t warpVersion = UINT64_MAX;
+    mutable json warpCache;
+
+    // Parses and resolves `doc` as `cezanne check` would the saved file.
+    std::shared_ptr<const Scene> validate(const toml::table& doc) const {
+        try {
+            auto sc = std::make_shared<Scene>(parseScene(serialize(doc), displayName, file.parent_path()));
+            sc->file = file;
+            (void)resolveScene(*sc);
+            return sc;
+        } catch (const InputError& e) {
+            throw EditRefused{400, e.what()};
+        }
+    }
+
+    // With mu held: a new version of the document (or of the view) to render.
+    uint64_t post() {
+        ++version;
+        pending = Job{version, history[current], scene, view};
+        cancel.store(true, std::memory_order_relaxed);
+        workCv.notify_all();
+        return version;
+    }
+
+    void publish(const Job& job, int stage, bool isFinal, bool reshaded, const Image& image,
+                 double zNear, double zFar, double seconds) {
+        auto f = std::make_shared<EditFrame>();
+        f->version = job.version, f->stage = stage, f->final = isFinal, f->reshaded = reshaded;
+        f->view = job.view, f->width = image.width, f->height = image.height;
+        f->renderSeconds = seconds;
+        f->png = encodePng(viewPixels(image, job.view, zNear, zFar, options.tol), image.width, image.height);
+        std::lock_guard lock(mu);
+        f->seq = ++frameSeq;
+        latest = std::move(f);
+        frameCv.notify_all();
+    }
+
+    bool superseded(uint64_t v) {
+        std::lock_guard lock(mu);
+        return stop || (pending && pending->version > v);
+    }
+
+    RenderSettings renderSettings(const Scene& sc) const {
+        RenderSettings s;
+        s.ray.tol = options.tol;
+        s.seed = options.seed ? *options.seed : sc.image.seed;
+        s.quiet = true;
+        s.cancel = &cancel;
+        return s;
+    }
+
+    // Reshades the last final render for `job` if only materials and lights changed.
+    bool tryReshade(const Job& job) {
+        if (job.view == "raster" || !final || !final->built) return false;
+        if (!(geometryPart(final->doc) == geometryPart(job.doc))) return false;
+        Built& b = *final->built;
+        if (job.scene->objects.size() != b.scene->objects.size()) return false;
+        const auto t0 = std::chrono::steady_clock::now();
+        b.scene->materials = job.scene->materials;
+        b.scene->lights = job.scene->lights;
+        for (size_t i = 0; i < b.scene->objects.size(); ++i) b.scene->objects[i].material = job.scene->objects[i].material;
+        const Shader shader(b.rs, b.embree.get());
+        Image image = final->image;  // lastFinalImage may be reading the old one
+        const int W = image.width, spp = b.rs.spp;
+        // As renderImage's shading loop: the same inputs, the same sums.
+        tbb::parallel_for(0, image.height, [&](int j) {
+            for (int i = 0; i < W; ++i) {
+                const ShadePoint* sp = &final->inputs[(size_t(j) * size_t(W) + size_t(i)) * size_t(spp)];
+                Vec3 colorSum(0.0);
+                for (int s = 0; s < spp; ++s)
+                    colorSum += sp[s].objectId >= 0 ? shader.shade(sp[s]) : shader.background();
+                const Vec3 c = colorSum / double(spp);
+                Pixel& px = image.at(i, j);
+                px.r = float(c.r), px.g = float(c.g), px.b = float(c.b);
+            }
+        });
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        {
+            std::lock_guard lock(mu);
+            final->version = job.version;
+            final->doc = job.doc;
+            final->image = image;
+            ++stats.reshades;
+        }
+        publish(job, 0, true, true, job.view == "paint" ? paint(image, b.rs) : image, b.rs.zNear, b.rs.zFar, seconds);
+        return true;
+    }
+
+    Image paint(const Image& traced, const ResolvedScene& rs) const {
+        LoadedRender in;
+        in.image = traced;
+        in.meta = renderMetadata(file.string(), rs, options.tol);
+        in.present.fill(true);
+        PaintParams params;
+        params.seed = options.seed ? *options.seed : rs.scene->image.seed;
+        return paintRender(in, params).painting;
+    }
+
+    // Renders `job` stage by stage until done or superseded.
+    void run(const Job& job) {
+        if (tryReshade(job)) return;
+        const ImageDesc& img = job.scene->image;
+        std::vector<std::array<int, 3>> stages;
+        if (options.previews && img.width >= 64 && img.height >= 64)
+            stages.push_back({img.width / 2, img.height / 2, 1});
+        if (options.previews && img.spp > 1) stages.push_back({img.width, img.height, 1});
+        stages.push_back({img.width, img.height, img.spp});
+        for (size_t k = 0; k < stages.size(); ++k) {
+            if (superseded(job.version)) return;
+            const bool isFinal = k + 1 == stages.size();
+            {
+                std::lock_guard lock(mu);
+                ++stats.renders;
+            }
+            const auto t0 = std::chrono::steady_clock::now();
+            auto b = build(*job.scene, stages[k][0], stages[k][1], stages[k][2]);
+            Image image;
+            std::vector<ShadePoint> inputs;
+            if (job.view == "raster") {
+                RasterSettings rset;
+                rset.tol = options.tol, rset.quiet = true;
+                rset.seed = options.seed ? *options.seed : job.scene->image.seed;
+                image = rasterImage(b->rs, *b->embree, rset, nullptr);
+            } else {
+                RenderSettings rset = renderSettings(*job.scene);
+                if (isFinal) {
+                    inputs.resize(size_t(b->rs.width) * size_t(b->rs.height) * size_t(b->rs.spp));
+                    rset.shadeInputs = &inputs;
+                }
+                image = renderImage(b->rs, *b->embree, rset, nullptr);
+            }
+            if (cancel.load() && superseded(job.version)) {
+                std::lock_guard lock(mu);
+                ++stats.cancelled;
+                return;
+            }
+            double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            const double zNear = b->rs.zNear, zFar = b->rs.zFar;
+            Image shown;
+            if (job.view == "paint") shown = paint(image, b->rs);
+            if (isFinal && job.view != "raster") {
+                auto f = std::make_unique<Final>();
+                f->version = job.version, f->doc = job.doc, f->built = std::move(b);
+                f->inputs = std::move(inputs), f->image = image;
+                std::lock_guard lock(mu);
+                final = std::move(f);
+            }
+            publish(job, int(k), isFinal, false, job.view == "paint" ? shown : image, zNear, zFar, seconds);
+        }
+    }
+
+    void loop() {
+        while (true) {
+            Job job;
+            {
+                std::unique_lock lock(mu);
+                workCv.wait(lock, [&] { return stop || (pending && !held); });
+                if (stop) return;
+                job = std::move(*pending);
+                pending.reset();
+                cancel.store(false);
+            }
+            try {
+                run(job);
+            } catch (const std::exception& e) {  // a render that fails leaves the last picture
+                std::lock_guard lock(mu);
+                lastError = e.what();
+            }
+        }
+    }
+};
+
+EditSession::EditSession(const fs::path& sceneFile, const Options& options, const json& initial)
+    : impl_(std::make_unique<Impl>()) {
+    Impl& m = *impl_;
+    m.file = sceneFile;
+    m.displayName = sceneFile.string();
+    m.options = options;
+    (void)loadScene(sceneFile);  // the file's own messages, lines and all, for a bad scene
+    toml::table doc;
+    try {
+        doc = toml::parse_file(sceneFile.string());
+    } catch (const toml::parse_error& e) {
+        throw InputError(SourceLoc{m.displayName, int(e.source().begin.line)}, "", std::string(e.description()));
+    }
+    if (initial.is_object())
+        for (auto it = initial.begin(); it != initial.end(); ++it) {
+            try {
+                applyChange(doc, it.key(), it.value());
+            } catch (const EditRefused& r) {
+                throw InputError(r.message);
+            }
+        }
+    m.history.push_back(doc);
+    try {
+        m.scene = m.validate(doc);
+    } catch (const EditRefused& r) {
+        throw InputError(r.message);
+    }
+    {
+        std::lock_guard lock(m.mu);
+        m.post();
+    }
+    m.worker = std::thread([&m] { m.loop(); });
+}
+
+EditSession::~EditSession() {
+    {
+        std::lock_guard lock(impl_->mu);
+        impl_->stop = true;
+        impl_->cancel.store(true);
+        impl_->workCv.notify_all();
+    }
+    impl_->worker.join();
+}
+
+uint64_t EditSession::edit(const json& body) {
+    Impl& m = *impl_;
+    if (!body.is_object() || !body.contains("set") || !body["set"].is_object())
+        refuse(400, "expected {\"set\": {\"key.path\": value, ...}}");
+    const json& set = body["set"];
+    if (set.empty()) refuse(400, "\"set\" names no key");
+    if (set.size() > kMaxChanges) refuse(400, "too many keys in one edit (at most 1000)");
+    toml::table doc;
+    {
+        std::lock_guard lock(m.mu);
+        doc = m.history[m.current];
+    }
+    for (auto it = set.begin(); it != set.end(); ++it) applyChange(doc, it.key(), it.value());
+    std::shared_ptr<const Scene> sc;
+    try {
+        sc = m.validate(doc);
+    } catch (const EditRefused&) {
+        std::lock_guard lock(m.mu);
+        ++m.stats.refused;
+        throw;
+    }
+    std::lock_guard lock(m.mu);
+    m.history.resize(m.current + 1);
+    m.history.push_back(std::move(doc));
+    if (m.history.size() > kMaxHistory) m.history.erase(m.history.begin());
+    m.current = m.history.size() - 1;
+    m.scene = std::move(sc);
+    ++m.stats.edits;
+    return m.post();
+}
+
+uint64_t EditSession::undo() {
+    Impl& m = *impl_;
+    std::lock_guard lock(m.mu);
+    if (m.current == 0) refuse(409, "nothing to undo");
+    --m.current;
+    m.scene = m.validate(m.history[m.current]);
+    ++m.stats.edits;
+    return m.post();
+}
+
+uint64_t EditSession::redo() {
+    Impl& m = *impl_;
+    std::lock_guard lock(m.mu);
+    if (m.current + 1 >= m.history.size()) refuse(409, "nothing to redo");
+    ++m.current;
+    m.scene = m.validate(m.history[m.current]);
+    ++m.stats.edits;
+    return m.post();
+}
+
+void EditSession::setView(const std::string& view) {
+    if (!kViews.count(view))
+        refuse(400, "view: expected traced, raster, paint, z, residual, flags or ids, got '" + view + "'");
+    std::lock_guard lock(impl_->mu);
+    impl_->view = view;
+    impl_->post();
+}
+
+fs::path EditSession::save(const std::string& name) {
+    Impl& m = *impl_;
+    fs::path target = m.file;
+    if (!name.empty()) {
+        bool ok = name.size() <= 200 && name.size() > 5 && name[0] != '.' &&
+                  name.compare(name.size() - 5, 5, ".toml") == 0;
+        for (char c : name)
+            ok = ok && ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                        c == '.' || c == '-' || c == '_');
+        if (!ok)
+            refuse(400, "save: expected a plain file name ending in .toml (letters, digits, . - _), got '" +
+                            name + "'");
+        target = m.file.parent_path() / name;
+    }
+    std::string text;
+    {
+        std::lock_guard lock(m.mu);
+        std::error_code ec;
+        const bool own = fs::equivalent(target, m.file, ec);
+        if (!own && fs::exists(target) && !m.created.count(target))
+            refuse(409, "save: " + target.string() + " exists; saving writes the scene's own file or a new one");
+        text = serialize(m.history[m.current]);
+        m.created.insert(target);
+    }
+    writeFileAtomic(target, text);
+    return target;
+}
+
+std::shared_ptr<const EditFrame> EditSession::frame(uint64_t version, bool wantFinal, uint64_t afterSeq,
+                                                    std::chrono::milliseconds wait) const {
+    const Impl& m = *impl_;
+    std::unique_lock lock(m.mu);
+    m.frameCv.wait_for(lock, wait, [&] {
+        return m.latest && m.latest->version >= version && m.latest->seq > afterSeq &&
+               (!wantFinal || m.latest->final);
+    });
+    return m.latest;
+}
+
+json EditSession::sceneJson() const {
+    const Impl& m = *impl_;
+    std::shared_ptr<const Scene> sc;
+    json j;
+    {
+        std::lock_guard lock(m.mu);
+        std::ostringstream doc;
+        doc << toml::json_formatter{m.history[m.current]};
+        j["document"] = json::parse(doc.str());
+        j["version"] = m.version;
+        j["can_undo"] = m.current > 0;
+        j["can_redo"] = m.current + 1 < m.history.size();
+        j["view"] = m.view;
+        sc = m.scene;
+    }
+    j["file"] = m.displayName;
+    const ResolvedScene rs = resolveScene(*sc);
+    j["depth_range"] = {rs.zNear, rs.zFar};
+    j["window"] = {rs.window.xmin, rs.window.xmax, rs.window.ymin, rs.window.ymax};
+    j["image"] = {{"width", rs.width}, {"height", rs.height}, {"spp", rs.spp}};
+    j["half_angles"] = {rs.camera.halfA, rs.camera.halfB};
+    j["projections"] = json::array();
+    for (size_t p = 0; p < rs.projections.size(); ++p) {
+        const ResolvedProjection& rp = rs.projections[p];
+        const Projection& pm = rp.model;
+        json c = json::array();
+        for (const Vec2& ci : pm.C) c.push_back(vec(ci));
+        j["projections"].push_back({{"name", pm.name},
+                                    {"preset", sc->projections[p].preset.value_or("")},
+                                    {"n", pm.n},
+                                    {"center", c},
+                                    {"skew", vec(pm.K)},
+                                    {"skew_pivot", pm.skewPivot},
+                                    {"surface", surfaceJson(pm.surface)},
+                                    {"fit", rp.fit},
+                                    {"layer", rp.layer},
+                                    {"objects", rp.objectCount},
+                                    {"curves", curvesJson(pm, rs.zNear, rs.zFar)},
+                                    {"profile", profileJson(pm.surface, rs.camera.halfA, rs.camera.halfB)}});
+    }
+    j["objects"] = json::array();
+    for (const Object& o : sc->objects)
+        j["objects"].push_back({{"name", o.name}, {"shape", o.shape}, {"projection", o.projection}});
+    return j;
+}
+
+json EditSession::warpJson() const {
+    const Impl& m = *impl_;
+    std::shared_ptr<const Scene> sc;
+    uint64_t v;
+    {
+        std::lock_guard lock(m.mu);
+        sc = m.scene, v = m.version;
+    }
+    std::lock_guard lock(m.warpMu);
+    if (m.warpVersion == v) return m.warpCache;
+    auto b = build(*sc, sc->image.width, sc->image.height, 1);
+    // Coarse: a wireframe, not a picture. Coarser still while it is large.
+    std::vector<WarpedPiece> pieces;
+    for (double tol = 1.0; tol < 1e6; tol *= 4.0) {
+        pieces = warpScene(b->rs, tol);
+        size_t triangles = 0;
+        for (const WarpedPiece& p : pieces) triangles += p.triangles.size();
+        if (triangles <= 60000) break;
+    }
+    json j;
+    j["depth_range"] = {b->rs.zNear, b->rs.zFar};
+    j["window"] = {b->rs.window.xmin, b->rs.window.xmax, b->rs.window.ymin, b->rs.window.ymax};
+    j["pieces"] = json::array();
+    for (const WarpedPiece& p : pieces) {
+        std::vector<float> vs;
+        std::vector<uint32_t> ts;
+        for (const Vec3& q : p.vertices) vs.push_back(float(q.x)), vs.push_back(float(q.y)), vs.push_back(float(q.z));
+        for (const auto& t : p.triangles) ts.insert(ts.end(), t.begin(), t.end());
+        j["pieces"].push_back({{"object", sc->objects[size_t(p.objectId)].name},
+                               {"objectId", p.objectId},
+                               {"instanceId", p.instanceId},
+                               {"projection", p.projection},
+                               {"vertices", vs},
+                               {"triangles", ts}});
+    }
+    m.warpVersion = v;
+    m.warpCache = j;
+    return j;
+}
+
+SessionStats EditSession::stats() const {
+    std::lock_guard lock(impl_->mu);
+    return impl_->stats;
+}
+
+json EditSession::statusJson() const {
+    const Impl& m = *impl_;
+    std::lock_guard lock(m.mu);
+    json j{{"version", m.version},
+           {"edits", m.stats.edits},
+           {"refused", m.stats.refused},
+           {"renders", m.stats.renders},
+           {"cancelled", m.stats.cancelled},
+           {"reshades", m.stats.reshades},
+           {"error", m.lastError}};
+    if (m.latest)
+        j["frame"] = {{"seq", m.latest->seq}, {"version", m.latest->version}, {"stage", m.latest->stage},
+                      {"final", m.latest->final}, {"reshaded", m.latest->reshaded},
+                      {"width", m.latest->width}, {"height", m.latest->height},
+                      {"render_seconds", m.latest->renderSeconds}, {"view", m.latest->view}};
+    return j;
+}
+
+uint64_t EditSession::version() const {
+    std::lock_guard lock(impl_->mu);
+    return impl_->version;
+}
+
+std::string EditSession::documentText() const {
+    std::lock_guard lock(impl_->mu);
+    return serialize(impl_->history[impl_->current]);
+}
+
+std::optional<Image> EditSession::lastFinalImage(uint64_t* version) const {
+    std::lock_guard lock(impl_->mu);
+    if (!impl_->final) return std::nullopt;
+    if (version) *version = impl_->final->version;
+    return impl_->final->image;
+}
+
+void EditSession::hold(bool on) {
+    std::lock_guard lock(impl_->mu);
+    impl_->held = on;
+    impl_->workCv.notify_all();
+}
+
+}  // namespace cz
