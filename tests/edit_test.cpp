@@ -403,6 +403,16 @@ TEST(EditServer, UndoRedo) {
     r = ed.post("/api/redo", json::object());
     ASSERT_TRUE(r);
     EXPECT_EQ(r->status, 409);
+    // The moves of a drag after its first merge into one undo step.
+    ed.editOk({{"projection.1.n", {0.6, 0.5, 0.5, 0.5}}});
+    for (double v : {0.7, 0.8, 0.9}) {
+        auto m = ed.post("/api/edit", {{"set", {{"projection.1.n", {v, 0.5, 0.5, 0.5}}}}, {"merge", true}});
+        ASSERT_TRUE(m);
+        EXPECT_EQ(m->status, 200);
+    }
+    EXPECT_EQ(n1(), 0.9);
+    ASSERT_EQ(ed.post("/api/undo", json::object())->status, 200);
+    EXPECT_EQ(n1(), 0.5);
 }
 
 TEST(EditServer, SavedSceneRendersToTheEditorsFinalFrameAndReshadingMatches) {

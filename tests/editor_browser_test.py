@@ -125,7 +125,7 @@ def main():
             return n;""")
         assert inked > 2000, "transform window nearly empty: %d dark pixels" % inked
 
-        # Undo brings n back.
+        # Undo brings n back: the drag was one undo step.
         driver.find_element(By.CSS_SELECTOR, "[data-test=undo]").click()
         wait("Math.abs(cz.ctrl.n[1] - (%r)) < 1e-9" % n0[1], "undo")
         wait("cz.frame.final && cz.frame.version === cz.scene.version", "the undone frame")

@@ -517,8 +517,11 @@ uint64_t EditSession::edit(const json& body) {
         ++m.stats.refused;
         throw;
     }
+    // "merge": true folds this edit into the last one (a drag is one undo step).
+    const bool merge = body.contains("merge") && body["merge"].is_boolean() && body["merge"].get<bool>();
     std::lock_guard lock(m.mu);
     m.history.resize(m.current + 1);
+    if (merge && m.current > 0) m.history.pop_back();
     m.history.push_back(std::move(doc));
     if (m.history.size() > kMaxHistory) m.history.erase(m.history.begin());
     m.current = m.history.size() - 1;

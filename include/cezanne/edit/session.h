@@ -66,7 +66,8 @@ public:
 
     // The document as JSON, with the resolved values the windows draw.
     nlohmann::json sceneJson() const;
-    // Applies {"set": {"a.b.0.c": value, ...}} (null removes a key). Returns the new
+    // Applies {"set": {"a.b.0.c": value, ...}} (null removes a key; with
+    // "merge": true it replaces the last undo step instead of adding one). Returns the new
     // version; throws EditRefused (400 with the parser's message) and leaves the
     // scene and its picture as they were.
     uint64_t edit(const nlohmann::json& body);

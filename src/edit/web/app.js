@@ -26,18 +26,20 @@ function showError(message) { $('error').textContent = message || ''; }
 function status(text) { $('status').textContent = text; }
 
 // Edits go one at a time; keys changed meanwhile are merged and sent next.
-function edit(set) {
+// `merge`: fold into the previous undo step (the moves of one drag after its first).
+function edit(set, merge = false) {
+  cz.queuedMerge = cz.queued ? cz.queuedMerge && merge : merge;
   cz.queued = Object.assign(cz.queued || {}, set);
   pump();
 }
 async function pump() {
   if (cz.inFlight || !cz.queued) return;
-  const set = cz.queued;
+  const set = cz.queued, merge = cz.queuedMerge;
   cz.queued = null;
   cz.inFlight = true;
   const t0 = performance.now();
   try {
-    const r = await api('POST', '/api/edit', { set });
+    const r = await api('POST', '/api/edit', merge ? { set, merge } : { set });
     if (r.ok) {
       cz.sent[r.data.version] = t0;
       showError('');
@@ -211,12 +213,14 @@ function dragCurve(canvas, which) {
     if (!cz.drag || cz.drag.canvas !== canvas) return;
     const f = which === 'n' ? nFrame() : cFrame();
     const v = Math.round(f.inv(canvasPoint(canvas, e).y) * 1000) / 1000;
+    const merge = !!cz.drag.moved;
+    cz.drag.moved = true;
     if (which === 'n') {
       cz.ctrl.n[cz.drag.index] = v;
-      edit({ [key('n')]: cz.ctrl.n.slice() });
+      edit({ [key('n')]: cz.ctrl.n.slice() }, merge);
     } else {
       cz.ctrl.center[cz.drag.index >> 1][cz.drag.index & 1] = v;
-      edit({ [key('center')]: cz.ctrl.center.map((c) => c.slice()) });
+      edit({ [key('center')]: cz.ctrl.center.map((c) => c.slice()) }, merge);
     }
     drawFunctions();
   });
