@@ -330,8 +330,12 @@ TEST(EditServer, FramesComeAsPreviewsThenFinalAsPng) {
     Editor ed("frames");
     const uint64_t v = ed.editOk({{"projection.1.n", {-1, -2, -2.5, -3}}});
     auto c = ed.client();
-    auto r = c.Get(("/api/frame?final=1&wait=60000&version=" + std::to_string(v)).c_str(), ed.auth);
-    ASSERT_TRUE(r);
+    // The server waits at most 10 s a request: ask again on a slow machine.
+    auto getFinal = [&] {
+        return c.Get(("/api/frame?final=1&wait=10000&version=" + std::to_string(v)).c_str(), ed.auth);
+    };
+    auto r = getFinal();
+    for (int k = 0; k < 12 && r && r->get_header_value("X-Cezanne-Final") != "1"; ++k) r = getFinal();
     ASSERT_EQ(r->status, 200);
     EXPECT_EQ(r->get_header_value("Content-Type"), "image/png");
     EXPECT_EQ(r->body.substr(1, 3), "PNG");

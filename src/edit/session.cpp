@@ -34,6 +34,7 @@ constexpr size_t kMaxChanges = 1000;   // keys in one edit
 constexpr size_t kMaxPathDepth = 8;
 constexpr size_t kMaxKeyLength = 128;
 constexpr int kMaxIndex = 100000;
+constexpr size_t kMaxShadeInputs = size_t(1) << 22;  // samples kept for reshading (80 bytes each)
 const std::set<std::string> kViews = {"traced", "raster", "paint", "z", "residual", "flags", "ids"};
 
 [[noreturn]] void refuse(int status, const std::string& message) { throw EditRefused{status, message}; }
@@ -333,7 +334,7 @@ struct EditSession::Impl {
 
     // Reshades the last final render for `job` if only materials and lights changed.
     bool tryReshade(const Job& job) {
-        if (job.view == "raster" || !final || !final->built) return false;
+        if (job.view == "raster" || !final || !final->built || final->inputs.empty()) return false;
         if (!(geometryPart(final->doc) == geometryPart(job.doc))) return false;
         Built& b = *final->built;
         if (job.scene->objects.size() != b.scene->objects.size()) return false;
@@ -405,7 +406,8 @@ struct EditSession::Impl {
                 image = rasterImage(b->rs, *b->embree, rset, nullptr);
             } else {
                 RenderSettings rset = renderSettings(*job.scene);
-                if (isFinal) {
+                const size_t samples = size_t(b->rs.width) * size_t(b->rs.height) * size_t(b->rs.spp);
+                if (isFinal && samples <= kMaxShadeInputs) {  // else material edits trace again
                     inputs.resize(size_t(b->rs.width) * size_t(b->rs.height) * size_t(b->rs.spp));
                     rset.shadeInputs = &inputs;
                 }
