@@ -35,6 +35,8 @@ find_package(PNG REQUIRED)
 # take it through pkg-config instead.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# The editor (src/edit/): cpp-httplib (header only) for its server.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # One library per pipeline stage would be tidy but slow to link on 2 cores;
 # one core library holds every stage, each in its own folder. It does not link
@@ -69,6 +71,17 @@ if(MPI_CXX_FOUND)
 else()
   message(STATUS "cezanne: MPI off: `render --mpi` will refuse")
 endif()
+# The editor's page (src/edit/web/), embedded at build time.
+file(GLOB CZ_WEB_FILES CONFIGURE_DEPENDS src/edit/web/*)
+list(JOIN CZ_WEB_FILES "|" CZ_WEB_FILES_JOINED)
+set(CZ_WEB_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/web_assets.cpp)
+add_custom_command(OUTPUT ${CZ_WEB_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${CZ_WEB_CPP} -DFILES=${CZ_WEB_FILES_JOINED}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_web.cmake
+  DEPENDS ${CZ_WEB_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/embed_web.cmake
+  COMMENT "Embedding the editor page" VERBATIM)
+target_sources(cezanne_core PRIVATE ${CZ_WEB_CPP})
+target_link_libraries(cezanne_core PUBLIC PkgConfig::HTTPLIB)
 
 add_executable(cezanne src/cli/main.cpp)
 target_link_libraries(cezanne PRIVATE cezanne_core)
@@ -144,6 +157,10 @@ if(CZ_BUILD_TESTS)
       ENVIRONMENT "PYTHONPATH=${CZ_PYTHON_DIR};CZ_BINARY=$<TARGET_FILE:cezanne>;CZ_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}")
     add_dependencies(cezanne_tests cezanne_python)
   endif()
+  # The editor in headless Chromium; SKIP (77) where Chromium is not installed.
+  add_test(NAME EditorBrowser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/editor_browser_test.py
+           $<TARGET_FILE:cezanne> ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(EditorBrowser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 if(CZ_BUILD_BENCH)

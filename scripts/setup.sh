@@ -8,7 +8,8 @@ PACKAGES=(cmake g++ make pkg-config fonts-dejavu-core
   libembree-dev libopenimageio-dev openimageio-tools libopenexr-dev libpng-dev libtbb-dev
   libglm-dev libtomlplusplus-dev libcli11-dev libassimp-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev python3-matplotlib libopenmpi-dev openmpi-bin
-  pybind11-dev python3-dev python3-numpy python3-pytest)
+  pybind11-dev python3-dev python3-numpy python3-pytest
+  libcpp-httplib-dev chromium chromium-driver python3-selenium)
 
 missing=()
 for p in "${PACKAGES[@]}"; do

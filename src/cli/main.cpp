@@ -20,6 +20,8 @@ int main(int argc, char** argv) {
         cz::addRenderCommand(app), cz::addRasterCommand(app), cz::addCompareCommand(app),
         cz::addPaintCommand(app),  cz::addCheckCommand(app),  cz::addBenchCommand(app),
         cz::addStmapCommand(app), cz::addSweepCommand(app)};
+    commands.push_back(cz::addWarpCommand(app));
+    commands.push_back(cz::addEditCommand(app));
 
     try {
         app.parse(argc, argv);

@@ -241,4 +241,10 @@ void installSignalCleanup() {
     std::signal(SIGXFSZ, SIG_IGN);
 }
 
+void writeFileAtomic(const std::filesystem::path& path, std::string_view bytes) {
+    OutputSet set;
+    set.stage(path, bytes);
+    set.commit();
+}
+
 }  // namespace cz

@@ -429,6 +429,7 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
     tbb::parallel_for(0, int(tiles.size()), [&](int slot) {
         const int tile = tiles[size_t(slot)];
         TileStats& ts = tileStats[size_t(slot)];
+        if (settings.cancel && settings.cancel->load(std::memory_order_relaxed)) return;
         const int tx = tile % tilesX, ty = tile / tilesX;
         const int i0 = tx * T, i1 = std::min(W, (tx + 1) * T);
         const int j0 = ty * T, j1 = std::min(H, (ty + 1) * T);
@@ -473,6 +474,11 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
                                                        r.hit.segment.objectId})
                                        : Vec3(1.0);
                 }
+                if (settings.shadeInputs)
+                    (*settings.shadeInputs)[(size_t(j) * size_t(W) + size_t(i)) * size_t(spp) + (k - first)] =
+                        r.hit.hit ? ShadePoint{r.hit.p, r.hit.segment.normal, r.hit.direction,
+                                               r.hit.segment.objectId}
+                                  : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), Vec3(0.0, 0.0, 1.0), -1};
                 colorSum += c;
                 const double d = glm::length(samples[k].offset - Vec2(0.5));
                 if (d < bestDist) bestDist = d, center = &r;

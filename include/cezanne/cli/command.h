@@ -33,5 +33,7 @@ Command addCheckCommand(CLI::App& app);
 Command addBenchCommand(CLI::App& app);
 Command addStmapCommand(CLI::App& app);
 Command addSweepCommand(CLI::App& app);
+Command addWarpCommand(CLI::App& app);  // src/cli/warp_command.cpp
+Command addEditCommand(CLI::App& app);  // src/cli/edit_command.cpp
 
 }  // namespace cz

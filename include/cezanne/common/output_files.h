@@ -49,6 +49,10 @@ void installSignalCleanup();
 // per process and call.
 std::filesystem::path temporaryFor(const std::filesystem::path& final, const char* tag = "tmp");
 
+// One file as a set of one: `bytes` to a temporary beside `path`, then renamed
+// (the old file stays whole until the new one is). Throws RenderError.
+void writeFileAtomic(const std::filesystem::path& path, std::string_view bytes);
+
 // Creates the folder `file` goes in if it is missing; throws RenderError.
 void makeFolderFor(const std::filesystem::path& file);
 

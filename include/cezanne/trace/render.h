@@ -9,10 +9,14 @@
 #include "cezanne/trace/warped_ray.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <span>
+#include <vector>
 
 namespace cz {
+
+struct ShadePoint;  // trace/shade.h
 
 struct RenderSettings {
     WarpedRaySettings ray;   // tol and limits
@@ -29,6 +33,12 @@ struct RenderSettings {
     int subset = -1;         // >= 0: trace that projection subset alone (fitting's coverage images)
     bool occupancy = true;   // chords, slabs and plans through empty cells of the subset's
                              // grid (EmbreeScene::subsetCells) are dropped, never traced
+    // The editor's hooks (src/edit/): once `cancel` is set, tiles not yet begun are
+    // skipped (the image is then partial: the caller drops it); `shadeInputs`, sized
+    // W * H * spp, receives every sample's shading input at ((j W + i) spp + s),
+    // objectId -1 for a miss, so that a material or light edit can reshade.
+    const std::atomic<bool>* cancel = nullptr;
+    std::vector<ShadePoint>* shadeInputs = nullptr;
 };
 
 struct RenderStats {
