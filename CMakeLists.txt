@@ -11,6 +11,7 @@ endif()
 option(CZ_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 option(CZ_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CZ_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
+option(CZ_FUZZ "Build only the libFuzzer harnesses of fuzz/ (clang; see docs/fuzzing.md)" OFF)
 
 add_compile_options(-Wall -Wextra)
 if(CZ_SANITIZE)
@@ -30,6 +31,11 @@ find_package(nlohmann_json 3 REQUIRED)
 # take it through pkg-config instead.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+
+if(CZ_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
 
 # One library per pipeline stage would be tidy but slow to link on 2 cores;
 # one core library holds every stage, each in its own folder.

@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 PACKAGES=(cmake g++ make pkg-config fonts-dejavu-core
   libembree-dev libopenimageio-dev openimageio-tools libopenexr-dev libtbb-dev
   libglm-dev libtomlplusplus-dev libcli11-dev libassimp-dev nlohmann-json3-dev
-  libgtest-dev libbenchmark-dev python3-matplotlib)
+  libgtest-dev libbenchmark-dev python3-matplotlib clang libclang-rt-14-dev)
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -2,6 +2,7 @@
 // issue 6, written as CSVs into results/bench/ (results/plot.py draws them).
 #include "cezanne/bench/bench.h"
 #include "cezanne/cli/command.h"
+#include "cezanne/cli/validators.h"
 
 #include <cstdio>
 
@@ -36,7 +37,7 @@ Command addBenchCommand(CLI::App& app) {
                   "chords and slabs through empty cells are traced too (the ablation of the occupancy grid)");
     sub->add_option("--plan-block", opt->planBlock,
                     "pixels a side of a block of rays that share a slab plan (default: the renderer's; at most the 16-pixel tile)")
-        ->check(CLI::Range(1, 16));
+        ->check(integerIn(1, 16));
     sub->add_option("--sections", opt->sections,
                     "only these: triangles sweep baseline embree pixels subsets (default: all)")
         ->delimiter(',');
@@ -44,11 +45,11 @@ Command addBenchCommand(CLI::App& app) {
                     "only these: still-life sphere-grid workshop knot (default: all)")
         ->delimiter(',');
     sub->add_option("--width", opt->width, "sweep image width (default 320, quick 160)")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveInt());
     sub->add_option("--height", opt->height, "sweep image height (default 240, quick 120)")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveInt());
     sub->add_option("--knot-triangles", opt->knot, "triangles of the knot scene (default 1000000, quick 200000)")
-        ->check(CLI::Range(1000L, 50'000'000L));
+        ->check(integerIn(1000, 50'000'000));
 
     cmd.run = [opt, common = cmd.common]() -> int {
         BenchOptions o;

@@ -1,5 +1,6 @@
 // The options shared by every subcommand.
 #include "cezanne/cli/command.h"
+#include "cezanne/cli/validators.h"
 
 namespace cz {
 
@@ -8,7 +9,7 @@ Command makeCommand(CLI::App* sub) {
     cmd.app = sub;
     cmd.common = std::make_shared<CommonOptions>();
     sub->add_option("--threads", cmd.common->threads, "worker threads (default: all cores)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(integerIn(0, 65536));
     sub->add_flag("--quiet", cmd.common->quiet, "no progress bar and no summary");
     return cmd;
 }

@@ -1,9 +1,11 @@
 // cezanne compare A.exr B.exr: the metrics of SPEC 9 as a table or JSON, an optional
 // diff picture, and exit code 1 when a --fail-* threshold is exceeded.
 #include "cezanne/cli/command.h"
+#include "cezanne/cli/validators.h"
 #include "cezanne/common/error.h"
 #include "cezanne/image/compare.h"
 #include "cezanne/image/exr.h"
+#include "cezanne/image/render_input.h"
 
 #include <cstdio>
 #include <filesystem>
@@ -62,20 +64,20 @@ Command addCompareCommand(CLI::App& app) {
     sub->add_flag("--json", o->json, "print the metrics as one JSON object");
     o->failIdOpt = sub->add_option("--fail-id-mismatch", o->failId,
                                    "exit 1 if the id mismatch fraction exceeds F")
-                       ->check(CLI::NonNegativeNumber);
+                       ->check(nonNegativeNumber());
     o->failDepthOpt = sub->add_option("--fail-depth-rel", o->failDepth,
                                       "exit 1 if the largest relative depth error exceeds F")
-                          ->check(CLI::NonNegativeNumber);
+                          ->check(nonNegativeNumber());
     o->failRmseOpt = sub->add_option("--fail-rmse", o->failRmse,
                                      "exit 1 if the colour RMSE exceeds F")
-                         ->check(CLI::NonNegativeNumber);
+                         ->check(nonNegativeNumber());
 
     auto common = cmd.common;
     cmd.run = [o, common]() -> int {
         if (!o->diff.empty() && (sameFile(o->diff, o->a) || sameFile(o->diff, o->b)))
             throw InputError("--diff '" + o->diff + "' would overwrite an input");
-        const LoadedRender a = readRender(o->a);
-        const LoadedRender b = readRender(o->b);
+        const LoadedRender a = readRenderInput(o->a);
+        const LoadedRender b = readRenderInput(o->b);
         const CompareResult r = compareRenders(a, b, common->threads, o->a, o->b);
 
         CompareThresholds t;

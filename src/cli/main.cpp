@@ -1,6 +1,7 @@
 // The `cezanne` executable: parses the command line, sets up threads and the FPU,
 // runs the chosen subcommand and maps errors to exit codes (SPEC 9).
 #include "cezanne/cli/command.h"
+#include "cezanne/cli/validators.h"
 #include "cezanne/common/error.h"
 
 #include <tbb/global_control.h>
@@ -22,8 +23,10 @@ int main(int argc, char** argv) {
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
-        const int rc = app.exit(e);
-        return rc == 0 ? 0 : 2;  // bad arguments are bad input
+        if (e.get_exit_code() == 0) return app.exit(e);  // --help
+        // Bad arguments are bad input: one line in the scene errors' style, exit 2.
+        std::fprintf(stderr, "cezanne: error: %s\n", cz::parseErrorMessage(e, app, argc, argv).c_str());
+        return 2;
     }
 
     // Embree wants flush-to-zero and denormals-are-zero, set before TBB starts its
@@ -37,16 +40,17 @@ int main(int argc, char** argv) {
                                 ? cmd.common->threads
                                 : int(std::max(1u, std::thread::hardware_concurrency()));
         tbb::global_control control(tbb::global_control::max_allowed_parallelism, threads);
+        const std::string name = cmd.app->get_name();
         try {
             return cmd.run();
         } catch (const cz::InputError& e) {
             std::fprintf(stderr, "cezanne: error: %s\n", e.what());
             return 2;
         } catch (const std::bad_alloc&) {
-            std::fprintf(stderr, "cezanne: error: out of memory\n");
+            std::fprintf(stderr, "cezanne: error: %s: out of memory\n", name.c_str());
             return 1;
         } catch (const std::exception& e) {
-            std::fprintf(stderr, "cezanne: render failed: %s\n", e.what());
+            std::fprintf(stderr, "cezanne: error: %s failed: %s\n", name.c_str(), e.what());
             return 1;
         }
     }

@@ -9,6 +9,7 @@
 #include "cezanne/common/error.h"
 #include "cezanne/common/progress.h"
 #include "cezanne/image/exr.h"
+#include "cezanne/image/render_input.h"
 #include "cezanne/paint/painter.h"
 #include "cezanne/paint/params.h"
 #include "cezanne/paint/svg.h"
@@ -53,8 +54,8 @@ int runPaint(const PaintArgs& args, const CommonOptions& common) {
     if (!args.strokes.empty() && samePath(args.strokes, input))
         throw InputError("--strokes '" + args.strokes + "' is the input; choose another path");
 
-    const LoadedRender in = readRender(input);
-    validateParams(args.params);
+    validateParams(args.params);  // cheap, so before the input is read
+    const LoadedRender in = readRenderInput(input);
 
     Progress progress("paint", long(args.params.radii.size()), common.quiet);
     const PaintResult result = paintRender(in, args.params, &progress);

@@ -1,6 +1,7 @@
 // cezanne raster: the forward mapping (SPEC 6) into an EXR (the render's channels,
 // residual aside) and a PNG.
 #include "cezanne/cli/command.h"
+#include "cezanne/cli/validators.h"
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/image/exr.h"
 #include "cezanne/raster/raster.h"
@@ -26,10 +27,11 @@ Command addRasterCommand(CLI::App& app) {
     sub->add_option("-o,--output", opt->output,
                     "output EXR (default results/<scene>-raster.exr); a PNG goes beside it");
     sub->add_option("--tol", opt->tol, "tessellation tolerance in pixels (default 0.05)")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveNumber());
     sub->add_flag("--gouraud", opt->gouraud, "light the vertices and interpolate colour");
     sub->add_option("--seed", opt->seed,
-                    "sample position seed (default: the scene's [image] seed)");
+                    "sample position seed (default: the scene's [image] seed)")
+        ->check(seedValue());
     addSceneOverrides(sub, opt->overrides);
 
     cmd.run = [opt, common = cmd.common, sub]() -> int {

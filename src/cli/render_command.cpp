@@ -1,5 +1,6 @@
 // cezanne render: ray-trace a scene into an EXR (all channels) and a PNG.
 #include "cezanne/cli/command.h"
+#include "cezanne/cli/validators.h"
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/image/exr.h"
 #include "cezanne/paint/painter.h"
@@ -27,8 +28,9 @@ Command addRenderCommand(CLI::App& app) {
     sub->add_option("scene", opt->scene, "scene file (TOML)")->required();
     sub->add_option("-o,--output", opt->output, "output EXR (default results/<scene>.exr); a PNG goes beside it");
     sub->add_option("--tol", opt->tol, "chord and residual tolerance in pixels (default 0.05)")
-        ->check(CLI::PositiveNumber);
-    sub->add_option("--seed", opt->seed, "sample jitter seed (default: the scene's [image] seed)");
+        ->check(positiveNumber());
+    sub->add_option("--seed", opt->seed, "sample jitter seed (default: the scene's [image] seed)")
+        ->check(seedValue());
     sub->add_flag("--paint", opt->paint,
                   "also paint the render (SPEC 8): OUT.paint.png and OUT.paint.exr beside it");
     sub->add_option("--paint-style", opt->paintStyle,

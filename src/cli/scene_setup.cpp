@@ -1,5 +1,6 @@
 // Loading and resolving a scene for a subcommand.
 #include "cezanne/cli/scene_setup.h"
+#include "cezanne/cli/validators.h"
 
 #include "cezanne/composite/fit.h"
 #include "cezanne/scene/parse.h"
@@ -11,11 +12,11 @@ namespace cz {
 
 void addSceneOverrides(CLI::App* sub, SceneOverrides& o) {
     sub->add_option("--width", o.width, "image width in pixels (overrides [image])")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveInt());
     sub->add_option("--height", o.height, "image height in pixels (overrides [image])")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveInt());
     sub->add_option("--spp", o.spp, "samples per pixel (overrides [image])")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveInt());
 }
 
 std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
@@ -26,6 +27,19 @@ std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
     if (overrides.width) img.width = *overrides.width;
     if (overrides.height) img.height = *overrides.height;
     if (overrides.spp) img.spp = *overrides.spp;
+    if (overrides.width || overrides.height || overrides.spp) {
+        // The same memory check the scene's own values had, naming the options.
+        std::string given;
+        auto add = [&](const char* opt, const std::optional<int>& v) {
+            if (!v) return;
+            given += given.empty() ? "" : " ";
+            given += std::string(opt) + " " + std::to_string(*v);
+        };
+        add("--width", overrides.width);
+        add("--height", overrides.height);
+        add("--spp", overrides.spp);
+        checkMemory(loaded->scene, given);
+    }
     loaded->resolved = resolveScene(loaded->scene);
     using Clock = std::chrono::steady_clock;
     const auto t0 = Clock::now();

@@ -1,6 +1,7 @@
 // The painting parameters as command-line options, shared by `paint` and
 // `render --paint`.
 #include <CLI/CLI.hpp>
+#include "cezanne/cli/validators.h"
 #include <sstream>
 
 #include "cezanne/paint/params.h"
@@ -38,51 +39,63 @@ void addPaintOptions(CLI::App* sub, PaintParams& p) {
            "painting style (default impressionist)")
         ->check(CLI::IsMember(styleNames()))
         ->group(g);
-    sub->add_option("--seed", p.seed, "seed of every random choice")->group(g);
+    sub->add_option("--seed", p.seed, "seed of every random choice")->check(seedValue())->group(g);
     sub->add_flag("--clip-ids,!--no-clip-ids", p.clipIds,
                   "strokes stop at object boundaries (default on)")
         ->group(g);
     sub->add_option("--threshold", p.threshold, "T: area error (0..255) that calls a stroke")
-        ->check(CLI::NonNegativeNumber)
+        ->check(nonNegativeNumber())
         ->group(g);
     sub->add_option_function<std::string>(
            "--radii", [&p](const std::string& s) { p.radii = parseRadii(s); },
            "brush radii, coarse to fine, e.g. 8,4,2")
         ->group(g);
     sub->add_option("--curvature", p.curvature, "f_c: curvature filter in (0, 1]")
-        ->check(CLI::Range(0.0, 1.0))
+        ->check(numberIn(0, Bound::Open, 1, Bound::Closed))
         ->group(g);
     sub->add_option("--blur-factor", p.blurFactor, "f_sigma: reference blur = f_sigma * R")
-        ->check(CLI::Range(0.0, 8.0))
+        ->check(numberIn(0, Bound::Closed, 8, Bound::Closed))
         ->group(g);
     sub->add_option("--opacity", p.opacity, "a: stroke opacity in (0, 1]")
-        ->check(CLI::Range(0.0, 1.0))
+        ->check(numberIn(0, Bound::Open, 1, Bound::Closed))
         ->group(g);
     sub->add_option("--grid", p.gridFactor, "f_g: grid step = f_g * R")
-        ->check(CLI::Range(0.0, 4.0))
+        ->check(numberIn(0, Bound::Open, 4, Bound::Closed))
         ->group(g);
     sub->add_option("--min-length", p.minLength, "control points before a stroke may stop")
-        ->check(CLI::Range(0, 1000))
+        ->check(integerIn(0, 1000))
         ->group(g);
     sub->add_option("--max-length", p.maxLength, "control points at most (0: dabs)")
-        ->check(CLI::Range(0, 1000))
+        ->check(integerIn(0, 1000))
         ->group(g);
-    sub->add_option("--jitter-h", p.jitterH, "hue jitter (turns)")->group(g);
-    sub->add_option("--jitter-s", p.jitterS, "saturation jitter")->group(g);
-    sub->add_option("--jitter-v", p.jitterV, "value jitter")->group(g);
-    sub->add_option("--jitter-r", p.jitterR, "red jitter")->group(g);
-    sub->add_option("--jitter-g", p.jitterG, "green jitter")->group(g);
-    sub->add_option("--jitter-b", p.jitterB, "blue jitter")->group(g);
+    sub->add_option("--jitter-h", p.jitterH, "hue jitter (turns)")
+        ->check(numberIn(0, Bound::Closed, 2, Bound::Closed))
+        ->group(g);
+    sub->add_option("--jitter-s", p.jitterS, "saturation jitter")
+        ->check(numberIn(0, Bound::Closed, 2, Bound::Closed))
+        ->group(g);
+    sub->add_option("--jitter-v", p.jitterV, "value jitter")
+        ->check(numberIn(0, Bound::Closed, 2, Bound::Closed))
+        ->group(g);
+    sub->add_option("--jitter-r", p.jitterR, "red jitter")
+        ->check(numberIn(0, Bound::Closed, 2, Bound::Closed))
+        ->group(g);
+    sub->add_option("--jitter-g", p.jitterG, "green jitter")
+        ->check(numberIn(0, Bound::Closed, 2, Bound::Closed))
+        ->group(g);
+    sub->add_option("--jitter-b", p.jitterB, "blue jitter")
+        ->check(numberIn(0, Bound::Closed, 2, Bound::Closed))
+        ->group(g);
     sub->add_option("--depth-scale", p.depthScale, "brush radius x (1 + this * normalized depth)")
-        ->check(CLI::Range(0.0, 16.0))
+        ->check(numberIn(0, Bound::Closed, 16, Bound::Closed))
         ->group(g);
     sub->add_option("--normal-threshold", p.normalThreshold,
                     "luminance gradient (0..255 per pixel) below which the normal orients")
-        ->check(CLI::NonNegativeNumber)
+        ->check(nonNegativeNumber())
         ->group(g);
     sub->add_option("--order-jitter", p.orderJitter,
                     "jitter of the back-to-front order, in normalized depth")
-        ->check(CLI::Range(0.0, 1.0))
+        ->check(numberIn(0, Bound::Closed, 1, Bound::Closed))
         ->group(g);
     sub->add_flag("--layer-error", p.blurredLayerError,
                   "also report each layer's error after a blur of R_min (slower)")

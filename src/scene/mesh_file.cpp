@@ -6,7 +6,10 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <cstring>
+#include <stdexcept>
 #include <fstream>
+#include <sstream>
 #include <system_error>
 
 namespace cz {
@@ -36,34 +39,96 @@ void repairNormals(TriangleMesh& mesh) {
     }
 }
 
-}  // namespace
+// A PLY header's element counts against the bytes that follow it: a 200-byte file
+// that declares 4e9 vertices made assimp reserve for them all (std::bad_alloc, or
+// minutes and gigabytes before "File corrupted"). `head` is the file's start (at
+// least its header), `totalBytes` the whole file's size. Returns the refusal, or "".
+std::string plyCountRefusal(std::string_view head, double totalBytes) {
+    if (head.substr(0, 4) != "ply\n" && head.substr(0, 5) != "ply\r\n") return "";
+    // The header is checked whole, line by line, before assimp reads it: a header cut
+    // short inside a property line made assimp's binary reader crash (fuzz_ply).
+    const size_t end = head.find("end_header");
+    if (end == std::string_view::npos)
+        return "expected a PLY header that ends in 'end_header' within its first " +
+               std::to_string(head.size()) + " bytes";
+    const size_t newline = head.find('\n', end);
+    const size_t dataStart = newline == std::string_view::npos ? head.size() : newline + 1;
+    const double dataBytes = totalBytes - double(dataStart);
+    std::istringstream header{std::string(head.substr(0, end))};
+    bool binary = false, haveFormat = false, haveElement = false;
+    double minBytes = 0.0;                    // the least the elements can take
+    double count = 0.0, perElement = 0.0;     // the element being declared
+    auto sizeOf = [](const std::string& t) -> double {
+        if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+        if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+        if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" ||
+            t == "float32")
+            return 4;
+        if (t == "double" || t == "float64") return 8;
+        return 0;  // not a PLY type
+    };
+    auto close = [&]() { minBytes += count * perElement; };
+    std::string line;
+    int lineNo = 0;
+    std::getline(header, line);  // "ply"
+    ++lineNo;
+    while (std::getline(header, line)) {
+        ++lineNo;
+        if (!line.empty() && line.back() == '\r') line.pop_back();
+        std::istringstream words(line);
+        std::string w, extra;
+        words >> w;
+        const std::string where = "PLY header line " + std::to_string(lineNo) + ": ";
+        if (w.empty() || w == "comment" || w == "obj_info") continue;
+        if (w == "format") {
+            words >> w;
+            if (w != "ascii" && w != "binary_little_endian" && w != "binary_big_endian")
+                return where + "expected format ascii | binary_little_endian | binary_big_endian";
+            binary = w != "ascii";
+            haveFormat = true;
+        } else if (w == "element") {
+            close();
+            std::string name;
+            words >> name >> count;
+            if (!words || !(count >= 0.0) || (words >> extra))
+                return where + "expected 'element NAME COUNT'";
+            perElement = 0.0;
+            haveElement = true;
+        } else if (w == "property") {
+            if (!haveElement) return where + "a property before any element";
+            std::string type, name;
+            words >> type;
+            double size = 0.0;
+            if (type == "list") {
+                std::string countType, itemType;
+                words >> countType >> itemType;
+                size = sizeOf(countType);
+                if (size == 0.0 || sizeOf(itemType) == 0.0)
+                    return where + "expected 'property list COUNT_TYPE ITEM_TYPE NAME' with PLY types";
+            } else {
+                size = sizeOf(type);
+                if (size == 0.0) return where + "expected 'property TYPE NAME' with a PLY type";
+            }
+            words >> name;
+            if (!words || name.empty()) return where + "expected a property name";
+            // A list takes at least its count; a scalar its size, or "0 " in ASCII.
+            perElement += binary ? size : 2.0;
+        } else {
+            return where + "expected format, element, property, comment or end_header";
+        }
+    }
+    close();
+    if (!haveFormat) return "expected a PLY header with a format line";
+    if (minBytes <= dataBytes) return "";
+    std::ostringstream msg;
+    msg << "its header declares elements that need at least " << minBytes << " bytes, but "
+        << dataBytes << " bytes follow it: expected counts that match the data";
+    return msg.str();
+}
 
-TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& loc,
+// The merged triangle mesh of an assimp scene.
+TriangleMesh convertScene(const aiScene* scene, const std::string& name, const SourceLoc& loc,
                           const std::string& key) {
-    const std::string name = file.string();
-    std::error_code ec;
-    if (!std::filesystem::exists(file, ec)) {
-        throw InputError(loc, key, "expected an existing mesh file, '" + name + "' not found");
-    }
-    if (std::filesystem::is_directory(file, ec)) {
-        throw InputError(loc, key, "expected a mesh file, '" + name + "' is a directory");
-    }
-    if (!std::ifstream(file, std::ios::binary).good()) {
-        throw InputError(loc, key, "expected a readable mesh file, '" + name + "' cannot be read");
-    }
-
-    Assimp::Importer importer;
-    // Points and lines carry no surface: let assimp drop them.
-    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-    const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                           aiProcess_GenSmoothNormals | aiProcess_PreTransformVertices |
-                           aiProcess_SortByPType;
-    const aiScene* scene = importer.ReadFile(name, flags);
-    if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0) {
-        throw InputError(loc, key, "expected a mesh file assimp can load (OBJ, PLY, glTF), '" +
-                                       name + "' failed: " + importer.GetErrorString());
-    }
-
     TriangleMesh mesh;
     for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
         const aiMesh* am = scene->mMeshes[m];
@@ -97,6 +162,123 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
     }
     repairNormals(mesh);
     return mesh;
+}
+
+constexpr unsigned kImportFlags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                  aiProcess_GenSmoothNormals | aiProcess_PreTransformVertices |
+                                  aiProcess_SortByPType;
+
+void configure(Assimp::Importer& importer) {
+    // Points and lines carry no surface: let assimp drop them.
+    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+}
+
+// What the importer read, checked before assimp's post-processing runs on it: a face
+// index past the vertices would be read out of bounds there, and a mesh whose
+// primitive types disagree with its faces trips an assertion that aborts the
+// process (Debian's assimp keeps them; found by fuzz_ply). Fixes the primitive
+// types; returns the refusal, or "".
+std::string checkImported(aiScene* scene) {
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+        aiMesh* am = scene->mMeshes[m];
+        if (am == nullptr || (am->mNumVertices > 0 && am->mVertices == nullptr) ||
+            (am->mNumFaces > 0 && am->mFaces == nullptr))
+            return "mesh " + std::to_string(m) + " is incomplete";
+        unsigned types = 0;
+        for (unsigned f = 0; f < am->mNumFaces; ++f) {
+            const aiFace& face = am->mFaces[f];
+            if (face.mNumIndices == 0 || face.mIndices == nullptr)
+                return "mesh " + std::to_string(m) + ", face " + std::to_string(f) + " has no vertices";
+            for (unsigned k = 0; k < face.mNumIndices; ++k) {
+                if (face.mIndices[k] >= am->mNumVertices)
+                    return "mesh " + std::to_string(m) + ", face " + std::to_string(f) +
+                           " names vertex " + std::to_string(face.mIndices[k]) + " of " +
+                           std::to_string(am->mNumVertices);
+            }
+            types |= face.mNumIndices == 1   ? aiPrimitiveType_POINT
+                     : face.mNumIndices == 2 ? aiPrimitiveType_LINE
+                     : face.mNumIndices == 3 ? aiPrimitiveType_TRIANGLE
+                                             : aiPrimitiveType_POLYGON;
+        }
+        am->mPrimitiveTypes = types;
+    }
+    return "";
+}
+
+// Checks the import, then post-processes it; the scene, or nullptr on failure.
+const aiScene* postProcess(Assimp::Importer& importer) {
+    aiScene* scene = const_cast<aiScene*>(importer.GetScene());
+    if (scene == nullptr) return nullptr;
+    const std::string why = checkImported(scene);
+    if (!why.empty()) throw std::runtime_error(why);
+    return importer.ApplyPostProcessing(kImportFlags);
+}
+
+// assimp's own failure in the scene's words; its std::bad_alloc means the file asked
+// for more memory than there is.
+[[noreturn]] void importFailed(const std::string& name, const SourceLoc& loc,
+                               const std::string& key, const std::string& why) {
+    if (why.find("bad_alloc") != std::string::npos)
+        throw InputError(loc, key, "expected a mesh file that fits in memory, '" + name +
+                                       "' asks for more than can be allocated");
+    throw InputError(loc, key, "expected a mesh file assimp can load (OBJ, PLY, glTF), '" + name +
+                                   "' failed: " + why);
+}
+
+}  // namespace
+
+TriangleMesh loadMeshMemory(const void* data, size_t size, const std::string& hint,
+                            const std::string& name, const SourceLoc& loc, const std::string& key) {
+    const std::string why =
+        plyCountRefusal(std::string_view(static_cast<const char*>(data), size), double(size));
+    if (!why.empty()) throw InputError(loc, key, "'" + name + "': " + why);
+    Assimp::Importer importer;
+    configure(importer);
+    // Read without post-processing, checked, then post-processed (postProcess).
+    const aiScene* scene = importer.ReadFileFromMemory(data, size, 0, hint.c_str());
+    try {
+        if (scene != nullptr) scene = postProcess(importer);
+    } catch (const std::runtime_error& e) {
+        importFailed(name, loc, key, e.what());
+    }
+    if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0)
+        importFailed(name, loc, key, importer.GetErrorString());
+    return convertScene(scene, name, loc, key);
+}
+
+TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& loc,
+                          const std::string& key) {
+    const std::string name = file.string();
+    std::error_code ec;
+    if (!std::filesystem::exists(file, ec)) {
+        throw InputError(loc, key, "expected an existing mesh file, '" + name + "' not found");
+    }
+    if (std::filesystem::is_directory(file, ec)) {
+        throw InputError(loc, key, "expected a mesh file, '" + name + "' is a directory");
+    }
+    std::ifstream in(file, std::ios::binary);
+    if (!in.good()) {
+        throw InputError(loc, key, "expected a readable mesh file, '" + name + "' cannot be read");
+    }
+    // The PLY counts are checked on the header before assimp reserves for them.
+    std::string head(64 << 10, '\0');
+    in.read(head.data(), std::streamsize(head.size()));
+    head.resize(size_t(in.gcount()));
+    const auto total = std::filesystem::file_size(file, ec);
+    const std::string why = ec ? "" : plyCountRefusal(head, double(total));
+    if (!why.empty()) throw InputError(loc, key, "'" + name + "': " + why);
+
+    Assimp::Importer importer;
+    configure(importer);
+    const aiScene* scene = importer.ReadFile(name, 0);
+    try {
+        if (scene != nullptr) scene = postProcess(importer);
+    } catch (const std::runtime_error& e) {
+        importFailed(name, loc, key, e.what());
+    }
+    if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0)
+        importFailed(name, loc, key, importer.GetErrorString());
+    return convertScene(scene, name, loc, key);
 }
 
 }  // namespace cz

@@ -7,7 +7,6 @@
 #include "cezanne/scene/shapes.h"
 
 #include <toml++/toml.h>
-#include <unistd.h>
 
 #include <climits>
 #include <cmath>
@@ -17,6 +16,8 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <unordered_map>
+#include <unordered_set>
 
 namespace cz {
 
@@ -26,6 +27,9 @@ struct Context {
     std::string file;                   // as the user gave it, for messages
     std::filesystem::path baseDir;      // mesh paths are relative to this
     std::vector<std::string>& warnings;
+    Limits limits;                      // from [limits], read first
+    int64_t instances = 0;              // object copies read so far
+    double geometryBytes = 0.0;         // estimated memory of the meshes read so far
 };
 
 std::string formatNumber(double v) {
@@ -215,19 +219,43 @@ const std::string kColor = "[r, g, b] (3 numbers >= 0)";
 bool nonNegative(double v) { return v >= 0.0; }
 bool positive(double v) { return v > 0.0; }
 bool fitsInt(int64_t v) { return v >= INT_MIN && v <= INT_MAX; }
+// Beyond this a point's squared length overflows in the camera and projection math.
+constexpr double kMaxCoordinate = 1e100;
+
+// ---------------------------------------------------------------------------------
+// [limits]: where a scene raises (or lowers) the limits of docs/limits.md
+
+Limits readLimits(TableReader& r) {
+    Limits lim;
+    const double physical = physicalMemoryBytes();
+    const std::string gbWhat = physical > 0.0
+                                   ? "a number of GiB > 0, at most the physical memory (" +
+                                         formatNumber(physical / double(1 << 30)) + ")"
+                                   : "a number of GiB > 0";
+    if (auto v = r.number("max_memory_gb", gbWhat, [&](double g) {
+            return g > 0.0 && (physical <= 0.0 || g * double(1 << 30) <= physical);
+        })) {
+        lim.maxMemoryBytes = *v * double(1 << 30);
+        lim.memoryRaised = true;
+    }
+    if (auto v = r.integer("max_instances", "an integer in [1, " + std::to_string(INT_MAX) + "]",
+                           [](int64_t n) { return n >= 1 && n <= INT_MAX; })) {
+        lim.maxInstances = *v;
+    }
+    if (auto v = r.number("max_file_mb", "a number of MiB in (0, 1048576]",
+                          [](double m) { return m > 0.0 && m <= 1048576.0; })) {
+        lim.maxFileBytes = *v * double(1 << 20);
+    }
+    r.finish();
+    return lim;
+}
 
 // ---------------------------------------------------------------------------------
 // [image]
 
-double physicalMemoryBytes() {
-    const long pages = sysconf(_SC_PHYS_PAGES);
-    const long pageSize = sysconf(_SC_PAGE_SIZE);
-    if (pages <= 0 || pageSize <= 0) return 0.0;  // unknown: no limit
-    return static_cast<double>(pages) * static_cast<double>(pageSize);
-}
-
 ImageDesc readImage(TableReader& r) {
     ImageDesc image;
+    image.loc = r.locOf("width");  // a memory refusal points at the size
     auto positiveInt = [](int64_t v) { return v >= 1 && v <= INT_MAX; };
     if (auto v = r.integer("width", "an integer >= 1", positiveInt)) image.width = int(*v);
     if (auto v = r.integer("height", "an integer >= 1", positiveInt)) image.height = int(*v);
@@ -237,18 +265,6 @@ ImageDesc readImage(TableReader& r) {
         image.seed = static_cast<uint64_t>(*v);
     }
     r.finish();
-
-    // The G-buffer (64 bytes a pixel) and the samples (16 a sample) must fit in half
-    // of the physical memory, else the render would thrash or be killed half-way.
-    const double bytes = double(image.width) * double(image.height) * (64.0 + 16.0 * image.spp);
-    const double limit = 0.5 * physicalMemoryBytes();
-    if (limit > 0.0 && bytes > limit) {
-        r.fail("width", std::to_string(image.width) + " x " + std::to_string(image.height) +
-                            " pixels at " + std::to_string(image.spp) + " spp need " +
-                            formatNumber(bytes / double(1 << 30)) + " GiB, more than half of " +
-                            "the physical memory (" + formatNumber(2.0 * limit / double(1 << 30)) +
-                            " GiB): expected a smaller image");
-    }
     return image;
 }
 
@@ -273,6 +289,22 @@ CameraDesc readCamera(TableReader& r) {
         cam.depthRange = d;
     }
     r.finish();
+    if (cam.nearClip && cam.depthRange && *cam.nearClip >= (*cam.depthRange)[1]) {
+        r.fail("near_clip", formatNumber(*cam.nearClip) + " lies beyond the depth range (z_far = " +
+                                formatNumber((*cam.depthRange)[1]) +
+                                "), so every pixel would be clipped: expected a near_clip below it");
+    }
+
+    // Coordinates so large that the view direction overflows (1e308 - 0 is fine, its
+    // length is not) would be blamed on `up` below: name the point instead.
+    for (auto [key, p] : {std::pair{"eye", cam.eye}, std::pair{"look_at", cam.lookAt}}) {
+        const double m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+        if (m > kMaxCoordinate) {
+            r.fail(key, "expected coordinates of magnitude at most " + formatNumber(kMaxCoordinate) +
+                            ", got [" + formatNumber(p.x) + ", " + formatNumber(p.y) + ", " +
+                            formatNumber(p.z) + "]");
+        }
+    }
 
     // SPEC 1: the view needs a direction and an up that is not along it.
     const Vec3 forward = cam.lookAt - cam.eye;
@@ -493,9 +525,20 @@ void readRepeat(TableReader& r, Object& obj) {
             if (!v || v->get() < 1 || v->get() > INT_MAX) rr.expected("count", *n, what);
             obj.repeatCount[i] = int(v->get());
         }
+        // Checked before anything is allocated for the copies: [1000, 1000, 1000]
+        // would otherwise build a billion Embree instances until memory ran out.
+        const Limits& lim = r.context().limits;
         const double total = double(obj.repeatCount[0]) * obj.repeatCount[1] * obj.repeatCount[2];
-        if (total > double(INT_MAX)) {
-            rr.fail("count", "expected at most " + std::to_string(INT_MAX) + " copies in all");
+        const double before = double(r.context().instances);
+        if (total + before > double(lim.maxInstances)) {
+            std::string msg = "[" + std::to_string(obj.repeatCount[0]) + ", " +
+                              std::to_string(obj.repeatCount[1]) + ", " +
+                              std::to_string(obj.repeatCount[2]) + "] makes " +
+                              formatNumber(total) + " copies";
+            if (before > 0) msg += ", " + formatNumber(before + total) + " with the objects before it";
+            rr.fail("count", msg + ": expected at most max_instances = " +
+                                 std::to_string(lim.maxInstances) +
+                                 " in all (a scene may raise it in [limits])");
         }
     }
     if (auto v = rr.vec3("step")) obj.repeatStep = *v;
@@ -526,6 +569,16 @@ Geometry readGeometry(TableReader& r, const std::string& shape, const Transform&
         const Sphere s{center, readPositive(r, "radius", 1.0)};
         const int segments = readSegments(r);  // only used when it becomes an ellipsoid
         if (t.isSimilarity()) return transformSphere(s, t);
+        // segments x segments / 2 quads: 65536 segments would be 4e9 triangles.
+        const double triangles = 2.0 * segments * std::max(2, segments / 2);
+        const double bytes = triangles * kBytesPerTriangle;
+        const Limits& lim = r.context().limits;
+        if (lim.maxMemoryBytes > 0.0 && r.context().geometryBytes + bytes > lim.maxMemoryBytes) {
+            r.fail("segments", std::to_string(segments) + " segments make an ellipsoid of " +
+                                   formatNumber(triangles) + " triangles, about " +
+                                   formatBytes(bytes) + ": more than " + memoryLimitText(lim) +
+                                   "; expected fewer segments");
+        }
         return finishMesh(makeUvSphere(s.center, s.radius, segments));
     }
     if (shape == "box") {
@@ -564,15 +617,21 @@ Geometry readGeometry(TableReader& r, const std::string& shape, const Transform&
     }
     std::filesystem::path path(file->as_string()->get());
     if (path.is_relative()) path = r.context().baseDir / path;
+    if (std::string why = fileSizeRefusal(path, r.context().limits.maxFileBytes,
+                                          "max_file_mb in [limits]");
+        !why.empty()) {
+        r.fail("file", "expected a smaller mesh file: " + why);
+    }
     return finishMesh(loadMeshFile(path, r.locOf(*file), r.keyPath("file")));
 }
 
-template <class T>
-int findByName(const std::vector<T>& items, const std::string& name) {
-    for (size_t i = 0; i < items.size(); ++i) {
-        if (items[i].name == name) return int(i);
-    }
-    return -1;
+// Name -> index of the materials and projections read so far: hashed, so a scene
+// of 150k objects is not checked name against name (that took minutes).
+using NameIndex = std::unordered_map<std::string, int>;
+
+int findByName(const NameIndex& index, const std::string& name) {
+    const auto it = index.find(name);
+    return it == index.end() ? -1 : it->second;
 }
 
 std::string namesOf(const auto& items) {
@@ -581,7 +640,8 @@ std::string namesOf(const auto& items) {
     return out.empty() ? "none defined" : out;
 }
 
-Object readObject(TableReader& r, size_t index, const Scene& scene) {
+Object readObject(TableReader& r, size_t index, const Scene& scene, const NameIndex& materials,
+                  const NameIndex& projections) {
     Object obj;
     obj.loc = r.loc();
     obj.name = "object" + std::to_string(index);
@@ -596,14 +656,14 @@ Object readObject(TableReader& r, size_t index, const Scene& scene) {
                                 "cylinder | cone | disk | mesh");
     obj.shape = *shape;
     if (auto name = r.string("material")) {
-        obj.material = findByName(scene.materials, *name);
+        obj.material = findByName(materials, *name);
         if (obj.material < 0) {
             r.fail("material", "expected the name of a [[material]] (" +
                                    namesOf(scene.materials) + "), got \"" + *name + "\"");
         }
     }
     if (auto name = r.string("projection")) {
-        obj.projection = findByName(scene.projections, *name);
+        obj.projection = findByName(projections, *name);
         if (obj.projection < 0) {
             r.fail("projection", "expected the name of a [[projection]] (" +
                                      namesOf(scene.projections) + "), got \"" + *name + "\"");
@@ -612,6 +672,9 @@ Object readObject(TableReader& r, size_t index, const Scene& scene) {
     const Transform t = readTransform(r);
     readRepeat(r, obj);
     obj.geometry = readGeometry(r, obj.shape, t);
+    r.context().instances += obj.instances();
+    if (const auto* mesh = std::get_if<TriangleMesh>(&obj.geometry))
+        r.context().geometryBytes += double(mesh->triangles.size()) * kBytesPerTriangle;
     r.finish();
     return obj;
 }
@@ -650,6 +713,13 @@ const toml::table* rootTable(const toml::table& root, Context& ctx, const char* 
 
 Scene readScene(const toml::table& root, Context& ctx) {
     Scene scene;
+    // [limits] first: the readers below check against it.
+    if (const toml::table* t = rootTable(root, ctx, "limits")) {
+        TableReader r(ctx, *t, "limits");
+        ctx.limits = readLimits(r);
+    }
+    scene.limits = ctx.limits;
+    scene.image.loc = SourceLoc{ctx.file, 0};
     if (const toml::table* t = rootTable(root, ctx, "image")) {
         TableReader r(ctx, *t, "image");
         scene.image = readImage(r);
@@ -666,16 +736,17 @@ Scene readScene(const toml::table& root, Context& ctx) {
 
     // Materials and projections first: objects refer to them by name wherever
     // they stand in the file.
+    NameIndex materials, projections;
     forEachEntry(ctx, root, "material", [&](TableReader& r, size_t) {
         Material m = readMaterial(r);
-        if (findByName(scene.materials, m.name) >= 0) {
+        if (!materials.emplace(m.name, int(scene.materials.size())).second) {
             r.fail("name", "duplicate material name \"" + m.name + "\": expected a unique name");
         }
         scene.materials.push_back(std::move(m));
     });
     forEachEntry(ctx, root, "projection", [&](TableReader& r, size_t i) {
         ProjectionDesc p = readProjection(r, i);
-        if (findByName(scene.projections, p.name) >= 0) {
+        if (!projections.emplace(p.name, int(scene.projections.size())).second) {
             r.fail("name", "duplicate projection name \"" + p.name + "\": expected a unique name");
         }
         scene.projections.push_back(std::move(p));
@@ -685,21 +756,30 @@ Scene readScene(const toml::table& root, Context& ctx) {
         p.name = "default";
         p.preset = "perspective";
         p.loc = SourceLoc{ctx.file, 0};
+        projections.emplace(p.name, 0);
         scene.projections.push_back(std::move(p));
     }
     forEachEntry(ctx, root, "light", [&](TableReader& r, size_t) {
         scene.lights.push_back(readLight(r));
     });
+    std::unordered_set<std::string> objectNames;
     forEachEntry(ctx, root, "object", [&](TableReader& r, size_t i) {
-        Object obj = readObject(r, i, scene);
-        if (findByName(scene.objects, obj.name) >= 0) {
+        Object obj = readObject(r, i, scene, materials, projections);
+        if (ctx.instances > ctx.limits.maxInstances) {
+            throw InputError(r.loc(), r.path(),
+                             "the objects so far make " + std::to_string(ctx.instances) +
+                                 " copies: expected at most max_instances = " +
+                                 std::to_string(ctx.limits.maxInstances) +
+                                 " (a scene may raise it in [limits])");
+        }
+        if (!objectNames.insert(obj.name).second) {
             r.warn("name", "duplicate object name \"" + obj.name + "\"");
         }
         scene.objects.push_back(std::move(obj));
     });
 
     static const std::set<std::string> known = {"image", "camera", "material", "light",
-                                                "object", "projection"};
+                                                "object", "projection", "limits"};
     for (auto&& [k, v] : root) {
         if (known.count(std::string(k.str()))) continue;
         ctx.warnings.push_back(formatLocation(SourceLoc{ctx.file, int(v.source().begin.line)}, "") +
@@ -719,10 +799,177 @@ Scene readScene(const toml::table& root, Context& ctx) {
     return scene;
 }
 
+// ---------------------------------------------------------------------------------
+// Nesting, checked on the raw text before toml++ sees it: its parser recurses once a
+// level, and a 100 KB header [t.t.t. ...] overflowed the stack (SIGSEGV). Tables,
+// arrays, inline tables and dotted keys all count; strings and comments are skipped.
+
+struct DeepNesting {
+    int line = 0;
+    std::string what;
+};
+
+std::optional<DeepNesting> findDeepNesting(std::string_view s) {
+    struct Frame {
+        char type;  // '[' array or '{' inline table
+        int depth;  // the depth of the values inside it
+    };
+    std::vector<Frame> stack;  // never deeper than kMaxNesting + 1: we return first
+    int line = 1;
+    int headerDepth = 0;   // segments of the last [table] header
+    bool keyPos = true;    // where a key may start
+    int keySegs = 1;       // segments of the key being read
+    int valueDepth = 0;    // depth of the value after the last '='
+    const size_t n = s.size();
+    size_t i = 0;
+    // Skips the string starting at i; false when it never ends (toml++ says so).
+    auto skipString = [&]() -> bool {
+        const char q = s[i];
+        const bool triple = i + 2 < n && s[i + 1] == q && s[i + 2] == q;
+        i += triple ? 3 : 1;
+        while (i < n) {
+            const char c = s[i];
+            if (c == '\\' && q == '"') {
+                i += 2;
+                continue;
+            }
+            if (c == '\n') {
+                if (!triple) return false;
+                ++line;
+            }
+            if (c == q && (!triple || (i + 2 < n && s[i + 1] == q && s[i + 2] == q))) {
+                i += triple ? 3 : 1;
+                // A closing """" or """"" keeps the extra quotes in the string.
+                while (triple && i < n && s[i] == q) ++i;
+                return true;
+            }
+            ++i;
+        }
+        return false;
+    };
+    auto deep = [&](int depth, const char* what) -> std::optional<DeepNesting> {
+        if (depth <= kMaxNesting) return std::nullopt;
+        return DeepNesting{line, std::string(what) + " nested " + std::to_string(depth) +
+                                     " levels deep: expected at most " +
+                                     std::to_string(kMaxNesting)};
+    };
+    while (i < n) {
+        const char c = s[i];
+        if (c == '\n') {
+            ++line, ++i;
+            if (stack.empty()) keyPos = true, keySegs = 1;
+            continue;
+        }
+        if (c == '#') {
+            while (i < n && s[i] != '\n') ++i;
+            continue;
+        }
+        if (c == '"' || c == '\'') {
+            if (!skipString()) return std::nullopt;
+            continue;
+        }
+        if (stack.empty() && keyPos && c == '[') {  // [table] or [[array of tables]]
+            int segs = 1;
+            ++i;
+            while (i < n && s[i] != ']' && s[i] != '\n') {
+                if (s[i] == '"' || s[i] == '\'') {
+                    if (!skipString()) return std::nullopt;
+                    continue;
+                }
+                if (s[i] == '.') ++segs;
+                ++i;
+            }
+            if (auto d = deep(segs, "a table header")) return d;
+            headerDepth = segs;
+            keyPos = false;
+            continue;
+        }
+        if (keyPos) {
+            if (c == '.') {
+                if (auto d = deep(++keySegs, "a dotted key")) return d;
+            } else if (c == '=') {
+                valueDepth = (stack.empty() ? headerDepth : stack.back().depth) + keySegs;
+                if (auto d = deep(valueDepth, "a dotted key")) return d;
+                keyPos = false;
+            } else if (c == '}' && !stack.empty()) {  // {} or a trailing comma
+                stack.pop_back();
+                keyPos = false;
+            }
+            ++i;
+            continue;
+        }
+        if (c == '[' || c == '{') {
+            const int depth =
+                (!stack.empty() && stack.back().type == '[' ? stack.back().depth : valueDepth) + 1;
+            if (auto d = deep(depth, c == '[' ? "an array" : "an inline table")) return d;
+            stack.push_back({c, depth});
+            if (c == '{') keyPos = true, keySegs = 1;
+        } else if ((c == ']' || c == '}') && !stack.empty()) {
+            stack.pop_back();
+        } else if (c == ',' && !stack.empty() && stack.back().type == '{') {
+            keyPos = true, keySegs = 1;
+        }
+        ++i;
+    }
+    return std::nullopt;
+}
+
 }  // namespace
+
+void checkMemory(const Scene& scene, const std::string& override) {
+    const Limits& lim = scene.limits;
+    if (!(lim.maxMemoryBytes > 0.0)) return;  // physical memory unknown
+    const ImageDesc& im = scene.image;
+    const double image = double(im.width) * double(im.height) *
+                         (kBytesPerPixel + kBytesPerSample * double(im.spp));
+    double instances = 0.0, geometry = 0.0;
+    size_t mostCopies = 0, mostTriangles = 0;
+    double maxCopies = -1.0, maxTriangles = -1.0;
+    for (size_t i = 0; i < scene.objects.size(); ++i) {
+        const Object& o = scene.objects[i];
+        const double copies = double(o.instances());
+        instances += copies * kBytesPerInstance;
+        if (copies > maxCopies) maxCopies = copies, mostCopies = i;
+        if (const auto* m = std::get_if<TriangleMesh>(&o.geometry)) {
+            const double t = double(m->triangles.size());
+            geometry += t * kBytesPerTriangle;
+            if (t > maxTriangles) maxTriangles = t, mostTriangles = i;
+        }
+    }
+    const double total = image + instances + geometry;
+    if (total <= lim.maxMemoryBytes) return;
+    const std::string need = "about " + formatBytes(total) + " (image " + formatBytes(image) +
+                             ", geometry " + formatBytes(geometry) + ", copies " +
+                             formatBytes(instances) + "), more than " + memoryLimitText(lim);
+    const std::string size = std::to_string(im.width) + " x " + std::to_string(im.height) +
+                             " pixels at " + std::to_string(im.spp) + " spp";
+    if (image >= geometry && image >= instances) {
+        if (!override.empty())
+            throw InputError(override + ": " + size + " need " + need + ": expected a smaller image");
+        throw InputError(im.loc, "image.width", size + " need " + need + ": expected a smaller image");
+    }
+    if (instances >= geometry) {
+        const Object& o = scene.objects[mostCopies];
+        throw InputError(o.loc, "object[" + std::to_string(mostCopies) + "]",
+                         std::to_string(o.instances()) + " copies (the most of any object): the scene needs " +
+                             need + ": expected fewer copies");
+    }
+    const Object& o = scene.objects[mostTriangles];
+    throw InputError(o.loc, "object[" + std::to_string(mostTriangles) + "]",
+                     formatNumber(maxTriangles) + " triangles (the most of any object): the scene needs " +
+                         need + ": expected fewer triangles");
+}
 
 Scene parseScene(const std::string& text, const std::string& displayName,
                  const std::filesystem::path& baseDir) {
+    if (text.size() > kMaxSceneFileBytes) {
+        throw InputError(SourceLoc{displayName, 0}, "",
+                         "expected a scene file of at most " +
+                             formatBytes(double(kMaxSceneFileBytes)) + ", this one is larger");
+    }
+    if (auto deep = findDeepNesting(text)) {
+        throw InputError(SourceLoc{displayName, deep->line}, "", deep->what);
+    }
     toml::table root;
     try {
         root = toml::parse(text, displayName);
@@ -731,10 +978,12 @@ Scene parseScene(const std::string& text, const std::string& displayName,
                          "TOML syntax error: " + std::string(e.description()));
     }
     std::vector<std::string> warnings;
-    Context ctx{displayName, baseDir.empty() ? std::filesystem::path(".") : baseDir, warnings};
+    Context ctx{displayName, baseDir.empty() ? std::filesystem::path(".") : baseDir, warnings,
+                Limits{}};
     Scene scene = readScene(root, ctx);
     scene.warnings = std::move(warnings);
     scene.file = displayName;
+    checkMemory(scene);
     return scene;
 }
 
@@ -748,9 +997,15 @@ Scene loadScene(const std::filesystem::path& file) {
     if (!in || std::filesystem::is_directory(file, ec)) {
         throw InputError(SourceLoc{name, 0}, "", "scene file cannot be read");
     }
-    std::ostringstream text;
-    text << in.rdbuf();
-    Scene scene = parseScene(text.str(), name, file.parent_path());
+    // Read at most one byte past the limit: /dev/zero or a 10 GB file is refused
+    // without being read whole (a pipe, as from <(...), still works).
+    std::string text;
+    char buf[1 << 16];
+    while (in && text.size() <= kMaxSceneFileBytes) {
+        in.read(buf, sizeof buf);
+        text.append(buf, size_t(in.gcount()));
+    }
+    Scene scene = parseScene(text, name, file.parent_path());
     scene.file = file;
     return scene;
 }

@@ -137,6 +137,13 @@ ResolvedScene resolveScene(const Scene& scene) {
     } else if (geomHi > rs.nearClip) {
         rs.zNear = std::max(geomLo, rs.nearClip);
         rs.zFar = geomHi;
+    } else if (cam.nearClip && geomHi > 0.0) {
+        // Geometry in front of the eye, all of it closer than near_clip: every pixel
+        // would be clipped (and flagged) without a word.
+        throw InputError(cam.loc, "camera.near_clip",
+                         "near_clip = " + std::to_string(*cam.nearClip) +
+                             " lies beyond all the geometry (the farthest is at depth " +
+                             std::to_string(geomHi) + "): expected a near_clip below it");
     } else {
         rs.zNear = rs.zFar = L;  // nothing in front of the eye
         rs.warnings.push_back(scene.file.string() + ": no geometry in front of the camera");

@@ -16,4 +16,10 @@ namespace cz {
 TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& loc,
                           const std::string& key);
 
+// The same from bytes in memory; `hint` is the format's extension ("obj", "ply"),
+// `name` stands for the file in messages. A PLY header whose counts need more
+// bytes than follow it is refused before anything is allocated for them.
+TriangleMesh loadMeshMemory(const void* data, size_t size, const std::string& hint,
+                            const std::string& name, const SourceLoc& loc, const std::string& key);
+
 }  // namespace cz

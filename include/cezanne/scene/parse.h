@@ -18,4 +18,11 @@ Scene loadScene(const std::filesystem::path& file);
 Scene parseScene(const std::string& text, const std::string& displayName,
                  const std::filesystem::path& baseDir);
 
+// Estimates the memory a render of `scene` needs (the image and its samples, the
+// meshes, the object copies) and throws InputError when it is more than
+// scene.limits allows. parseScene checks it; callers that change the image size
+// afterwards (--width, --height, --spp) check again, naming `override` (the
+// command-line options) in the message.
+void checkMemory(const Scene& scene, const std::string& override = "");
+
 }  // namespace cz

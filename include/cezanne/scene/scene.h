@@ -4,6 +4,7 @@
 #pragma once
 
 #include "cezanne/common/error.h"
+#include "cezanne/common/limits.h"
 #include "cezanne/common/math.h"
 
 #include <array>
@@ -22,6 +23,7 @@ struct ImageDesc {
     int spp = 1;                      // samples per pixel, stratified
     Vec3 background{0.0, 0.0, 0.0};   // linear RGB of pixels that hit nothing
     uint64_t seed = 0;                // seeds the sample jitter (cezanne extension)
+    SourceLoc loc;                    // of `width` (else [image], else the file)
 };
 
 struct CameraDesc {
@@ -121,6 +123,7 @@ struct Scene {
     std::vector<Object> objects;
     std::vector<ProjectionDesc> projections;  // never empty after loading
     std::vector<std::string> warnings;        // unknown keys and the like
+    Limits limits;                            // defaults, raised by [limits]
 };
 
 }  // namespace cz

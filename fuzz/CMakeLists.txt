@@ -1,0 +1,52 @@
+# The libFuzzer harnesses (docs/fuzzing.md): configured on their own with clang and
+# -DCZ_FUZZ=ON (scripts/fuzz.sh does it in build-fuzz/), from only the sources they
+# reach, under AddressSanitizer and UBSan.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "CZ_FUZZ needs clang (CXX=clang++), not ${CMAKE_CXX_COMPILER_ID}")
+endif()
+
+set(CZ_FUZZ_SANITIZE -fsanitize=address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+set(CZ_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/..)
+add_library(cezanne_fuzz_core STATIC
+  ${CZ_ROOT}/src/common/error.cpp
+  ${CZ_ROOT}/src/common/frame_buffer.cpp
+  ${CZ_ROOT}/src/common/limits.cpp
+  ${CZ_ROOT}/src/scene/parse.cpp
+  ${CZ_ROOT}/src/scene/resolve.cpp
+  ${CZ_ROOT}/src/scene/shapes.cpp
+  ${CZ_ROOT}/src/scene/mesh_file.cpp
+  ${CZ_ROOT}/src/projection/projection.cpp
+  ${CZ_ROOT}/src/projection/surface.cpp
+  ${CZ_ROOT}/src/image/exr.cpp
+  ${CZ_ROOT}/src/image/render_input.cpp
+  ${CZ_ROOT}/src/image/compare.cpp)
+target_include_directories(cezanne_fuzz_core PUBLIC ${CZ_ROOT}/include)
+# Coverage instrumentation for the library, the fuzzer's main only in the harnesses.
+target_compile_options(cezanne_fuzz_core PUBLIC ${CZ_FUZZ_SANITIZE} -fsanitize=fuzzer-no-link)
+target_link_options(cezanne_fuzz_core PUBLIC ${CZ_FUZZ_SANITIZE})
+target_link_libraries(cezanne_fuzz_core PUBLIC
+  TBB::tbb glm::glm tomlplusplus::tomlplusplus assimp::assimp PkgConfig::OIIO Threads::Threads)
+
+function(cz_fuzzer name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE cezanne_fuzz_core)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+endfunction()
+
+cz_fuzzer(fuzz_scene fuzz_scene.cpp)
+cz_fuzzer(fuzz_obj fuzz_mesh.cpp)
+target_compile_definitions(fuzz_obj PRIVATE CZ_MESH_HINT="obj")
+cz_fuzzer(fuzz_ply fuzz_mesh.cpp)
+target_compile_definitions(fuzz_ply PRIVATE CZ_MESH_HINT="ply")
+cz_fuzzer(fuzz_exr fuzz_exr.cpp)
+
+# The regression inputs (fuzz/regressions/<harness>/) run through the same harness
+# once each, without fuzzing: a crash found once stays fixed.
+enable_testing()
+foreach(h scene obj ply exr)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${h})
+    add_test(NAME fuzz_regressions_${h}
+             COMMAND fuzz_${h} -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${h})
+  endif()
+endforeach()

@@ -1,0 +1,40 @@
+// libFuzzer harness: EXR bytes through readRenderInput (the limits, readRender and
+// the pixel checks paint and compare read their inputs with), then compareRenders
+// on what was read, as `compare X X` would.
+#include "cezanne/common/error.h"
+#include "cezanne/common/limits.h"
+#include "cezanne/image/compare.h"
+#include "cezanne/image/render_input.h"
+
+#include <unistd.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+namespace {
+std::string path;  // one file, rewritten for each input (readRender takes a path)
+}
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+    cz::setDefaultMemoryLimit(256.0 * (1 << 20));
+    const char* dir = std::getenv("TMPDIR");
+    path = std::string(dir ? dir : "/tmp") + "/cezanne-fuzz-exr-" + std::to_string(getpid()) + ".exr";
+    return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+    FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) return 0;
+    std::fwrite(data, 1, size, f);
+    std::fclose(f);
+    try {
+        const cz::LoadedRender r = cz::readRenderInput(path);
+        if (r.has("objectId") && r.has("instanceId") && r.has("Z"))
+            (void)cz::compareRenders(r, r, 1, "a.exr", "b.exr");
+    } catch (const cz::InputError&) {
+    }
+    return 0;
+}

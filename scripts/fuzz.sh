@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer harnesses (clang, ASan + UBSan) in build-fuzz/ and runs each
+# for SECONDS (default 600), two at a time under nice, seeded from fuzz/seeds/,
+# scenes/, tests/bad_input/ and fuzz/regressions/. Prints executions, cov and ft per
+# harness; exits 1 when a harness crashed (the input is in build-fuzz/artifacts/).
+#   scripts/fuzz.sh [SECONDS] [HARNESS...]     harnesses: scene obj ply exr
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SECONDS_EACH=${1:-600}
+shift || true
+HARNESSES=("$@")
+[ ${#HARNESSES[@]} -gt 0 ] || HARNESSES=(scene obj ply exr)
+JOBS=${CZ_FUZZ_JOBS:-2}
+B=${CZ_FUZZ_BUILD_DIR:-build-fuzz}
+
+if [ ! -f "$B/CMakeCache.txt" ]; then
+  launcher=""
+  command -v ccache >/dev/null && launcher="-DCMAKE_CXX_COMPILER_LAUNCHER=ccache"
+  CC=clang CXX=clang++ cmake -S . -B "$B" -DCZ_FUZZ=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo $launcher >/dev/null
+fi
+cmake --build "$B" -j"$(nproc)" >/dev/null
+
+# Working corpora (grown by the runs, not committed) start from the seeds.
+# Copies the files of `dirs` named *.EXT into corpus folder `to` (missing dirs skipped).
+take() {
+  local ext=$1 to=$2; shift 2
+  for d in "$@"; do
+    [ -d "$d" ] && find "$d" -type f -name "*.$ext" -exec cp -n {} "$to/" \;
+  done
+  return 0
+}
+
+seed() {
+  local h=$1 dir=$B/corpus/$1
+  mkdir -p "$dir" "$B/artifacts/$h"
+  case $h in
+    scene) take toml "$dir" scenes tests/bad_input ;;
+    *) take "$h" "$dir" "fuzz/seeds/$h" tests/bad_input ;;
+  esac
+  if [ -d "fuzz/regressions/$h" ]; then cp -n fuzz/regressions/"$h"/* "$dir/"; fi
+  return 0
+}
+
+run() {
+  local h=$1 log=$B/fuzz_$1.log
+  # -timeout: an input that takes 10 s is a hang; -rss_limit_mb: 2 GiB of the
+  # 24 GiB machine each (the harnesses set the scene's memory limit below it).
+  nice -n 10 "$B/fuzz/fuzz_$h" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
+    -print_final_stats=1 -artifact_prefix="$B/artifacts/$h/" "$B/corpus/$h" >"$log" 2>&1 || true
+  local last execs crashes
+  last=$(grep -E '^#[0-9]+' "$log" | tail -1)
+  execs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}')
+  crashes=$(find "$B/artifacts/$h" -type f | wc -l)
+  echo "fuzz_$h: ${execs:-?} executions in ${SECONDS_EACH} s; $(echo "$last" | grep -oE 'cov: [0-9]+ ft: [0-9]+'); artifacts: $crashes"
+}
+
+for h in "${HARNESSES[@]}"; do seed "$h"; done
+running=0
+for h in "${HARNESSES[@]}"; do
+  run "$h" &
+  running=$((running + 1))
+  if [ "$running" -ge "$JOBS" ]; then wait -n; running=$((running - 1)); fi
+done
+wait
+
+found=0
+for h in "${HARNESSES[@]}"; do
+  n=$(find "$B/artifacts/$h" -type f | wc -l)
+  if [ "$n" -gt 0 ]; then
+    echo "fuzz_$h: $n crashing input(s) in $B/artifacts/$h (log $B/fuzz_$h.log)" >&2
+    found=1
+  fi
+done
+exit $found

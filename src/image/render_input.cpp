@@ -1,0 +1,82 @@
+// Reading a render that is input to paint or compare: limits first, then readRender,
+// then the pixels' values.
+#include "cezanne/image/render_input.h"
+
+#include "cezanne/common/error.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <cmath>
+#include <cstdio>
+
+namespace cz {
+
+namespace {
+
+// Memory a render of this many pixels and channels costs its reader and the
+// painter or comparer after it (the read buffer, the G-buffer, working images).
+constexpr double kBytesPerInputPixel = 256.0;
+constexpr double kMaxIdValue = 16777216.0;  // 2^24: ids are integer-valued floats
+
+}  // namespace
+
+void checkRenderPixels(const LoadedRender& render, const std::string& file) {
+    const Image& im = render.image;
+    const int zChannel = 4;
+    for (int c = 0; c < kPixelChannels; ++c) {
+        if (!render.present[size_t(c)]) continue;
+        const bool isId = c >= 11 && c <= 13;  // objectId, instanceId, projectionId
+        const bool isFlags = c == 15;
+        for (size_t i = 0; i < im.pixels.size(); ++i) {
+            const float v = reinterpret_cast<const float*>(&im.pixels[i])[c];
+            bool ok = std::isfinite(v) || (c == zChannel && v == INFINITY);
+            if (ok && isId) ok = v >= -1.0f && v <= kMaxIdValue && v == std::floor(v);
+            if (ok && isFlags) ok = v >= 0.0f && v <= kMaxIdValue && v == std::floor(v);
+            if (ok) continue;
+            const std::string expected = isId      ? "an integer id in [-1, 16777216]"
+                                         : isFlags ? "integer flags in [0, 16777216]"
+                                         : c == zChannel ? "a finite depth or +inf"
+                                                         : "a finite value";
+            char got[32];
+            std::snprintf(got, sizeof got, "%g", double(v));
+            if (std::isnan(v)) std::snprintf(got, sizeof got, "nan");  // not "-nan"
+            throw InputError(SourceLoc{file, 0}, "",
+                             "channel '" + kChannelNames[size_t(c)] + "' at pixel (" +
+                                 std::to_string(i % size_t(im.width)) + ", " +
+                                 std::to_string(i / size_t(im.width)) + ") is " + got +
+                                 ": expected " + expected);
+        }
+    }
+}
+
+LoadedRender readRenderInput(const std::filesystem::path& exrPath, const Limits& limits) {
+    const std::string file = exrPath.string();
+    if (std::string why = fileSizeRefusal(exrPath, limits.maxFileBytes, "max_file_mb");
+        !why.empty())
+        throw InputError(SourceLoc{file, 0}, "", "expected a smaller EXR: " + why);
+
+    // The header alone, for the pixel count, before readRender allocates for it: a
+    // few hundred bytes can declare a 100000 x 100000 image.
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(exrPath, ec)) {
+        if (auto in = OIIO::ImageInput::open(file)) {
+            const OIIO::ImageSpec& spec = in->spec();
+            const double pixels = double(std::max(spec.width, 0)) * double(std::max(spec.height, 0)) *
+                                  double(std::max(spec.depth, 1));
+            const double bytes = pixels * (kBytesPerInputPixel + 4.0 * spec.nchannels);
+            if (limits.maxMemoryBytes > 0.0 && bytes > limits.maxMemoryBytes)
+                throw InputError(SourceLoc{file, 0}, "",
+                                 std::to_string(spec.width) + " x " + std::to_string(spec.height) +
+                                     " pixels need about " + formatBytes(bytes) + ", more than " +
+                                     memoryLimitText(limits, false) + ": expected a smaller image");
+            in->close();
+        } else {
+            OIIO::geterror();  // readRender reports it in its own words
+        }
+    }
+    LoadedRender render = readRender(exrPath);
+    checkRenderPixels(render, file);
+    return render;
+}
+
+}  // namespace cz
