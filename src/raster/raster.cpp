@@ -115,6 +115,14 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
     ts.tol = settings.tol;
     ts.nearClip = rs.nearClip;
     ts.sheetLimit = settings.sheetLimit;
+    // A small --tol can split without end: each copy stops where its triangles would
+    // pass what the memory limit leaves after the image (docs/limits.md).
+    const Limits& lim = sc.limits;
+    if (lim.maxMemoryBytes > 0.0) {
+        const double image = double(W) * double(H) * (kBytesPerPixel + kBytesPerSample * spp);
+        const double left = std::max(0.0, lim.maxMemoryBytes - image);
+        ts.maxTriangles = std::min(ts.maxTriangles, size_t(left / kBytesPerTessellatedTriangle) + 1);
+    }
     auto mapOf = [&](int projection) {
         const ResolvedProjection& rp = rs.projections[size_t(projection)];
         return ScreenMap{&rp.model, rp.placement, rs.window, W, H};

@@ -182,9 +182,11 @@ private:
                                 out_.vertices[v[2]].onSheet;
                 (on ? out_.triangles : out_.offSheet).push_back({v, base});
                 if (out_.triangles.size() + out_.offSheet.size() > set_.maxTriangles)
-                    throw RenderError("raster: tessellation exceeds " +
-                                      std::to_string(set_.maxTriangles) +
-                                      " triangles for one object; raise --tol");
+                    throw InputError("--tol " + std::to_string(set_.tol) +
+                                     ": the tessellation of one object copy passes " +
+                                     std::to_string(set_.maxTriangles) +
+                                     " triangles (the memory limit, max_memory_gb, allows no "
+                                     "more): expected a larger --tol");
                 continue;
             }
             // Children are pushed in reverse so that they are emitted in order.

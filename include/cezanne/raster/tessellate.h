@@ -62,7 +62,7 @@ struct TessellationSettings {
     double sheetLimit = 0.5;    // pixels: how far an edge that leaves the sheet is split
     int maxLevel = 24;          // midpoint generations: a guard against runaway splitting
     int maxLevelOffSheet = 10;  // the same for edges wholly off the sheet
-    size_t maxTriangles = 40'000'000;  // per copy; beyond it is a RenderError
+    size_t maxTriangles = 40'000'000;  // per copy; beyond it is an InputError (--tol)
 };
 
 // A vertex of the tessellation.
@@ -90,7 +90,7 @@ struct Tessellation {
 };
 
 // Tessellates `base` for `map` (SPEC 6). Deterministic: a pure function of its
-// arguments. Throws RenderError past settings.maxTriangles.
+// arguments. Throws InputError (the --tol is too small) past settings.maxTriangles.
 Tessellation tessellate(const BaseMesh& base, const ScreenMap& map,
                         const TessellationSettings& settings);
 

@@ -1,0 +1,75 @@
+// The inputs the fuzzers found crashing (fuzz/regressions/<harness>/), run through
+// the same entry points as the harnesses in the normal suite: each must end in an
+// InputError or a result, never a crash.
+#include "cezanne/common/error.h"
+#include "cezanne/image/render_input.h"
+#include "cezanne/scene/mesh_file.h"
+#include "cezanne/scene/parse.h"
+#include "cezanne/scene/resolve.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<fs::path> regressions(const std::string& harness) {
+    std::vector<fs::path> out;
+    const fs::path dir = fs::path(CZ_SOURCE_DIR) / "fuzz" / "regressions" / harness;
+    if (fs::is_directory(dir))
+        for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path());
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+std::string bytesOf(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+}  // namespace
+
+TEST(FuzzRegressions, MeshInputsEndInAnInputErrorOrAMesh) {
+    size_t n = 0;
+    for (const char* h : {"obj", "ply"}) {
+        for (const fs::path& p : regressions(h)) {
+            const std::string bytes = bytesOf(p);
+            ++n;
+            try {
+                const cz::TriangleMesh m = cz::loadMeshMemory(bytes.data(), bytes.size(), h,
+                                                              p.string(), cz::SourceLoc{}, "file");
+                for (const auto& t : m.triangles)
+                    for (uint32_t v : t) EXPECT_LT(v, m.positions.size()) << p;
+            } catch (const cz::InputError& e) {
+                EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << e.what();
+            }
+        }
+    }
+    EXPECT_GE(n, 2u);  // the two assimp crashes fuzz_ply found
+}
+
+TEST(FuzzRegressions, ScenesEndInAnInputErrorOrAResolvedScene) {
+    for (const fs::path& p : regressions("scene")) {
+        try {
+            const cz::Scene s = cz::parseScene(bytesOf(p), p.string(), "/nonexistent-cezanne-fuzz");
+            (void)cz::resolveScene(s);
+        } catch (const cz::InputError&) {
+        }
+    }
+}
+
+TEST(FuzzRegressions, RendersEndInAnInputErrorOrAnImage) {
+    for (const fs::path& p : regressions("exr")) {
+        try {
+            const cz::LoadedRender r = cz::readRenderInput(p);
+            EXPECT_GT(r.image.width, 0);
+        } catch (const cz::InputError&) {
+        }
+    }
+}
