@@ -26,6 +26,12 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+    // Only inputs that start as OpenEXR: for anything else readRender asks every
+    // OpenImageIO format reader whether it knows the file (for its message), which
+    // takes 10 to 30 s under the sanitizers (0.9 s in a release build) and teaches
+    // the fuzzer nothing about EXR.
+    if (size < 4 || data[0] != 0x76 || data[1] != 0x2f || data[2] != 0x31 || data[3] != 0x01)
+        return 0;
     FILE* f = std::fopen(path.c_str(), "wb");
     if (!f) return 0;
     std::fwrite(data, 1, size, f);

@@ -45,7 +45,12 @@ run() {
   local h=$1 log=$B/fuzz_$1.log
   # -timeout: an input that takes 10 s is a hang; -rss_limit_mb: 2 GiB of the
   # 24 GiB machine each (the harnesses set the scene's memory limit below it).
+  # Leaks are not checked in the mesh harnesses: Debian's assimp leaks about 1.4 KB
+  # loading a valid PLY with normals and colours (fuzz/seeds/ply/quad_normals.ply).
+  local leaks=1
+  case $h in obj | ply) leaks=0 ;; esac
   nice -n 10 "$B/fuzz/fuzz_$h" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
+    -detect_leaks=$leaks \
     -print_final_stats=1 -artifact_prefix="$B/artifacts/$h/" "$B/corpus/$h" >"$log" 2>&1 || true
   local last execs crashes
   last=$(grep -E '^#[0-9]+' "$log" | tail -1)

@@ -115,7 +115,11 @@ LoadedRender readRenderInput(const std::filesystem::path& exrPath, const Limits&
                                  memoryLimitText(limits, false) + ": expected a smaller image");
     }
     if (std::filesystem::is_regular_file(exrPath, ec)) {
-        if (auto in = OIIO::ImageInput::open(file)) {
+        // The OpenEXR reader only: ImageInput::open would try every format's reader on
+        // a file that is not EXR (14 s under the sanitizers for a 2 KB file).
+        auto in = OIIO::ImageInput::create("openexr");
+        OIIO::ImageSpec probe;
+        if (in && in->open(file, probe)) {
             const OIIO::ImageSpec& spec = in->spec();
             const double pixels = double(std::max(spec.width, 0)) * double(std::max(spec.height, 0)) *
                                   double(std::max(spec.depth, 1));
@@ -127,7 +131,8 @@ LoadedRender readRenderInput(const std::filesystem::path& exrPath, const Limits&
                                      memoryLimitText(limits, false) + ": expected a smaller image");
             in->close();
         } else {
-            OIIO::geterror();  // readRender reports it in its own words
+            if (in) (void)in->geterror();  // readRender reports it in its own words
+            (void)OIIO::geterror();
         }
     }
     LoadedRender render = readRender(exrPath);

@@ -47,9 +47,20 @@ std::string plyCountRefusal(std::string_view head, double totalBytes) {
     if (head.substr(0, 4) != "ply\n" && head.substr(0, 5) != "ply\r\n") return "";
     // The header is checked whole, line by line, before assimp reads it: a header cut
     // short inside a property line made assimp's binary reader crash (fuzz_ply).
-    const size_t end = head.find("end_header");
+    // end_header on a line of its own: glued to a property name ("...indicesend_header")
+    // it sent assimp's ASCII reader into an endless loop (fuzz_ply).
+    size_t end = std::string_view::npos;
+    for (size_t at = head.find("\nend_header"); at != std::string_view::npos;
+         at = head.find("\nend_header", at + 1)) {
+        const size_t after = at + 11;
+        if (after == head.size() || head[after] == '\n' ||
+            (head[after] == '\r' && after + 1 < head.size() && head[after + 1] == '\n')) {
+            end = at + 1;
+            break;
+        }
+    }
     if (end == std::string_view::npos)
-        return "expected a PLY header that ends in 'end_header' within its first " +
+        return "expected a PLY header that ends in an 'end_header' line within its first " +
                std::to_string(head.size()) + " bytes";
     const size_t newline = head.find('\n', end);
     const size_t dataStart = newline == std::string_view::npos ? head.size() : newline + 1;
