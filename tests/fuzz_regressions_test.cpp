@@ -51,7 +51,7 @@ TEST(FuzzRegressions, MeshInputsEndInAnInputErrorOrAMesh) {
             }
         }
     }
-    EXPECT_GE(n, 2u);  // the two assimp crashes fuzz_ply found
+    EXPECT_GE(n, 4u);  // the assimp crashes and hangs fuzz_ply found
 }
 
 TEST(FuzzRegressions, ScenesEndInAnInputErrorOrAResolvedScene) {

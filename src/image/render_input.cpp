@@ -32,7 +32,8 @@ std::string formatNumber(double v) {
 
 // The data window of an OpenEXR file's first header, read by hand: OpenEXR itself
 // allocates line buffers for the declared width when it opens a file (a 100 KB file
-// that declares 200000 x 200000 pixels took it more than 10 s: fuzz_exr). Returns
+// that declares 200000 x 200000 pixels took it more than 10 s: fuzz_exr), and each
+// attribute's declared size, which is refused when larger than the file. Returns
 // {width, height}, or {-1, -1} when the file is not an EXR or has no data window (the
 // reader then says what is wrong).
 std::array<double, 2> exrDataWindow(const std::filesystem::path& file) {
@@ -46,6 +47,9 @@ std::array<double, 2> exrDataWindow(const std::filesystem::path& file) {
         return v;
     };
     if (n < 8 || u32(0) != 20000630u) return {-1, -1};
+    std::error_code ec;
+    const double fileBytes = double(std::filesystem::file_size(file, ec));
+    if (ec) return {-1, -1};
     size_t at = 8;
     while (at < n && head[at] != '\0') {
         const size_t nameEnd = std::find(head.begin() + long(at), head.begin() + long(n), '\0') - head.begin();
@@ -59,6 +63,13 @@ std::array<double, 2> exrDataWindow(const std::filesystem::path& file) {
             const double x1 = int32_t(u32(value + 8)), y1 = int32_t(u32(value + 12));
             return {x1 - x0 + 1, y1 - y0 + 1};
         }
+        // OpenEXR allocates each attribute's declared size when it opens the file: a
+        // 2 KB file declaring a 1.7 GB attribute (fuzz_exr) is refused here.
+        if (double(size) > fileBytes)
+            throw InputError(SourceLoc{file.string(), 0}, "",
+                             "header attribute '" + std::string(&head[at], nameEnd - at) +
+                                 "' declares " + std::to_string(size) + " bytes, more than the file's " +
+                                 std::to_string(size_t(fileBytes)) + ": not a valid OpenEXR file");
         if (size > n) break;
         at = value + size;
     }

@@ -6,6 +6,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <cctype>
 #include <cstring>
 #include <stdexcept>
 #include <fstream>
@@ -43,8 +44,12 @@ void repairNormals(TriangleMesh& mesh) {
 // that declares 4e9 vertices made assimp reserve for them all (std::bad_alloc, or
 // minutes and gigabytes before "File corrupted"). `head` is the file's start (at
 // least its header), `totalBytes` the whole file's size. Returns the refusal, or "".
-std::string plyCountRefusal(std::string_view head, double totalBytes) {
-    if (head.substr(0, 4) != "ply\n" && head.substr(0, 5) != "ply\r\n") return "";
+std::string plyCountRefusal(std::string_view head, double totalBytes, bool named) {
+    // assimp takes a file for PLY by its name or by a "ply" at its start ("plyply\n..."
+    // sent its reader into an endless loop: fuzz_ply), so both are held to the format.
+    if (!named && head.substr(0, 3) != "ply") return "";
+    if (head.substr(0, 4) != "ply\n" && head.substr(0, 5) != "ply\r\n")
+        return "expected a PLY file to start with a line 'ply'";
     // The header is checked whole, line by line, before assimp reads it: a header cut
     // short inside a property line made assimp's binary reader crash (fuzz_ply).
     // end_header on a line of its own: glued to a property name ("...indicesend_header")
@@ -241,7 +246,8 @@ const aiScene* postProcess(Assimp::Importer& importer) {
 TriangleMesh loadMeshMemory(const void* data, size_t size, const std::string& hint,
                             const std::string& name, const SourceLoc& loc, const std::string& key) {
     const std::string why =
-        plyCountRefusal(std::string_view(static_cast<const char*>(data), size), double(size));
+        plyCountRefusal(std::string_view(static_cast<const char*>(data), size), double(size),
+                        hint == "ply" || hint == "PLY");
     if (!why.empty()) throw InputError(loc, key, "'" + name + "': " + why);
     Assimp::Importer importer;
     configure(importer);
@@ -276,7 +282,9 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
     in.read(head.data(), std::streamsize(head.size()));
     head.resize(size_t(in.gcount()));
     const auto total = std::filesystem::file_size(file, ec);
-    const std::string why = ec ? "" : plyCountRefusal(head, double(total));
+    std::string ext = file.extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    const std::string why = ec ? "" : plyCountRefusal(head, double(total), ext == ".ply");
     if (!why.empty()) throw InputError(loc, key, "'" + name + "': " + why);
 
     Assimp::Importer importer;
