@@ -42,7 +42,7 @@ seed() {
 }
 
 run() {
-  local h=$1 log=$B/fuzz_$1.log
+  local h=$1 log=$B/fuzz_$1.log t0=$SECONDS
   # -timeout: an input that takes 10 s is a hang; -rss_limit_mb: 2 GiB of the
   # 24 GiB machine each (the harnesses set the scene's memory limit below it).
   # Leaks are not checked in the mesh harnesses: Debian's assimp leaks about 1.4 KB
@@ -56,7 +56,8 @@ run() {
   last=$(grep -E '^#[0-9]+' "$log" | tail -1)
   execs=$(grep -E '^stat::number_of_executed_units' "$log" | awk '{print $2}')
   crashes=$(find "$B/artifacts/$h" -type f | wc -l)
-  echo "fuzz_$h: ${execs:-?} executions in ${SECONDS_EACH} s; $(echo "$last" | grep -oE 'cov: [0-9]+ ft: [0-9]+'); artifacts: $crashes"
+  # The time it ran: a finding stops it before SECONDS_EACH.
+  echo "fuzz_$h: ${execs:-?} executions in $((SECONDS - t0)) s; $(echo "$last" | grep -oE 'cov: [0-9]+ ft: [0-9]+'); artifacts: $crashes"
 }
 
 for h in "${HARNESSES[@]}"; do seed "$h"; done

@@ -6,6 +6,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cstring>
 #include <stdexcept>
@@ -126,7 +127,13 @@ std::string plyCountRefusal(std::string_view head, double totalBytes, bool named
                 if (size == 0.0) return where + "expected 'property TYPE NAME' with a PLY type";
             }
             words >> name;
-            if (!words || name.empty()) return where + "expected a property name";
+            // One plain name and nothing after it: a garbled line made assimp allocate
+            // 26 GB (fuzz_ply).
+            const bool plain = !name.empty() && std::all_of(name.begin(), name.end(), [](char ch) {
+                return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
+            });
+            if (!words || !plain || (words >> extra))
+                return where + "expected one property name (letters, digits, _) and nothing after it";
             // A list takes at least its count; a scalar its size, or "0 " in ASCII.
             perElement += binary ? size : 2.0;
         } else {
