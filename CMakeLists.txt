@@ -13,6 +13,7 @@ option(CZ_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CZ_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 option(CZ_BUILD_PYTHON "Build the Python module cezanne where pybind11 is found" ON)
 option(CZ_MPI "Build `render --mpi` when MPI (Open MPI) is found" ON)
+option(CZ_FUZZ "Build only the libFuzzer harnesses of fuzz/ (clang; see docs/fuzzing.md)" OFF)
 
 add_compile_options(-Wall -Wextra)
 if(CZ_SANITIZE)
@@ -37,6 +38,11 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 # The editor (src/edit/): cpp-httplib (header only) for its server.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+
+if(CZ_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
 
 # One library per pipeline stage would be tidy but slow to link on 2 cores;
 # one core library holds every stage, each in its own folder. It does not link

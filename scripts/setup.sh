@@ -9,7 +9,8 @@ PACKAGES=(cmake g++ make pkg-config fonts-dejavu-core
   libglm-dev libtomlplusplus-dev libcli11-dev libassimp-dev nlohmann-json3-dev
   libgtest-dev libbenchmark-dev python3-matplotlib libopenmpi-dev openmpi-bin
   pybind11-dev python3-dev python3-numpy python3-pytest
-  libcpp-httplib-dev chromium chromium-driver python3-selenium)
+  libcpp-httplib-dev chromium chromium-driver python3-selenium
+  clang libclang-rt-14-dev)
 
 missing=()
 for p in "${PACKAGES[@]}"; do
