@@ -1,4 +1,4 @@
-// Nanoseconds per call of the projection model (SPEC 2, 4): the forward transform
+// Nanoseconds per call of the projection model (docs/projection.md): the forward transform
 // T, the inverse T_z^-1 and det J, on each surface kind (plane, sphere, cylinder,
 // bezier), once as a central projection (n = -1, C = 0, where the plane, sphere
 // and cylinder have closed-form inverses) and once with a general n(z) and C(z)

@@ -1,4 +1,4 @@
-// compare (SPEC 9): metrics on identical and hand-made image pairs, bad input, the
+// compare (docs/outputs.md): metrics on identical and hand-made image pairs, bad input, the
 // thresholds, the JSON, the diff picture and the exit codes of `cezanne compare`.
 #include "cezanne/common/error.h"
 #include "cezanne/image/compare.h"

@@ -1,4 +1,4 @@
-// Render outputs (SPEC 9): EXR round trip, the sRGB PNG, same bytes every time, no NaN
+// Render outputs (docs/outputs.md): EXR round trip, the sRGB PNG, same bytes every time, no NaN
 // in files, atomic writes, and readRender's refusals.
 #include "cezanne/common/error.h"
 #include "cezanne/image/exr.h"

@@ -1,4 +1,4 @@
-// Inertial fitting and subset compositing (SPEC 7): identity for identical
+// Inertial fitting and subset compositing (docs/fitting.md): identity for identical
 // projections, a known rotation and scale recovered, the isotropic path, depth
 // order across subsets with `layer` as the override, and empty subsets.
 #include "cezanne/composite/fit.h"

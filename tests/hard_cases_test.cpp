@@ -1,4 +1,4 @@
-// Numerical-stability hard cases (SPEC 1-4, 9): extreme fields of view, depth
+// Numerical-stability hard cases (docs/projection.md): extreme fields of view, depth
 // curves, skews, surfaces, centers and coordinates, each rendered tiny by the
 // tracer and checked against the output contract (finite channels with Z = inf
 // exactly on background, the flags, residual <= tol on refined hits) and against
@@ -80,7 +80,7 @@ std::string sceneToml(const std::string& camera, const std::string& objects,
 // ---- Running a case ----
 
 enum class Folds {
-    None,   // the SPEC rules folds out (plane surface, or n >= -1 with C = 0): none flagged
+    None,   // docs/projection.md rules folds out (plane surface, or n >= -1 with C = 0): none flagged
     Some,   // the case is built to fold: some pixels flagged
     Maybe,  // either; the rasterizer is compared only where neither image flags one
 };
@@ -226,7 +226,7 @@ struct FlagCounts {
     double residualMax = 0.0;
 };
 
-// The flags and residual of a traced image (SPEC 4, 9): integer flags in 0..7; no
+// The flags and residual of a traced image (docs/projection.md): integer flags in 0..7; no
 // inverse means nothing was hit; "not refined" is about a hit; a refined hit is
 // within tol. The counts must agree with the render's statistics.
 FlagCounts checkTracedFlags(const Run& r, const std::string& what) {
@@ -353,7 +353,7 @@ std::unique_ptr<Run> checkCase(const std::string& suite, const Case& c) {
         EXPECT_LE(r->stats.residualMax, kTol) << what;
     }
     if (c.folds == Folds::None) {
-        EXPECT_EQ(fc.fold, 0) << what << ": a fold where the SPEC allows none";
+        EXPECT_EQ(fc.fold, 0) << what << ": a fold where docs/projection.md allows none";
     } else if (c.folds == Folds::Some) {
         EXPECT_GT(fc.fold, 0) << what << ": the fold was not flagged";
     }
@@ -1168,7 +1168,7 @@ TEST(HardCases, ProjectionSweepNeverNaN) {
 namespace {
 
 // Checks that every successful inverse of the sweep of case `c` lies on the
-// principal sheet (SPEC 4): det J > 0 on the whole segment from C(z) to s, sampled
+// principal sheet (docs/projection.md): det J > 0 on the whole segment from C(z) to s, sampled
 // densely (log-spaced toward C, evenly toward s). Returns {inverses, off the sheet}.
 std::array<long, 2> checkPrincipalSheet(const Case& c) {
     long inverses = 0, offSheet = 0;

@@ -1,4 +1,4 @@
-// Tests of the painterly pass (SPEC 8) on small analytic renders made in memory:
+// Tests of the painterly pass (docs/outputs.md) on small analytic renders made in memory:
 // coverage, fidelity, determinism, object-id clipping, depth-sized brushes, missing
 // channels, styles and options, the SVG writer and the `paint` command line.
 #include <gtest/gtest.h>

@@ -1,5 +1,5 @@
 // The scene parser: defaults of the smallest scene, every class of bad input (file,
-// line and key in the message), warnings, transforms, repeat and mesh files (SPEC 9, 10).
+// line and key in the message), warnings, transforms, repeat and mesh files (docs/outputs.md).
 #include "cezanne/scene/parse.h"
 
 #include <gtest/gtest.h>
@@ -62,7 +62,7 @@ TEST(ParseScene, SmallestSceneGetsTheDefaults) {
     EXPECT_FALSE(s.camera.depthRange.has_value());
     EXPECT_EQ(s.camera.loc.line, 1);
     EXPECT_TRUE(s.materials.empty());
-    EXPECT_TRUE(s.lights.empty());  // the headlight of SPEC 5 is the renderer's
+    EXPECT_TRUE(s.lights.empty());  // the headlight of docs/scene-format.md is the renderer's
     ASSERT_EQ(s.projections.size(), 1u);
     EXPECT_EQ(s.projections[0].name, "default");
     EXPECT_EQ(s.projections[0].preset, std::optional<std::string>("perspective"));

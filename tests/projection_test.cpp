@@ -1,4 +1,4 @@
-// Invariants of the projection model (SPEC 2-4): round trips, limiting cases,
+// Invariants of the projection model (docs/projection.md): round trips, limiting cases,
 // fixed points, the Jacobian, folds, and extreme parameters.
 #include "cezanne/projection/projection.h"
 

@@ -1,4 +1,4 @@
-// Unit tests of the forward mapping (SPEC 6): the tessellator is crack-free and
+// Unit tests of the forward mapping (docs/projection.md): the tessellator is crack-free and
 // meets tol, a perspective sphere has its analytic silhouette, near_clip cuts
 // geometry open, what lies beyond a fold is dropped, the image does not depend on
 // the thread count, and `cezanne raster` writes the render's channels.
@@ -208,7 +208,7 @@ TEST(Raster, PerspectiveSphereHasAnalyticSilhouette) {
 }
 
 // Geometry at or before near_clip is cut away in eye space: a sphere cut through
-// its center shows its inside (SPEC 2: objects are surfaces), nothing is drawn
+// its center shows its inside (docs/projection.md: objects are surfaces), nothing is drawn
 // nearer than near_clip, and the tracer, which clips alike, agrees.
 TEST(Raster, NearClipCutsGeometryOpen) {
     const int W = 64, H = 48;
@@ -237,7 +237,7 @@ TEST(Raster, NearClipCutsGeometryOpen) {
     EXPECT_LE(mismatch, int(0.02 * W * H));
 }
 
-// A cylinder surface with n = -2 folds 45 degrees off axis (SPEC 4). The parts of
+// A cylinder surface with n = -2 folds 45 degrees off axis (docs/projection.md). The parts of
 // the scene beyond the fold are dropped, flagged, and what is drawn lies on the
 // principal sheet.
 TEST(Raster, GeometryBeyondAFoldIsDropped) {
@@ -262,7 +262,7 @@ TEST(Raster, GeometryBeyondAFoldIsDropped) {
 }
 
 // Each object is drawn with its own projection; a higher layer is drawn over a
-// lower one whatever the depths (SPEC 7), as in the tracer.
+// lower one whatever the depths (docs/fitting.md), as in the tracer.
 TEST(Raster, HigherLayerIsDrawnOverNearerGeometry) {
     const int W = 64, H = 48;
     auto d =

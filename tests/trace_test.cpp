@@ -100,7 +100,7 @@ TEST(Trace, PerspectiveSphereHasAnalyticSilhouette) {
     EXPECT_NEAR(pc.z, 5.0 - 1.1, 0.02);
 }
 
-// Straight warped rays cost exactly one chord per ray (SPEC 4), or none where
+// Straight warped rays cost exactly one chord per ray (docs/projection.md), or none where
 // that chord misses the geometry's bounding box.
 TEST(Trace, StraightRaysCostOneChord) {
     for (const std::string proj :
@@ -501,7 +501,7 @@ TEST(Trace, BundleInterpolationIsBiquadratic) {
             EXPECT_NEAR(bundleInterpolate(values, Vec2(u, v)), f(Vec2(u, v)), 1e-12) << u << " " << v;
 }
 
-// The residual channel is the hit's own reprojection |T(P) - X| (SPEC 4), on
+// The residual channel is the hit's own reprojection |T(P) - X| (docs/projection.md), on
 // every path: straight rays report it from their near end (T is constant along
 // them), bent ones at the hit. Recomputed here from the P channel (float), at
 // the pixel's sample (spp 1).

@@ -1,4 +1,4 @@
-// The validation suite (SPEC 6, 9): the forward mapping and the ray tracer must
+// The validation suite (docs/projection.md): the forward mapping and the ray tracer must
 // draw the same picture. Every scene under scenes/validation/ is ray-traced and
 // rasterized at tol 0.02 px and compared with compareRenders:
 //   - id mismatch <= 0.5 %, and >= 95 % of the mismatched pixels near a silhouette;

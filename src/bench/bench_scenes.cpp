@@ -273,7 +273,7 @@ const std::vector<BenchProjection>& benchProjections() {
         ProjectionDesc curved = preset("curved-C", "perspective");
         curved.center = std::array<Vec2, 4>{Vec2(0, 0), Vec2(0.3, 0), Vec2(0.9, 0.4), Vec2(1.8, 1.0)};
         v.push_back({"curved-C", curved, false});
-        // Bent rays on a curved surface (SPEC 4): the same n blend and curved C on
+        // Bent rays on a curved surface (docs/projection.md): the same n blend and curved C on
         // the spherical preset's sphere.
         ProjectionDesc sphereBlend = preset("sphere-n-blend", "spherical");
         sphereBlend.n = blend.n;

@@ -1,4 +1,4 @@
-// cezanne check: validate a scene and print every resolved value (SPEC 9), as a
+// cezanne check: validate a scene and print every resolved value (docs/outputs.md), as a
 // readable summary or, with --json, one JSON object.
 #include "cezanne/cli/command.h"
 #include "cezanne/cli/scene_setup.h"

@@ -1,4 +1,4 @@
-// cezanne compare A.exr B.exr: the metrics of SPEC 9 as a table or JSON, an optional
+// cezanne compare A.exr B.exr: the metrics of docs/outputs.md as a table or JSON, an optional
 // diff picture, and exit code 1 when a --fail-* threshold is exceeded.
 #include "cezanne/cli/command.h"
 #include "cezanne/cli/validators.h"
@@ -54,7 +54,7 @@ void printTable(const CompareOptions& o, const CompareResult& r,
 }  // namespace
 
 Command addCompareCommand(CLI::App& app) {
-    auto* sub = app.add_subcommand("compare", "metrics between two renders (SPEC 9)");
+    auto* sub = app.add_subcommand("compare", "metrics between two renders (docs/outputs.md)");
     Command cmd = makeCommand(sub);
     auto o = std::make_shared<CompareOptions>();
     sub->add_option("A", o->a, "first render (EXR); depth errors are relative to its Z")

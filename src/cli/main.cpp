@@ -1,5 +1,5 @@
 // The `cezanne` executable: parses the command line, sets up threads and the FPU,
-// runs the chosen subcommand and maps errors to exit codes (SPEC 9).
+// runs the chosen subcommand and maps errors to exit codes (docs/outputs.md).
 #include "cezanne/cli/command.h"
 #include "cezanne/cli/validators.h"
 #include "cezanne/common/error.h"

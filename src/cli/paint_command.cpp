@@ -1,4 +1,4 @@
-// cezanne paint: the painterly pass (SPEC 8) from a render's EXR to a painting,
+// cezanne paint: the painterly pass (docs/outputs.md) from a render's EXR to a painting,
 // written as OUT.png with OUT.exr beside it, and optionally the strokes as SVG.
 #include <cstdio>
 #include <filesystem>
@@ -99,7 +99,7 @@ int runPaint(const PaintArgs& args, const CommonOptions& common) {
 }  // namespace
 
 Command addPaintCommand(CLI::App& app) {
-    CLI::App* sub = app.add_subcommand("paint", "paint a render with brush strokes (SPEC 8)");
+    CLI::App* sub = app.add_subcommand("paint", "paint a render with brush strokes (docs/outputs.md)");
     Command cmd = makeCommand(sub);
     auto args = std::make_shared<PaintArgs>();
     sub->add_option("input", args->input, "the render to paint (EXR)")->required();

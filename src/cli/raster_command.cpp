@@ -1,4 +1,4 @@
-// cezanne raster: the forward mapping (SPEC 6) into an EXR (the render's channels,
+// cezanne raster: the forward mapping (docs/projection.md) into an EXR (the render's channels,
 // residual aside) and a PNG.
 #include "cezanne/cli/command.h"
 #include "cezanne/cli/validators.h"

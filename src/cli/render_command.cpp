@@ -36,7 +36,7 @@ Command addRenderCommand(CLI::App& app) {
     sub->add_option("--seed", opt->seed, "sample jitter seed (default: the scene's [image] seed)")
         ->check(seedValue());
     sub->add_flag("--paint", opt->paint,
-                  "also paint the render (SPEC 8): OUT.paint.png and OUT.paint.exr beside it");
+                  "also paint the render (docs/outputs.md): OUT.paint.png and OUT.paint.exr beside it");
     sub->add_option("--paint-style", opt->paintStyle,
                     "style of --paint (impressionist, expressionist, colorist-wash, pointillist; "
                     "`cezanne paint` takes every parameter)");

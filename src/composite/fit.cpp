@@ -1,5 +1,5 @@
 // Inertial fitting of projection subsets: imaging, moments, Welzl's circle, and
-// the similarity (SPEC 7).
+// the similarity (docs/fitting.md).
 #include "cezanne/composite/fit.h"
 
 #include "cezanne/trace/render.h"

@@ -1,4 +1,4 @@
-// Metrics between two renders (SPEC 9 "compare"), their JSON form and the diff picture.
+// Metrics between two renders (docs/outputs.md "compare"), their JSON form and the diff picture.
 #include "cezanne/image/compare.h"
 #include "cezanne/image/oiio_plugin.h"
 

@@ -1,4 +1,4 @@
-// Render outputs (SPEC 9) with OpenEXR and libpng: the EXR with every channel, the
+// Render outputs (docs/outputs.md) with OpenEXR and libpng: the EXR with every channel, the
 // header attributes and the Cryptomatte layer, the sRGB PNG beside it, written as
 // one set of temporaries (OutputSet); and reading an EXR back.
 #include "cezanne/image/exr.h"

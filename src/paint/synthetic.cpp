@@ -1,6 +1,6 @@
 // An analytic test render: rays from a pinhole camera at the origin against two
 // spheres and a checkered ground, with every G-buffer channel filled as the ray
-// tracer fills it (SPEC 9), so the painterly pass can be tested without files.
+// tracer fills it (docs/outputs.md), so the painterly pass can be tested without files.
 #include "cezanne/paint/synthetic.h"
 
 #include <tbb/parallel_for.h>

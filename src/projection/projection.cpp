@@ -1,5 +1,5 @@
 // The forward transform T, its Jacobian, and the inverse T_z^-1 on the principal
-// sheet (SPEC 2 and 4; the method is explained in projection.h).
+// sheet (docs/projection.md; the method is explained in projection.h).
 #include "cezanne/projection/projection.h"
 
 #include <algorithm>
@@ -23,7 +23,7 @@ inline double scaleFactor(double nz, double z, double logZ, double zs) {
 inline double scaleFactor(double nz, double z, double zs) { return scaleFactor(nz, z, logZFor(nz, z), zs); }
 
 // det J / g^2 = 1 - (n / zs) grad zs . (s - C) at s, from the surface there
-// (SPEC 4); on the half-line s = C + rho e it is H'(u). The sphere and the
+// (docs/projection.md); on the half-line s = C + rho e it is H'(u). The sphere and the
 // cylinder have grad zs / zs = -s / q, q = z^2 + |s|^2 (x alone on the
 // cylinder), so it is (z^2 + (1 + n) |s|^2 - n s . C) / q, written so that it
 // does not cancel: 1 - n |s|^2 / q rounds to 0 for n = -1 once |s| > 1e8 z,

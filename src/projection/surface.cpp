@@ -1,4 +1,4 @@
-// Depth and gradient of each projection surface kind (SPEC 2, "Projection surface").
+// Depth and gradient of each projection surface kind (docs/projection.md, "Projection surface").
 #include "cezanne/projection/surface.h"
 
 #include <algorithm>

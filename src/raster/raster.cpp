@@ -1,4 +1,4 @@
-// The forward mapping's pipeline (SPEC 6): tessellate every object copy, bin the
+// The forward mapping's pipeline (docs/projection.md): tessellate every object copy, bin the
 // screen triangles into tiles, z-buffer each tile, then shade the visible samples.
 #include "cezanne/raster/raster.h"
 
@@ -216,7 +216,7 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
         const int tw = std::min(W, i0 + T) - i0, th = std::min(H, j0 + T) - j0;
         const size_t n = size_t(tw) * th * spp;
 
-        // Sample positions (image pixels), the tracer's (SPEC 1, 5).
+        // Sample positions (image pixels), the tracer's (docs/projection.md).
         std::vector<Vec2> q(n);
         for (int j = 0; j < th; ++j)
             for (int i = 0; i < tw; ++i) {

@@ -1,4 +1,4 @@
-// Near-clipping and adaptive, crack-free splitting of one object copy (SPEC 6).
+// Near-clipping and adaptive, crack-free splitting of one object copy (docs/projection.md).
 #include "cezanne/raster/tessellate.h"
 
 #include "cezanne/common/error.h"

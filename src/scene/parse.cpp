@@ -1,4 +1,4 @@
-// The TOML scene file (SPEC 9) into a validated Scene (SPEC 10). Each table has its
+// The TOML scene file (docs/outputs.md) into a validated Scene (docs/limits.md). Each table has its
 // own reader; a TableReader wraps one TOML table, checks each value it hands out and
 // remembers which keys were read, so the keys nobody asked for can be warned about.
 #include "cezanne/scene/parse.h"
@@ -308,7 +308,7 @@ CameraDesc readCamera(TableReader& r) {
         }
     }
 
-    // SPEC 1: the view needs a direction and an up that is not along it.
+    // docs/projection.md: the view needs a direction and an up that is not along it.
     const Vec3 forward = cam.lookAt - cam.eye;
     if (glm::length(forward) == 0.0) {
         r.fail("look_at", "look_at equals eye: expected a point other than the eye");
@@ -423,7 +423,7 @@ SurfaceDesc readSurface(TableReader& r) {
     return s;
 }
 
-// fit, fit_margin, fit_offset, fit_rotate, fit_scale (SPEC 7). The default
+// fit, fit_margin, fit_offset, fit_rotate, fit_scale (docs/fitting.md). The default
 // projection is never fitted, and fit = false draws unfitted: manual keys there
 // are warned about, not applied.
 void readFit(TableReader& r, ProjectionDesc& p, size_t index) {

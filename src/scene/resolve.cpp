@@ -1,4 +1,4 @@
-// Presets, defaults, depth range, near_clip and window (SPEC 2 "Presets" and 3).
+// Presets, defaults, depth range, near_clip and window (docs/projection.md "Presets" and 3).
 #include "cezanne/scene/resolve.h"
 
 #include <algorithm>
@@ -7,7 +7,7 @@
 namespace cz {
 namespace {
 
-// One row of the preset table of SPEC 2, with L = |look_at - eye|.
+// One row of the preset table of docs/projection.md, with L = |look_at - eye|.
 struct Preset {
     double n;
     std::string surface;  // plane, sphere or cylinder, pinned at L
@@ -104,7 +104,7 @@ ResolvedScene resolveScene(const Scene& scene) {
     rs.spp = scene.image.spp;
     rs.warnings = scene.warnings;
 
-    // Camera frame (SPEC 1).
+    // Camera frame (docs/projection.md).
     const CameraDesc& cam = scene.camera;
     CameraFrame& frame = rs.camera;
     frame.eye = cam.eye;
@@ -123,7 +123,7 @@ ResolvedScene resolveScene(const Scene& scene) {
     frame.halfB = B;
     const double L = frame.lookAtDepth;
 
-    // Depth range and near_clip (SPEC 3): geometry depths, in front of near_clip.
+    // Depth range and near_clip (docs/projection.md): geometry depths, in front of near_clip.
     double geomLo = kInf, geomHi = -kInf;
     for (const Object& o : scene.objects) {
         const auto r = objectDepthRange(o, frame);
@@ -184,7 +184,7 @@ ResolvedScene resolveScene(const Scene& scene) {
     }
     for (const Object& o : scene.objects) rs.projections[size_t(o.projection)].objectCount++;
 
-    // The window of the default projection (SPEC 3).
+    // The window of the default projection (docs/projection.md).
     const ProjectionDesc& pd = scene.projections.front();
     if (pd.window) {
         const auto& w = *pd.window;

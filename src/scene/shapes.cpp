@@ -1,4 +1,4 @@
-// Tessellation of primitives into world-space triangle meshes (SPEC 9 shapes table).
+// Tessellation of primitives into world-space triangle meshes (docs/outputs.md shapes table).
 #include "cezanne/scene/shapes.h"
 
 #include <glm/gtc/matrix_transform.hpp>

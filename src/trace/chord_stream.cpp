@@ -80,7 +80,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                 }
                 if (!chordClear(*s.bounds, ray.a, ray.b)) {
                     // On a curved surface the plan's trust is the bundle's: check
-                    // this ray's chord (SPEC 4's chord error).
+                    // this ray's chord (docs/projection.md's chord error).
                     walks = s.curved &&
                             s.metric->pixels(proj.forwardAt(slabs[ray.next - 1].dm, 0.5 * (ray.a + ray.b)) - ray.X) >
                                 s.tol;

@@ -1,4 +1,4 @@
-// The tile loop of the ray tracer (SPEC 4, 5, 7 compositing, 9 outputs).
+// The ray tracer's tile loop: warped rays, compositing by depth and layer, the G-buffer.
 #include "cezanne/trace/render.h"
 
 #include "cezanne/common/progress.h"

@@ -1,5 +1,5 @@
 // Lambert + Blinn-Phong, shadows and mirrors, with a headlight when the scene has
-// no light (SPEC 5).
+// no light (docs/scene-format.md).
 #include "cezanne/trace/shade.h"
 
 #include <algorithm>

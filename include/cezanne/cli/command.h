@@ -9,7 +9,7 @@
 
 namespace cz {
 
-// Options every subcommand takes (SPEC 9).
+// Options every subcommand takes (docs/outputs.md).
 struct CommonOptions {
     int threads = 0;     // 0: all cores
     bool quiet = false;  // no progress, no summary

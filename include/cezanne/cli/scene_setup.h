@@ -36,7 +36,7 @@ struct LoadedScene {
 };
 
 // Loads, applies the overrides, resolves, builds the Embree scenes and fits the
-// projections (SPEC 7) unless `fit` is false (placements left identity); throws
+// projections (docs/fitting.md) unless `fit` is false (placements left identity); throws
 // InputError.
 std::unique_ptr<LoadedScene> loadAndResolve(const std::filesystem::path& file,
                                             const SceneOverrides& overrides, bool fit = true);
@@ -51,7 +51,7 @@ nlohmann::json resolvedJson(const LoadedScene& loaded);
 void printWarnings(const std::vector<std::string>& warnings, bool quiet);
 
 // The EXR header of a render of `sceneFile`: scene path, window, depth range
-// (SPEC 9) and the tolerance it was made with.
+// (docs/outputs.md) and the tolerance it was made with.
 RenderMetadata renderMetadata(const std::string& sceneFile, const ResolvedScene& rs, double tol);
 
 // The EXR headers of an STMap and of its inverse: the scene, window and depth

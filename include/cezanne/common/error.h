@@ -1,4 +1,4 @@
-// The one error type for bad input (SPEC 10): it names the file, the line, the key
+// The one error type for bad input (docs/limits.md): it names the file, the line, the key
 // and what was expected, and the command line turns it into exit code 2.
 #pragma once
 

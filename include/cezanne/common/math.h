@@ -1,5 +1,5 @@
 // Vector types shared by every stage: double precision for all projection math
-// (SPEC 2-4), floats only at the Embree and image boundaries.
+// (docs/projection.md), floats only at the Embree and image boundaries.
 #pragma once
 
 #include <algorithm>
@@ -36,7 +36,7 @@ inline bool isFinite(const Vec3& v) {
     return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
-// Cubic Bernstein basis B0..B3 at t (SPEC 2).
+// Cubic Bernstein basis B0..B3 at t (docs/projection.md).
 inline std::array<double, 4> bernstein3(double t) {
     const double s = 1.0 - t;
     return {s * s * s, 3.0 * t * s * s, 3.0 * t * t * s, t * t * t};

@@ -1,4 +1,4 @@
-// Compositing of subsets (SPEC 7): per pixel the subset hit with the smallest eye
+// Compositing of subsets (docs/fitting.md): per pixel the subset hit with the smallest eye
 // depth wins, unless a projection's `layer` puts it over the others.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Inertial fitting (SPEC 7, thesis 3.5.1): the similarity that places each
+// Inertial fitting (docs/fitting.md, thesis 3.5.1): the similarity that places each
 // fitted subset's own picture onto the default projection's picture.
 //
 // Each subset is imaged alone under its projection p_i and under p_d by the ray

@@ -1,4 +1,4 @@
-// Metrics between two renders of the same scene (SPEC 9 "compare"): id mismatch,
+// Metrics between two renders of the same scene (docs/outputs.md "compare"): id mismatch,
 // relative depth error where ids agree, colour RMSE and PSNR, residual statistics;
 // their JSON form, the pass/fail thresholds and the picture of where they differ.
 #pragma once

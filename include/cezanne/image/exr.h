@@ -19,7 +19,7 @@ struct RenderMetadata {
     std::string scene;                      // cezanne:scene, the scene file path
     std::array<float, 4> window{};          // cezanne:window  xmin xmax ymin ymax
     std::array<float, 2> depthRange{};      // cezanne:depthRange  z_near z_far
-    bool hasResidual = true;                // false for `raster` (SPEC 6: residual aside)
+    bool hasResidual = true;                // false for `raster` (docs/projection.md: residual aside)
     std::vector<std::pair<std::string, std::string>> extra;  // more string attributes
     // Object names for the CryptoObject layer; empty: no Cryptomatte channels.
     CryptoNames crypto;

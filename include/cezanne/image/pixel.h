@@ -1,4 +1,4 @@
-// One pixel of a render: colour and the G-buffer channels of SPEC 9, in the order
+// One pixel of a render: colour and the G-buffer channels of docs/outputs.md, in the order
 // the EXR file stores them.
 #pragma once
 
@@ -12,7 +12,7 @@
 
 namespace cz {
 
-// Bits of the `flags` channel (SPEC 9).
+// Bits of the `flags` channel (docs/outputs.md).
 enum PixelFlags : unsigned {
     kFlagFold = 1u << 0,        // a fold at this pixel
     kFlagUnrefined = 1u << 1,   // hit not refined to tol
@@ -44,7 +44,7 @@ struct CryptoRank {
     float coverage = 0;
 };
 
-// A whole render. Row 0 is the top row (SPEC 1).
+// A whole render. Row 0 is the top row (docs/projection.md).
 struct Image {
     int width = 0, height = 0;
     std::vector<Pixel> pixels;   // width * height, row-major

@@ -1,4 +1,4 @@
-// The painterly post pass (SPEC 8): a render and its G-buffer in, a painting out.
+// The painterly post pass (docs/outputs.md): a render and its G-buffer in, a painting out.
 #pragma once
 
 #include <cstdint>

@@ -1,4 +1,4 @@
-// The parameters of the painterly pass (SPEC 8): Hertzmann 1998's layer and
+// The parameters of the painterly pass (docs/outputs.md): Hertzmann 1998's layer and
 // stroke parameters, Meier 1996's G-buffer guidance, and the named styles.
 #pragma once
 

@@ -1,8 +1,8 @@
-// One resolved projection (SPEC 2 and 4): the depth curve n(z), the center curve
+// One resolved projection (docs/projection.md): the depth curve n(z), the center curve
 // C(z), the projection surface zs, and the skew point K with its pivot, together
 // with the forward transform T and its inverse T_z^-1.
 //
-// Names follow the SPEC: p = (x, y, z) is an eye point, s its skewed (x, y), X a
+// Names follow docs/projection.md: p = (x, y, z) is an eye point, s its skewed (x, y), X a
 // screen point, g = (z / zs)^n the size-with-distance factor.
 //
 // The inverse. Because g is a positive scalar, T(s) = X means
@@ -11,10 +11,10 @@
 // in u = log rho,
 //     H(u) = u + log g(C + e^u e) - log |X - C| = 0,
 // whose derivative is H'(u) = 1 - n rho (grad zs . e) / zs = det J / g^2 (det J
-// of SPEC 4). H -> -inf as rho -> 0 (at C, det J = g^2 > 0), so the principal
+// of docs/projection.md). H -> -inf as rho -> 0 (at C, det J = g^2 > 0), so the principal
 // sheet (det J > 0 on the whole segment from C to s) is exactly the first root
 // of H along the half-line, found where H is still increasing. The iteration is
-// the SPEC's damped Newton continued from C, reduced to the one direction in
+// the documented damped Newton continued from C, reduced to the one direction in
 // which the solution can lie; it works in logs, so |n| = 12 cannot overflow.
 #pragma once
 
@@ -48,7 +48,7 @@ struct Projection {
     Surface surface = PlaneSurface{1.0};
     Vec3 K{0.0, 0.0, 1.0};   // skew point, Kz > 0
     double skewPivot = 0.0;  // z_k
-    double zNear = 0.0;      // depth range that parameterizes n and C (SPEC 3)
+    double zNear = 0.0;      // depth range that parameterizes n and C (docs/projection.md)
     double zFar = 1.0;
 
     // t(z) = clamp((z - z_near) / (z_far - z_near), 0, 1); 0 for an empty range.
@@ -75,7 +75,7 @@ struct Projection {
     double logG(const Vec2& s, double z) const;
     double g(const Vec2& s, double z) const;
 
-    // The screen point of T(p) (SPEC 2); z is kept by the caller. Never NaN for
+    // The screen point of T(p) (docs/projection.md); z is kept by the caller. Never NaN for
     // z > 0; may be +-inf where g overflows a double.
     Vec2 forward(const Vec3& p) const;
 
@@ -142,7 +142,7 @@ struct Projection {
 
     // Guesses for T_z^-1(X) from the surface depth zs that a neighbouring point
     // saw. T_z^-1(X) lies on the half-line from C(z) through X at the distance
-    // rho with rho g = |X - C|, g = (z / zs)^n(z) (SPEC 2): exact where zs is
+    // rho with rho g = |X - C|, g = (z / zs)^n(z) (docs/projection.md): exact where zs is
     // known (a plane), close where the surface changes little between the
     // points. log zs at the eye point p = T_z^-1(X); NaN where n(z) = 0 or X = C(z):
     double logSurfaceDepth(const DepthTerms& t, const Vec2& X, const Vec3& p) const;
@@ -167,7 +167,7 @@ struct Projection {
         return {InverseStatus::Ok, s, unskew(s, z)};
     }
 
-    // Whether eye point p lies on the principal sheet (SPEC 4): the principal
+    // Whether eye point p lies on the principal sheet (docs/projection.md): the principal
     // inverse of its own image gives it back. Points off it are clipped, by the
     // rasterizer as by the tracer.
     bool onPrincipalSheet(const Vec3& p) const;
@@ -177,7 +177,7 @@ struct Projection {
     Vec3 rayTangent(const Vec3& p) const;
 
     // Whether n(z), C(z) are constant, and the warped rays are straight lines
-    // (SPEC 4): n = 0 on any surface; n = -1 with C = 0 on any surface; a plane
+    // (docs/projection.md): n = 0 on any surface; n = -1 with C = 0 on any surface; a plane
     // with n = -1 and constant C. Skew keeps straight rays straight.
     bool nConstant() const;
     bool centerConstant() const;

@@ -1,4 +1,4 @@
-// The projection surface zs(a, b) of SPEC 2: the four kinds as a closed set
+// The projection surface zs(a, b) of docs/projection.md: the four kinds as a closed set
 // (std::variant), each giving the surface depth and its gradient with respect to
 // the skewed point s at eye depth z.
 //

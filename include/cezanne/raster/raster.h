@@ -1,4 +1,4 @@
-// The forward mapping (SPEC 6), the thesis's way of drawing a scene: tessellate
+// The forward mapping (docs/projection.md), the thesis's way of drawing a scene: tessellate
 // every object adaptively, send each vertex through T (and its projection's
 // placement), and rasterize the screen triangles orthographically with a z-buffer
 // on eye depth; then shade each visible sample with the ray tracer's shading.

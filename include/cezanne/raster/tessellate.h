@@ -1,7 +1,7 @@
-// Adaptive tessellation for the forward mapping (SPEC 6): one object copy, in eye
+// Adaptive tessellation for the forward mapping (docs/projection.md): one object copy, in eye
 // space, clipped at near_clip, split until every edge's image under T is within
 // `tol` pixels of a straight screen segment, with what lies off the principal
-// sheet (SPEC 4) cut away.
+// sheet (docs/projection.md) cut away.
 //
 // Crack-freeness. Whether an edge is split, and where its midpoint lies, depend
 // on the edge's two end points only (the decision is cached by the edge's key,
@@ -43,7 +43,7 @@ struct BaseMesh {
 BaseMesh eyeSpaceMesh(const Object& object, int instanceId, const CameraFrame& camera);
 
 // Where an eye point lands in the picture: T of its projection, then the
-// projection's placement (SPEC 7), then image pixels (x right, y down, pixel
+// projection's placement (docs/fitting.md), then image pixels (x right, y down, pixel
 // (i, j) covering [i, i + 1) x [j, j + 1)).
 struct ScreenMap {
     const Projection* projection = nullptr;
@@ -89,7 +89,7 @@ struct Tessellation {
     long culled = 0;                        // triangles left out wholly off the image
 };
 
-// Tessellates `base` for `map` (SPEC 6). Deterministic: a pure function of its
+// Tessellates `base` for `map` (docs/projection.md). Deterministic: a pure function of its
 // arguments. Throws InputError (the --tol is too small) past settings.maxTriangles.
 Tessellation tessellate(const BaseMesh& base, const ScreenMap& map,
                         const TessellationSettings& settings);

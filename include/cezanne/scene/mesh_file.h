@@ -1,5 +1,5 @@
 // Loads a mesh file (OBJ, PLY, glTF/GLB and whatever else assimp reads) into one
-// triangle mesh in the file's own coordinates, node transforms applied (SPEC 9, mesh).
+// triangle mesh in the file's own coordinates, node transforms applied (docs/outputs.md, mesh).
 #pragma once
 
 #include "cezanne/common/error.h"

@@ -1,4 +1,4 @@
-// Reads and validates a TOML scene file (SPEC 9, 10). Each table has its own
+// Reads and validates a TOML scene file (docs/outputs.md). Each table has its own
 // reader; the result has geometry in world space and raw projection parameters.
 #pragma once
 

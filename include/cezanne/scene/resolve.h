@@ -1,4 +1,4 @@
-// Resolution (SPEC 3): from the scene as written to the values every stage uses:
+// Resolution (docs/projection.md): from the scene as written to the values every stage uses:
 // the camera frame and half angles, the depth range, near_clip, the window, and
 // each projection with its preset and defaults applied.
 #pragma once
@@ -11,7 +11,7 @@
 
 namespace cz {
 
-// Eye space of SPEC 1: x right, y up, z depth in front of the eye.
+// Eye space of docs/projection.md: x right, y up, z depth in front of the eye.
 struct CameraFrame {
     Vec3 eye{0.0}, right{1, 0, 0}, up{0, 1, 0}, forward{0, 0, -1};
     double halfA = 0.5;  // A: horizontal half angle, radians
@@ -29,7 +29,7 @@ struct CameraFrame {
     Vec3 directionToWorld(const Vec3& d) const { return d.x * right + d.y * up + d.z * forward; }
 };
 
-// The screen window and the pixel convention of SPEC 1.
+// The screen window and the pixel convention of docs/projection.md.
 struct Window {
     double xmin = -1, xmax = 1, ymin = -1, ymax = 1;
 
@@ -50,7 +50,7 @@ struct Window {
 };
 
 // X_d = c_d + k R (X_i - c_i): how a subset's own picture is placed in the
-// default projection's picture (SPEC 7). Identity unless fitted.
+// default projection's picture (docs/fitting.md). Identity unless fitted.
 struct Similarity {
     Vec2 ci{0.0}, cd{0.0};
     Mat2 R{1.0};
@@ -74,7 +74,7 @@ struct ResolvedScene {
     const Scene* scene = nullptr;
     int width = 640, height = 480, spp = 1;
     CameraFrame camera;
-    double zNear = 0.0, zFar = 1.0;  // depth range (SPEC 3)
+    double zNear = 0.0, zFar = 1.0;  // depth range (docs/projection.md)
     double nearClip = 1e-4;
     Window window;
     std::vector<ResolvedProjection> projections;
@@ -87,10 +87,10 @@ ResolvedScene resolveScene(const Scene& scene);
 // Eye-depth range [min, max] of one object's copies (all instances).
 std::array<double, 2> objectDepthRange(const Object& object, const CameraFrame& camera);
 
-// Half angles (A, B) for a field of view on the shorter axis (SPEC 3).
+// Half angles (A, B) for a field of view on the shorter axis (docs/projection.md).
 std::array<double, 2> halfAngles(double fovDegrees, int width, int height);
 
-// The window of SPEC 3 for a projection without one: the bounding box of the
+// The window of docs/projection.md for a projection without one: the bounding box of the
 // surface points over the field of view, widened to the image aspect.
 Window surfaceWindow(const Surface& surface, double halfA, double halfB, int width, int height);
 

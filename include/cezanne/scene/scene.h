@@ -1,4 +1,4 @@
-// The scene as the file describes it (SPEC 9), after parsing and validation but
+// The scene as the file describes it (docs/outputs.md), after parsing and validation but
 // before resolution: geometry is already in world space, projections are still the
 // user's raw parameters (presets and defaults are applied by scene/resolve.h).
 #pragma once
@@ -82,7 +82,7 @@ struct Object {
     SourceLoc loc;                // of the [[object]] table
 
     int instances() const { return repeatCount[0] * repeatCount[1] * repeatCount[2]; }
-    // instanceId = ix + count_x (iy + count_y iz) (SPEC 9) -> world offset of that copy.
+    // instanceId = ix + count_x (iy + count_y iz) (docs/outputs.md) -> world offset of that copy.
     Vec3 instanceOffset(int instanceId) const {
         const int ix = instanceId % repeatCount[0];
         const int iy = (instanceId / repeatCount[0]) % repeatCount[1];
@@ -100,7 +100,7 @@ struct SurfaceDesc {
     std::optional<std::array<std::array<double, 4>, 4>> depths;  // bezier, depths[row][col], row 0 = top
 };
 
-// How a fitted projection's subset is placed (SPEC 7): the mode and the manual
+// How a fitted projection's subset is placed (docs/fitting.md): the mode and the manual
 // adjustment applied after the fit.
 struct FitControls {
     bool translateOnly = false;  // fit = "translate": R = I, k = 1, centroids only

@@ -1,4 +1,4 @@
-// Tessellation of the scene file's primitives (SPEC 9, shapes table) into triangle
+// Tessellation of the scene file's primitives (docs/outputs.md, shapes table) into triangle
 // meshes, and the object transform (scale, then rotate, then translate).
 //
 // Every mesh made here has one normal per vertex and counter-clockwise triangles

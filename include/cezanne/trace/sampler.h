@@ -10,7 +10,7 @@
 namespace cz {
 
 // Offset in [0, 1)^2 of sample `s` of `count` in pixel `pixel`; one sample is the
-// pixel center (0.5, 0.5) exactly (SPEC 1).
+// pixel center (0.5, 0.5) exactly (docs/projection.md).
 Vec2 samplePosition(uint32_t s, uint32_t count, uint32_t pixel, uint64_t seed);
 
 }  // namespace cz

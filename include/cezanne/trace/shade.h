@@ -1,4 +1,4 @@
-// Shading at a visible point (SPEC 5), shared by the ray tracer and the
+// Shading at a visible point (docs/scene-format.md), shared by the ray tracer and the
 // rasterizer: Lambert plus Blinn-Phong toward the physical eye, point, directional
 // and ambient lights, shadow rays and mirror reflection by straight world rays.
 // All in eye space, which is world space moved rigidly, so lighting is unchanged.

@@ -1,8 +1,8 @@
-// Tracing one warped ray (SPEC 4): the curve gamma(z) = T_z^-1(X) of eye points
+// Tracing one warped ray (docs/projection.md): the curve gamma(z) = T_z^-1(X) of eye points
 // that land on screen point X, as a polyline of straight chords, one per depth
 // slab, in depth order, stopping at the first hit; slabs are split only where the
 // chord's midpoint strays more than `tol` pixels from X (or, stricter than the
-// SPEC, its quarter points do: kChordChecks), and a hit is refined until its
+// docs/projection.md, its quarter points do: kChordChecks), and a hit is refined until its
 // reprojection residual |T(H) - X| is within `tol`.
 //
 // The walk is resumable (WarpedRayWalker): it hands out one segment at a time and
@@ -61,7 +61,7 @@ struct PixelMetric {
         : origin(w.xmin, w.ymax), perPixel((w.xmax - w.xmin) / width, (w.ymax - w.ymin) / height),
           scale(double(width) / (w.xmax - w.xmin), double(height) / (w.ymax - w.ymin)) {}
     // Window::screenPoint (to rounding): image position (px, py) in pixels, py
-    // from the top, to the screen point (SPEC 1).
+    // from the top, to the screen point (docs/projection.md).
     Vec2 screenPoint(double px, double py) const {
         return {origin.x + px * perPixel.x, origin.y - py * perPixel.y};
     }
@@ -178,7 +178,7 @@ T bundleInterpolate(const std::array<T, kBundle>& f, const Vec2& uv) {
 }
 
 // Where on a chord (as a fraction of the way from its near end) its error is
-// measured. SPEC 4 measures the midpoint; its quarter points are measured too,
+// measured. docs/projection.md measures the midpoint; its quarter points are measured too,
 // where the midpoint holds, because a warped ray's image can bend one way and
 // then the other (an inflection: n blends on a curved surface). Such a chord was
 // within tol at its midpoint and 0.44 px off at t = 0.8 (the workshop, sphere n
@@ -590,7 +590,7 @@ private:
     // principal one. (Planes have a closed form: no need.)
     //
     // The start: s - C(z) lies along X - C(z), at the distance rho with
-    // rho g = |X - C|, g = (z / zs)^n(z) (SPEC 2). Each end's own rho gives the
+    // rho g = |X - C|, g = (z / zs)^n(z) (docs/projection.md). Each end's own rho gives the
     // surface depth zs it saw; log zs is interpolated in log z between the ends,
     // and n(z), C(z) are taken at z itself, so the guess is exact on a plane and
     // off only by the surface's change along the curve. (The chord's own point,
@@ -624,7 +624,7 @@ private:
         return {z, inv.p, inv.ok(), warmStart_ && inv.ok() ? logSurfaceAt(z, inv.p) : std::nan("")};
     }
 
-    // The error of a chord (SPEC 4): where its midpoint lands, in pixels from X;
+    // The error of a chord (docs/projection.md): where its midpoint lands, in pixels from X;
     // where that is within tol and the chord may reach the geometry (`mayHit`),
     // where its quarter points land too (kChordChecks).
     double chordError(const Vec3& a, const Vec3& b, bool mayHit) const {
