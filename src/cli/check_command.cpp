@@ -16,6 +16,8 @@ using nlohmann::json;
 json vec(const Vec2& v) { return json::array({v.x, v.y}); }
 json vec(const Vec3& v) { return json::array({v.x, v.y, v.z}); }
 
+}  // namespace
+
 json surfaceJson(const Surface& s) {
     json j;
     j["kind"] = surfaceKind(s);
@@ -25,8 +27,6 @@ json surfaceJson(const Surface& s) {
     if (const auto* p = std::get_if<BezierSurface>(&s)) j["depths"] = p->depths;
     return j;
 }
-
-}  // namespace
 
 json resolvedJson(const LoadedScene& ls) {
     const ResolvedScene& rs = ls.resolved;

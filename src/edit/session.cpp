@@ -177,15 +177,6 @@ toml::table geometryPart(const toml::table& doc) {
 json vec(const Vec2& v) { return json::array({v.x, v.y}); }
 json vec(const Vec3& v) { return json::array({v.x, v.y, v.z}); }
 
-json surfaceJson(const Surface& s) {
-    json j;
-    j["kind"] = surfaceKind(s);
-    if (const auto* p = std::get_if<PlaneSurface>(&s)) j["distance"] = p->distance;
-    if (const auto* p = std::get_if<SphereSurface>(&s)) j["radius"] = p->radius;
-    if (const auto* p = std::get_if<CylinderSurface>(&s)) j["radius"] = p->radius;
-    if (const auto* p = std::get_if<BezierSurface>(&s)) j["depths"] = p->depths;
-    return j;
-}
 
 // n(z) and C(z) sampled over the depth range by the projection's own functions,
 // for the function window to draw.

@@ -46,6 +46,8 @@ std::unique_ptr<LoadedScene> resolveLoaded(Scene scene, const SceneOverrides& ov
 
 // Every resolved value, the object `check --json` prints.
 nlohmann::json resolvedJson(const LoadedScene& loaded);
+// A projection surface as check --json prints it ({"kind", and its parameters}).
+nlohmann::json surfaceJson(const Surface& surface);
 
 // Prints warnings to stderr ("cezanne: warning: ...") unless quiet.
 void printWarnings(const std::vector<std::string>& warnings, bool quiet);
