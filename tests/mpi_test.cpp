@@ -173,6 +173,28 @@ TEST(Mpi, MoreRanksThanTiles) {
     fs::remove_all(dir);
 }
 
+// sweep --mpi: whole cells over the ranks; rank 0's sheet and kept EXRs are the
+// bytes one process writes.
+TEST(Mpi, SweepSameBytesAsOneProcess) {
+    SKIP_WITHOUT_MPI();
+    const fs::path dir = freshDir("sweep");
+    const std::string sweep = std::string(CZ_BINARY) + " sweep " + scenePath("default") +
+                              " --param camera.fov=40,60 --param projection.blend.n[0]=-1,1" + kSize +
+                              " --threads 1 --keep";
+    Outcome r = run(sweep + " -o " + (dir / "one.png").string(), dir / "one.log");
+    ASSERT_EQ(r.exitCode(), 0) << r.out;
+    r = run(mpirun(2) + sweep + " --mpi -o " + (dir / "mpi.png").string(), dir / "mpi.log");
+    ASSERT_EQ(r.exitCode(), 0) << r.out;
+    const std::string one = readAll(dir / "one.png");
+    EXPECT_GT(one.size(), 100u);
+    EXPECT_TRUE(readAll(dir / "mpi.png") == one) << "the sheets differ";
+    for (int i = 0; i < 4; ++i) {
+        const std::string cell = std::string("-").append(std::to_string(i)).append(".exr");
+        EXPECT_TRUE(readAll(dir / ("mpi" + cell)) == readAll(dir / ("one" + cell))) << cell << " differs";
+    }
+    fs::remove_all(dir);
+}
+
 // Rank 1 dies by SIGKILL after sending its first tile (CZ_MPI_TEST_KILL), while
 // the second job rank 0 queued at it is still to do: the job fails, names rank
 // 1, writes nothing and keeps an earlier output; a run after it writes the

@@ -1,6 +1,7 @@
 // cezanne sweep: every combination of a few scene parameters rendered into a
 // labelled contact sheet (PNG), with the cells' EXRs on --keep.
 #include "cezanne/cli/sweep.h"
+#include "cezanne/distrib/mpi.h"
 
 #include "cezanne/cli/command.h"
 #include "cezanne/common/progress.h"
@@ -8,6 +9,8 @@
 #include "cezanne/scene/parse_table.h"
 #include "cezanne/scene/resolve.h"
 
+#include <optional>
+#include <span>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -366,6 +369,7 @@ Command addSweepCommand(CLI::App& app) {
         std::vector<std::string> params;
         std::string output;
         bool keep = false;
+        bool mpi = false;
         double tol = 0.05;
         uint64_t seed = 0;
         SceneOverrides overrides;
@@ -384,9 +388,14 @@ Command addSweepCommand(CLI::App& app) {
     sub->add_option("--tol", opt->tol, "chord and residual tolerance in pixels (default 0.05)")
         ->check(CLI::PositiveNumber);
     sub->add_option("--seed", opt->seed, "sample jitter seed (default: each cell's [image] seed)");
+    sub->add_flag("--mpi", opt->mpi,
+                  "share the cells out over the ranks of `mpirun -np N`, whole renders each (rank 0 "
+                  "writes; docs/mpi.md)");
     addSceneOverrides(sub, opt->overrides);
 
     cmd.run = [opt, common = cmd.common, sub]() -> int {
+        std::optional<MpiSession> mpi;
+        if (opt->mpi) mpi.emplace();
         std::vector<SweepParam> params;
         for (const std::string& p : opt->params) params.push_back(parseSweepParam(p));
         const std::filesystem::path out = opt->output.empty()
@@ -404,10 +413,21 @@ Command addSweepCommand(CLI::App& app) {
         const bool sceneSeed = !sub->count("--seed");
         std::vector<Image> cells(sweep.size());
         std::vector<std::unique_ptr<LoadedScene>> kept;
-        Progress progress("sweep", long(sweep.size()), common->quiet);
-        for (size_t i = 0; i < sweep.size(); ++i) {
-            cells[i] = sweep.render(i, settings, sceneSeed);
-            progress.advance();
+        Progress progress("sweep", long(sweep.size()), common->quiet || (mpi && !mpi->root()));
+        if (mpi) {  // whole cells over the ranks; rank 0 keeps them and writes
+            distributeJobs(
+                *mpi, int(sweep.size()),
+                [&](int cell) { return packImage(sweep.render(size_t(cell), settings, sceneSeed)); },
+                [&](int cell, std::span<const std::byte> bytes) {
+                    cells[size_t(cell)] = unpackImage(bytes);
+                    progress.advance();
+                });
+            if (!mpi->root()) return 0;
+        } else {
+            for (size_t i = 0; i < sweep.size(); ++i) {
+                cells[i] = sweep.render(i, settings, sceneSeed);
+                progress.advance();
+            }
         }
         progress.finish();
         if (opt->keep) {

@@ -3,6 +3,8 @@
 #include "cezanne/distrib/mpi.h"
 
 #include "cezanne/common/error.h"
+#include <algorithm>
+#include <cstring>
 
 #ifdef CZ_HAVE_MPI
 #define OMPI_SKIP_MPICXX 1
@@ -377,5 +379,31 @@ JobsReport distributeJobs(const MpiSession& session, int count, const JobRunner&
 }
 
 #endif
+
+std::vector<std::byte> packImage(const Image& image) {
+    const int32_t head[3] = {image.width, image.height, int32_t(!image.crypto.empty())};
+    const size_t px = image.pixels.size() * sizeof(Pixel), cr = image.crypto.size() * sizeof(CryptoRank);
+    std::vector<std::byte> bytes(sizeof head + px + cr);
+    std::memcpy(bytes.data(), head, sizeof head);
+    std::memcpy(bytes.data() + sizeof head, image.pixels.data(), px);
+    if (cr) std::memcpy(bytes.data() + sizeof head + px, image.crypto.data(), cr);
+    return bytes;
+}
+
+Image unpackImage(std::span<const std::byte> bytes) {
+    int32_t head[3] = {0, 0, 0};
+    if (bytes.size() >= sizeof head) std::memcpy(head, bytes.data(), sizeof head);
+    const size_t n = size_t(std::max(head[0], 0)) * size_t(std::max(head[1], 0));
+    const size_t px = n * sizeof(Pixel), cr = head[2] ? n * kCryptoRanks * sizeof(CryptoRank) : 0;
+    if (head[0] <= 0 || head[1] <= 0 || bytes.size() != sizeof head + px + cr)
+        throw RenderError("a rank sent " + std::to_string(bytes.size()) + " bytes, not a packed image");
+    Image image(head[0], head[1]);
+    std::memcpy(image.pixels.data(), bytes.data() + sizeof head, px);
+    if (cr) {
+        image.crypto.resize(n * kCryptoRanks);
+        std::memcpy(image.crypto.data(), bytes.data() + sizeof head + px, cr);
+    }
+    return image;
+}
 
 }  // namespace cz

@@ -3,6 +3,8 @@
 // can use (docs/mpi.md). Compiles without MPI: then MpiSession refuses to start.
 #pragma once
 
+#include "cezanne/image/pixel.h"
+
 #include <cstddef>
 #include <functional>
 #include <span>
@@ -73,5 +75,11 @@ using JobRunner = std::function<std::vector<std::byte>(int job)>;
 using JobCollector = std::function<void(int job, std::span<const std::byte> bytes)>;
 JobsReport distributeJobs(const MpiSession& session, int count, const JobRunner& run,
                           const JobCollector& collect);
+
+// A whole render as bytes (width, height, pixels, Cryptomatte ranks) and back: what
+// a job of whole renders (sweep --mpi) sends to rank 0. unpackImage throws
+// RenderError on bytes that are not a packed image.
+std::vector<std::byte> packImage(const Image& image);
+Image unpackImage(std::span<const std::byte> bytes);
 
 }  // namespace cz
