@@ -18,7 +18,10 @@ add_library(cezanne_fuzz_core STATIC
   ${CZ_ROOT}/src/scene/mesh_file.cpp
   ${CZ_ROOT}/src/projection/projection.cpp
   ${CZ_ROOT}/src/projection/surface.cpp
+  ${CZ_ROOT}/src/common/output_files.cpp
   ${CZ_ROOT}/src/image/exr.cpp
+  ${CZ_ROOT}/src/image/cryptomatte.cpp
+  ${CZ_ROOT}/src/image/oiio_plugin.cpp
   ${CZ_ROOT}/src/image/render_input.cpp
   ${CZ_ROOT}/src/image/compare.cpp)
 target_include_directories(cezanne_fuzz_core PUBLIC ${CZ_ROOT}/include)
@@ -26,7 +29,8 @@ target_include_directories(cezanne_fuzz_core PUBLIC ${CZ_ROOT}/include)
 target_compile_options(cezanne_fuzz_core PUBLIC ${CZ_FUZZ_SANITIZE} -fsanitize=fuzzer-no-link)
 target_link_options(cezanne_fuzz_core PUBLIC ${CZ_FUZZ_SANITIZE})
 target_link_libraries(cezanne_fuzz_core PUBLIC
-  TBB::tbb glm::glm tomlplusplus::tomlplusplus assimp::assimp PkgConfig::OIIO Threads::Threads)
+  TBB::tbb glm::glm tomlplusplus::tomlplusplus assimp::assimp OpenEXR::OpenEXR PNG::PNG
+  Threads::Threads nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 
 function(cz_fuzzer name source)
   add_executable(${name} ${source})

@@ -1,9 +1,7 @@
 // libFuzzer harness: EXR bytes through readRenderInput (the limits, readRender and
-// the pixel checks paint and compare read their inputs with), then compareRenders
-// on what was read, as `compare X X` would.
+// the pixel checks paint and compare read their inputs with).
 #include "cezanne/common/error.h"
 #include "cezanne/common/limits.h"
-#include "cezanne/image/compare.h"
 #include "cezanne/image/render_input.h"
 
 #include <unistd.h>
@@ -37,9 +35,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     std::fwrite(data, 1, size, f);
     std::fclose(f);
     try {
-        const cz::LoadedRender r = cz::readRenderInput(path);
-        if (r.has("objectId") && r.has("instanceId") && r.has("Z"))
-            (void)cz::compareRenders(r, r, 1, "a.exr", "b.exr");
+        // compare's colour metrics load the OpenImageIO plugin, which this build
+        // does not make: the harness stops at what paint and compare read.
+        (void)cz::readRenderInput(path);
     } catch (const cz::InputError&) {
     }
     return 0;

@@ -49,7 +49,7 @@ run() {
   # loading a valid PLY with normals and colours (fuzz/seeds/ply/quad_normals.ply).
   local leaks=1
   case $h in obj | ply) leaks=0 ;; esac
-  nice -n 10 "$B/fuzz/fuzz_$h" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
+  ASAN_OPTIONS=detect_leaks=$leaks nice -n 10 "$B/fuzz/fuzz_$h" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
     -detect_leaks=$leaks \
     -print_final_stats=1 -artifact_prefix="$B/artifacts/$h/" "$B/corpus/$h" >"$log" 2>&1 || true
   local last execs crashes
