@@ -166,7 +166,8 @@ if(CZ_BUILD_TESTS)
   # The editor in headless Chromium; SKIP (77) where Chromium is not installed.
   add_test(NAME EditorBrowser COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tests/editor_browser_test.py
            $<TARGET_FILE:cezanne> ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(EditorBrowser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  set_tests_properties(EditorBrowser PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300
+    ENVIRONMENT "CZ_EDITOR_SHOTS=${CMAKE_CURRENT_BINARY_DIR}/editor-shots")
 endif()
 
 if(CZ_BUILD_BENCH)

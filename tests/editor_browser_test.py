@@ -2,7 +2,8 @@
 """The editor in a real browser (headless Chromium through Selenium): the page
 loads, dragging an n(z) control point changes the preview, Save writes the new
 n, the transform window draws the warped scene, and the console stays clean.
-Screenshots of each window go to results/editor/. Exits 77 (ctest SKIP) when
+Screenshots of each window go to $CZ_EDITOR_SHOTS (the suite gives its build
+folder; `CZ_EDITOR_SHOTS=results/editor` regenerates the committed ones). Exits 77 (ctest SKIP) when
 Chromium or its driver is not installed.
 
 usage: editor_browser_test.py CEZANNE_BINARY SOURCE_DIR
@@ -36,7 +37,7 @@ def main():
         print("python3-selenium not installed: skipped")
         return SKIP
 
-    shots = os.path.join(source, "results", "editor")
+    shots = os.environ.get("CZ_EDITOR_SHOTS") or os.path.join(source, "results", "editor")
     os.makedirs(shots, exist_ok=True)
     work = tempfile.mkdtemp(prefix="cz_browser_")
     scene = os.path.join(work, "spherical.toml")
