@@ -260,6 +260,20 @@ const aiScene* postProcess(Assimp::Importer& importer) {
                                    "' failed: " + why);
 }
 
+// What the importer read (`scene`, null where it failed), checked, post-processed
+// and converted; every failure as one InputError.
+TriangleMesh finishImport(Assimp::Importer& importer, const aiScene* scene, const std::string& name,
+                          const SourceLoc& loc, const std::string& key, MeshGroups* groups) {
+    try {
+        if (scene != nullptr) scene = postProcess(importer);
+    } catch (const std::runtime_error& e) {
+        importFailed(name, loc, key, e.what());
+    }
+    if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0)
+        importFailed(name, loc, key, importer.GetErrorString());
+    return convertScene(scene, name, loc, key, groups);
+}
+
 }  // namespace
 
 TriangleMesh loadMeshMemory(const void* data, size_t size, const std::string& hint,
@@ -272,14 +286,7 @@ TriangleMesh loadMeshMemory(const void* data, size_t size, const std::string& hi
     configure(importer, false);
     // Read without post-processing, checked, then post-processed (postProcess).
     const aiScene* scene = importer.ReadFileFromMemory(data, size, 0, hint.c_str());
-    try {
-        if (scene != nullptr) scene = postProcess(importer);
-    } catch (const std::runtime_error& e) {
-        importFailed(name, loc, key, e.what());
-    }
-    if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0)
-        importFailed(name, loc, key, importer.GetErrorString());
-    return convertScene(scene, name, loc, key, nullptr);
+    return finishImport(importer, scene, name, loc, key, nullptr);
 }
 
 TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& loc,
@@ -309,14 +316,7 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
     Assimp::Importer importer;
     configure(importer, groups != nullptr);
     const aiScene* scene = importer.ReadFile(name, 0);
-    try {
-        if (scene != nullptr) scene = postProcess(importer);
-    } catch (const std::runtime_error& e) {
-        importFailed(name, loc, key, e.what());
-    }
-    if (scene == nullptr || (scene->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0)
-        importFailed(name, loc, key, importer.GetErrorString());
-    return convertScene(scene, name, loc, key, groups);
+    return finishImport(importer, scene, name, loc, key, groups);
 }
 
 }  // namespace cz
