@@ -1,5 +1,6 @@
 // cezanne edit: the interactive editor, a local web server with the page and the
 // JSON API (docs/editor.md); serves until interrupted.
+#include "cezanne/cli/validators.h"
 #include "cezanne/cli/command.h"
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/edit/server.h"
@@ -33,10 +34,10 @@ Command addEditCommand(CLI::App& app) {
     CLI::App* sub = cmd.app;
     sub->add_option("scene", opt->scene, "scene file (TOML)")->required();
     sub->add_option("--port", opt->port, "port to listen on (default 8640; 0: any free port)")
-        ->check(CLI::Range(0, 65535));
+        ->check(integerIn(0, 65535));
     sub->add_option("--bind", opt->bind, "address to listen on (default 127.0.0.1, this machine only)");
     sub->add_option("--tol", opt->tol, "chord and residual tolerance in pixels (default 0.05)")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveNumber());
     sub->add_flag("--no-previews", opt->noPreviews, "render only at the scene's own settings");
     addSceneOverrides(sub, opt->overrides);
     cmd.run = [opt, common = cmd.common]() -> int {

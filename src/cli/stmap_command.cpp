@@ -1,5 +1,6 @@
 // cezanne stmap: the STMap from a projection's picture to a perspective plate from the
 // same eye (OUT.exr) and its inverse (OUT.inverse.exr), for compositors.
+#include "cezanne/cli/validators.h"
 #include "cezanne/cli/command.h"
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/common/error.h"
@@ -39,14 +40,16 @@ Command addStmapCommand(CLI::App& app) {
                     "OUT.inverse.exr, PNG previews beside both");
     sub->add_option("--plate-fov", opt->plateFov,
                     "field of view of the perspective plate, degrees on the shorter axis "
-                    "(default: the scene's fov)");
+                    "(default: the scene's fov)")
+        ->check(numberIn(0, Bound::Open, 180, Bound::Open));
     sub->add_option("--overscan", opt->overscan,
                     "the plate spans F times the plate fov's extent, with F times the pixels "
-                    "(default 1)");
+                    "(default 1)")
+        ->check(positiveNumber());
     sub->add_option("--width", opt->overrides.width, "map width in pixels (overrides [image])")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveInt());
     sub->add_option("--height", opt->overrides.height, "map height in pixels (overrides [image])")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveInt());
 
     cmd.run = [opt, common = cmd.common]() -> int {
         auto loaded = loadAndResolve(opt->scene, opt->overrides);

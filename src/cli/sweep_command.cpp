@@ -1,5 +1,6 @@
 // cezanne sweep: every combination of a few scene parameters rendered into a
 // labelled contact sheet (PNG), with the cells' EXRs on --keep.
+#include "cezanne/cli/validators.h"
 #include "cezanne/cli/sweep.h"
 #include "cezanne/distrib/mpi.h"
 
@@ -386,8 +387,9 @@ Command addSweepCommand(CLI::App& app) {
     sub->add_option("-o,--output", opt->output, "contact sheet PNG (default results/<scene>-sweep.png)");
     sub->add_flag("--keep", opt->keep, "also write each cell's EXR beside the sheet (OUT-<i>.exr)");
     sub->add_option("--tol", opt->tol, "chord and residual tolerance in pixels (default 0.05)")
-        ->check(CLI::PositiveNumber);
-    sub->add_option("--seed", opt->seed, "sample jitter seed (default: each cell's [image] seed)");
+        ->check(positiveNumber());
+    sub->add_option("--seed", opt->seed, "sample jitter seed (default: each cell's [image] seed)")
+        ->check(seedValue());
     sub->add_flag("--mpi", opt->mpi,
                   "share the cells out over the ranks of `mpirun -np N`, whole renders each (rank 0 "
                   "writes; docs/mpi.md)");

@@ -1,5 +1,6 @@
 // cezanne warp: the warped scene (every object through T, eye depth as the third
 // axis) as a PLY or OBJ file, for Blender or MeshLab.
+#include "cezanne/cli/validators.h"
 #include "cezanne/cli/command.h"
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/common/error.h"
@@ -23,7 +24,7 @@ Command addWarpCommand(CLI::App& app) {
     sub->add_option("scene", opt->scene, "scene file (TOML)")->required();
     sub->add_option("-o,--output", opt->output, "output file, .ply or .obj")->required();
     sub->add_option("--tol", opt->tol, "tessellation tolerance in pixels of the scene's image (default 0.05)")
-        ->check(CLI::PositiveNumber);
+        ->check(positiveNumber());
     addSceneOverrides(sub, opt->overrides);
     cmd.run = [opt, common = cmd.common]() -> int {
         const std::filesystem::path out(opt->output);
