@@ -142,3 +142,30 @@ TEST(Sweep, BadKeysAndValuesAreInputErrors) {
     EXPECT_TRUE(std::filesystem::exists(dir.path / "sheet-0.exr"));
     EXPECT_TRUE(std::filesystem::exists(dir.path / "sheet-1.exr"));
 }
+
+// KEY1,KEY2=... sets every key to each value; LABEL: names it on the sheet.
+TEST(Sweep, SeveralKeysOneParameter) {
+    TempDir dir;
+    const auto base = dir.write("base.toml", sceneText("50", "n = -1"));
+    Sweep sweep(base, {parseSweepParam("near n:projection.b.n[0],projection.b.n[1]=-1,-0.5")}, {});
+    ASSERT_EQ(sweep.size(), 2u);
+    EXPECT_EQ(sweep.label(1), (std::vector<std::string>{"near n=-0.5"}));
+    RenderSettings set;
+    set.quiet = true;
+    const Image cell = sweep.render(1, set, true);
+    const Image direct = directRender(dir.write("direct.toml", sceneText("50", "n = [-0.5, -0.5, -1, -1]")));
+    ASSERT_EQ(cell.pixels.size(), direct.pixels.size());
+    EXPECT_EQ(std::memcmp(cell.pixels.data(), direct.pixels.data(), direct.pixels.size() * sizeof(Pixel)), 0);
+    // Setting only n[0] is another picture: both keys took effect.
+    const Image one = directRender(dir.write("one.toml", sceneText("50", "n = [-0.5, -1, -1, -1]")));
+    EXPECT_NE(std::memcmp(cell.pixels.data(), one.pixels.data(), one.pixels.size() * sizeof(Pixel)), 0);
+    EXPECT_EQ(parseSweepParam("a,b=1").keys, (std::vector<std::string>{"a", "b"}));
+    for (const char* p : {"a,,b=1", ",a=1", "a,=1", ":a=1", "x:=1"}) EXPECT_THROW(parseSweepParam(p), InputError) << p;
+    // A bad key among several is named.
+    try {
+        Sweep bad(base, {parseSweepParam("projection.b.n[0],projection.b.n[9]=1")}, {});
+        ADD_FAILURE() << "accepted n[9]";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("n[9]"), std::string::npos) << e.what();
+    }
+}

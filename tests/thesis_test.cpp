@@ -352,3 +352,70 @@ TEST(Thesis, Figure2_6StillLife) {
     EXPECT_LE(share, 0.005);
     EXPECT_EQ(projections.size(), 6u);  // the background and all five projections show
 }
+
+namespace {
+
+// Figure 4-3's two swept parameters: the Bezier surface's four inner control
+// depths (its edges stay at 5.5) and the x of C_2 and C_3 (C's far half).
+const std::string kSurfaceCenter =
+    "surface center depth:projection.field.surface.depths[1][1],projection.field.surface.depths[1][2],"
+    "projection.field.surface.depths[2][1],projection.field.surface.depths[2][2]=";
+const std::string kFarC = "far C x:projection.field.center[2][0],projection.field.center[3][0]=";
+
+}  // namespace
+
+// Figure 4-3: the field under the surface's shape (center far to center near)
+// by far C (left to right), made by the sweep; a flat surface is the reference.
+TEST(Thesis, Figure4_3SurfaceAndC) {
+    SceneOverrides o;
+    o.width = 240, o.height = 160, o.spp = 1;
+    const std::string cs = "-1,-0.33,0.33,1";
+    const Sweep sweep(thesis("4-3"), {parseSweepParam(kSurfaceCenter + "11,8,4,2.75"), parseSweepParam(kFarC + cs)}, o);
+    const Sweep flat(thesis("4-3"), {parseSweepParam(kSurfaceCenter + "5.5"), parseSweepParam(kFarC + cs)}, o);
+    ASSERT_EQ(sweep.size(), 16u);
+    ASSERT_EQ(flat.size(), 4u);
+    // Clouds (object 3): instance 0 left, 1 center, 2 right. Per cell: the
+    // center cloud's area over the mean of the side clouds', and the x of all
+    // the clouds' centroid (px).
+    struct Cell {
+        double centerOverSides, x;
+    };
+    auto measure = [](const Sweep& s, size_t i) {
+        RenderSettings set;
+        set.quiet = true;
+        const Image img = s.render(i, set, true);
+        const auto clouds = blobs(img, 3);
+        EXPECT_EQ(clouds.size(), 3u) << "cell " << i;
+        double sx = 0, n = 0;
+        for (const auto& [id, b] : clouds) {
+            EXPECT_FALSE(b.touchesBorder(img)) << "cell " << i << ", cloud " << id;
+            sx += b.sx, n += double(b.area);
+        }
+        const double sides = 0.5 * double(clouds.at(0).area + clouds.at(2).area);
+        return Cell{double(clouds.at(1).area) / sides, sx / n};
+    };
+    Cell cell[4][4], ref[4];  // [far C][surface]
+    for (size_t i = 0; i < 16; ++i) {
+        const auto ch = sweep.choice(i);
+        cell[ch[1]][ch[0]] = measure(sweep, i);
+    }
+    for (size_t r = 0; r < 4; ++r) ref[r] = measure(flat, r);
+    for (int r = 0; r < 4; ++r) {
+        std::printf("4-3: far C x %s: center/side cloud area, center depth 11 8 (5.5 flat) 4 2.75: %.3f %.3f (%.3f) "
+                    "%.3f %.3f\n",
+                    sweep.params()[1].values[size_t(r)].c_str(), cell[r][0].centerOverSides,
+                    cell[r][1].centerOverSides, ref[r].centerOverSides, cell[r][2].centerOverSides,
+                    cell[r][3].centerOverSides);
+        // A center farther than the edges enlarges the middle against the
+        // sides, the farther the more; a nearer one does the reverse.
+        EXPECT_GT(cell[r][1].centerOverSides, ref[r].centerOverSides) << "far C " << r;
+        EXPECT_LT(cell[r][2].centerOverSides, ref[r].centerOverSides) << "far C " << r;
+        for (int s = 0; s < 3; ++s) EXPECT_GT(cell[r][s].centerOverSides, cell[r][s + 1].centerOverSides) << r << s;
+    }
+    for (int s = 0; s < 4; ++s) {
+        std::printf("4-3: center depth %s: clouds' centroid x px over far C -1 .. 1: %.1f %.1f %.1f %.1f\n",
+                    sweep.params()[0].values[size_t(s)].c_str(), cell[0][s].x, cell[1][s].x, cell[2][s].x,
+                    cell[3][s].x);
+        for (int r = 0; r < 3; ++r) EXPECT_LT(cell[r][s].x + 1.0, cell[r + 1][s].x) << s << r;  // moves with far C
+    }
+}

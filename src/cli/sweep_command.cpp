@@ -194,6 +194,20 @@ SweepParam parseSweepParam(const std::string& arg) {
         throw InputError(SourceLoc{}, "--param", "expected KEY=v1,v2,..., got \"" + arg + "\"");
     SweepParam p;
     p.key = arg.substr(0, eq);
+    if (const size_t colon = p.key.find(':'); colon != std::string::npos) {  // LABEL:KEYS
+        p.label = p.key.substr(0, colon);
+        p.key = p.key.substr(colon + 1);
+        if (p.label.empty() || p.key.empty())
+            throw InputError(SourceLoc{}, "--param", "expected LABEL:KEY=... with a label and a key, got \"" + arg + "\"");
+    }
+    for (size_t pos = 0;;) {
+        const size_t comma = p.key.find(',', pos);
+        p.keys.push_back(p.key.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos));
+        if (p.keys.back().empty())
+            throw InputError(SourceLoc{}, "--param", "expected KEY=... or KEY1,KEY2,...=... with no empty key, got \"" + arg + "\"");
+        if (comma == std::string::npos) break;
+        pos = comma + 1;
+    }
     const std::string list = arg.substr(eq + 1);
     size_t pos = 0;
     for (;;) {
@@ -225,11 +239,13 @@ Sweep::Sweep(const std::filesystem::path& sceneFile, std::vector<SweepParam> par
         const Scene scene = parseSceneTable(table(c), name, file_.parent_path());
         if (unknownKeys(scene.warnings) > known) {
             for (const SweepParam& p : params_)  // name the parameter that is no scene key
-                for (const std::string& w : scene.warnings)
-                    if (w.find("unknown key") != std::string::npos &&
-                        std::find(baseScene.warnings.begin(), baseScene.warnings.end(), w) == baseScene.warnings.end() &&
-                        w.find(splitKey(name, p.key).back().name) != std::string::npos)
-                        badParam(name, p.key, "not a key the scene reads (" + w.substr(w.find("unknown key")) + ")");
+                for (const std::string& key : p.keys)
+                    for (const std::string& w : scene.warnings)
+                        if (w.find("unknown key") != std::string::npos &&
+                            std::find(baseScene.warnings.begin(), baseScene.warnings.end(), w) ==
+                                baseScene.warnings.end() &&
+                            w.find(splitKey(name, key).back().name) != std::string::npos)
+                            badParam(name, key, "not a key the scene reads (" + w.substr(w.find("unknown key")) + ")");
             badParam(name, params_.front().key, "not a key the scene reads");
         }
         (void)resolveScene(scene);  // values only known to be bad once resolved
@@ -248,7 +264,8 @@ std::vector<size_t> Sweep::choice(size_t cell) const {
 std::vector<std::string> Sweep::label(size_t cell) const {
     std::vector<std::string> out;
     const auto ch = choice(cell);
-    for (size_t k = 0; k < params_.size(); ++k) out.push_back(params_[k].key + "=" + params_[k].values[ch[k]]);
+    for (size_t k = 0; k < params_.size(); ++k)
+        out.push_back((params_[k].label.empty() ? params_[k].key : params_[k].label) + "=" + params_[k].values[ch[k]]);
     return out;
 }
 
@@ -259,7 +276,7 @@ toml::table Sweep::table(size_t cell) const {
     toml::table t = base_;
     const auto ch = choice(cell);
     for (size_t k = 0; k < params_.size(); ++k)
-        applyParam(t, file_.string(), params_[k].key, params_[k].values[ch[k]], nc_);
+        for (const std::string& key : params_[k].keys) applyParam(t, file_.string(), key, params_[k].values[ch[k]], nc_);
     return t;
 }
 
@@ -382,7 +399,8 @@ Command addSweepCommand(CLI::App& app) {
     sub->add_option("scene", opt->scene, "scene file (TOML)")->required();
     sub->add_option("--param", opt->params,
                     "KEY=v1,v2,...: a dotted path into the scene file (camera.fov, projection.NAME.n[0]) and "
-                    "its values; repeat for a grid of every combination")
+                    "its values; KEY1,KEY2=... sets several keys together, LABEL:KEY=... names it on the "
+                    "sheet; repeat for a grid of every combination")
         ->required();
     sub->add_option("-o,--output", opt->output, "contact sheet PNG (default results/<scene>-sweep.png)");
     sub->add_flag("--keep", opt->keep, "also write each cell's EXR beside the sheet (OUT-<i>.exr)");

@@ -19,13 +19,19 @@ namespace cz {
 
 // One --param KEY=v1,v2,...: KEY is a dotted path into the scene's TOML, e.g.
 // camera.fov, image.spp, projection.NAME.n[0] (an array of tables is entered
-// by an element's name or by [index]).
+// by an element's name or by [index]). KEY1,KEY2,...=v1,v2,... sets every one
+// of the keys to the same value (the inner control depths of a surface, the
+// far control points of C). LABEL:KEYS=... names the parameter in the sheet's
+// labels instead of its keys.
 struct SweepParam {
-    std::string key;
+    std::string label;                // empty: the labels show `key`
+    std::string key;                  // as written, with its commas
+    std::vector<std::string> keys;    // key split at its commas
     std::vector<std::string> values;  // as written
 };
 
-// Parses "KEY=v1,v2,..."; a malformed one is an InputError naming --param.
+// Parses "[LABEL:]KEY[,KEY...]=v1,v2,..."; a malformed one is an
+// InputError naming --param.
 SweepParam parseSweepParam(const std::string& arg);
 
 class Sweep {
@@ -38,7 +44,7 @@ public:
     const std::vector<SweepParam>& params() const { return params_; }
     // Which value of each parameter cell i takes (the first parameter fastest).
     std::vector<size_t> choice(size_t cell) const;
-    // "KEY=value" for each parameter of cell i.
+    // "KEY=value" (or "LABEL=value") for each parameter of cell i.
     std::vector<std::string> label(size_t cell) const;
     // The sheet's grid: columns follow the first parameter, rows the others.
     int columns() const;
