@@ -419,3 +419,73 @@ TEST(Thesis, Figure4_3SurfaceAndC) {
         for (int r = 0; r < 3; ++r) EXPECT_LT(cell[r][s].x + 1.0, cell[r + 1][s].x) << s << r;  // moves with far C
     }
 }
+
+namespace {
+
+// Pixels per object name (every object of that name, every copy).
+std::map<std::string, long> pixelsByName(const Rendered& r) {
+    std::map<std::string, long> out;
+    for (const auto& o : r.scene->scene.objects) out[o.name];
+    for (const Pixel& p : r.image.pixels)
+        if (p.objectId >= 0.0f) ++out[r.scene->scene.objects[size_t(p.objectId)].name];
+    return out;
+}
+
+long sum(const std::map<std::string, long>& px, std::initializer_list<const char*> names) {
+    long n = 0;
+    for (const char* name : names) n += px.at(name);
+    return n;
+}
+
+long bellowsPixels(const std::map<std::string, long>& px) {
+    long n = 0;
+    for (const auto& [name, count] : px) n += name.rfind("bellows", 0) == 0 ? count : 0;
+    return n;
+}
+
+}  // namespace
+
+// Figure 5-3: the blacksmith's workshop. (a) perspective, (b) inverse near to
+// perspective far, (c) vanishing points to the top left with the bellows on a
+// fitted cylinder, (d) spherical with the bellows at n = -0.9, unfitted.
+TEST(Thesis, Figure5_3Workshop) {
+    const int W = 320, H = 240;
+    const Rendered a = render("5-3a", W, H), b = render("5-3b", W, H), c = render("5-3c", W, H),
+                   d = render("5-3d", W, H);
+    const auto pa = pixelsByName(a), pb = pixelsByName(b), pc = pixelsByName(c), pd = pixelsByName(d);
+    // (b) the near objects are enlarged against (a); the door's lintel at the
+    // back (nearly perspective in (b)) less.
+    const double nearA = double(sum(pa, {"stump", "anvil", "anvil horn"}));
+    const double nearB = double(sum(pb, {"stump", "anvil", "anvil horn"}));
+    const double farA = double(pa.at("lintel")), farB = double(pb.at("lintel"));
+    // (c) the back room's contents show through the door, hidden in (a).
+    const long backA = sum(pa, {"barrel", "crate"}), backC = sum(pc, {"barrel", "crate"});
+    // (d) the bellows is enlarged against (a); the same picture with the
+    // bellows at n = -1 says how much of it is n = -0.9.
+    SceneOverrides o;
+    o.width = W, o.height = H, o.spp = 1;
+    const Sweep plain(thesis("5-3d"), {parseSweepParam("projection.bellows.n=-1")}, o);
+    Rendered e;
+    e.scene = plain.load(0);
+    RenderSettings set;
+    set.quiet = true;
+    e.image = plain.render(0, set, true);
+    const long bellA = bellowsPixels(pa), bellD = bellowsPixels(pd), bellE = bellowsPixels(pixelsByName(e));
+    std::printf("5-3: (b) anvil and stump px %.0f against %.0f in (a) (x%.2f), the lintel x%.2f; "
+                "(c) barrel and crate px %ld against %ld in (a); (d) bellows px %ld against %ld in (a) (x%.2f), "
+                "%ld with the bellows at n = -1; fold pixels b %ld, c %ld, d %ld\n",
+                nearB, nearA, nearB / nearA, farB / farA, backC, backA, bellD, bellA, double(bellD) / double(bellA),
+                bellE, b.stats.foldPixels, c.stats.foldPixels, d.stats.foldPixels);
+    EXPECT_GT(nearB, 1.5 * nearA);
+    EXPECT_GT(nearB / nearA, farB / farA);
+    EXPECT_EQ(backA, 0);
+    EXPECT_GT(backC, 0);
+    EXPECT_GT(bellD, bellA);
+    EXPECT_GT(bellD, bellE);
+    const auto& fit = c.scene->resolved.projections[1];
+    EXPECT_TRUE(fit.fit);
+    std::printf("5-3c: the bellows' fit: k %.3f, R [[%.3f, %.3f], [%.3f, %.3f]]%s\n", fit.placement.k,
+                fit.placement.R[0][0], fit.placement.R[1][0], fit.placement.R[0][1], fit.placement.R[1][1],
+                fit.placement.degenerate ? " (degenerate)" : "");
+    EXPECT_FALSE(d.scene->resolved.projections[1].fit);
+}
