@@ -453,3 +453,30 @@ TEST(Fit, ProjectionGroupsSplitAMeshByGroupAndMaterial) {
         EXPECT_NE(std::string(e.what()).find("object[0].projection_groups"), std::string::npos) << e.what();
     }
 }
+
+// A subset wider and taller than the window: every cell of its region lies
+// inside the window, on all four sides (the fine grid runs past the top and
+// the right: at 99 cells across, 60/80 x 99 = 74.25 rows become 75, the top
+// row's centers a quarter cell above the window), and the region covers it.
+TEST(Fit, RegionStaysInsideTheWindow) {
+    const std::string scene = std::string(kCamera) +
+                              "[[object]]\nshape = \"box\"\nmin = [-40, -30, -9]\nmax = [40, 30, -8]\n"
+                              "[[object]]\nshape = \"box\"\nmin = [-40, -30, -9]\nmax = [40, 30, -8]\n"
+                              "projection = \"b\"\n[[projection]]\nname = \"a\"\n[[projection]]\nname = \"b\"\n"
+                              "preset = \"spherical\"\n";
+    auto s = setup(scene);
+    const Window& w = s->rs.window;
+    const Region r = imageSubset(s->rs, *s->es, 1, s->rs.projections[1].model, w, 99, 0.0);
+    ASSERT_FALSE(r.points.empty());
+    Vec2 lo(1e300), hi(-1e300);
+    for (const Vec2& p : r.points) lo = glm::min(lo, p), hi = glm::max(hi, p);
+    EXPECT_GE(lo.x, w.xmin);
+    EXPECT_LE(hi.x, w.xmax);
+    EXPECT_GE(lo.y, w.ymin);
+    EXPECT_LE(hi.y, w.ymax);
+    // Covered to within a cell of each edge.
+    EXPECT_LT(lo.x - w.xmin, r.cell.x);
+    EXPECT_LT(w.xmax - hi.x, r.cell.x);
+    EXPECT_LT(lo.y - w.ymin, r.cell.y);
+    EXPECT_LT(w.ymax - hi.y, r.cell.y);
+}

@@ -71,7 +71,9 @@ Region imageSubset(const ResolvedScene& rs, const EmbreeScene& scene, int subset
         for (int i = 0; i < nx; ++i) {
             if (!mask[size_t(j) * nx + i]) continue;
             const Vec2 X = fine.screenPoint(i + 0.5, j + 0.5, nx, ny);
-            if (X.x <= canvas.xmax && X.y >= canvas.ymin) region.points.push_back(X);
+            // The fine grid starts at the box's low corner, so its last column
+            // and its top row may run past the canvas: only cells inside count.
+            if (X.x <= canvas.xmax && X.y <= canvas.ymax) region.points.push_back(X);
         }
     return region;
 }
