@@ -148,22 +148,21 @@ TEST(Thesis, Figure5_2Street) {
 
     const Rendered d = render("5-2d", W, H), s = render("5-2d-straight", W, H);
     // (d) Under the lowest left-house pixel of each column lies road or house.
-    long columns = 0, standing = 0;
-    for (int i = 0; i < W; ++i) {
-        int low = -1;
-        for (int j = 0; j < H; ++j) {
-            const float id = d.image.at(i, j).objectId;
-            if (id == 1.0f) low = j;  // walls (a roof's overhang stands on nothing)
+    auto standing = [&](const Image& img, long* columnsOut) {
+        long columns = 0, on = 0;
+        for (int i = 0; i < W; ++i) {
+            int low = -1;
+            for (int j = 0; j < H; ++j)
+                if (img.at(i, j).objectId == 1.0f) low = j;  // walls (a roof's overhang stands on nothing)
+            if (low < 0 || low + 1 >= H) continue;
+            ++columns;
+            const float below = img.at(i, low + 1).objectId;
+            on += below == 0.0f || below == 1.0f || below == 3.0f;
         }
-        if (low < 0 || low + 1 >= H) continue;
-        ++columns;
-        const float below = d.image.at(i, low + 1).objectId;
-        standing += below == 0.0f || below == 1.0f || below == 3.0f;
-    }
-    const double share = double(standing) / columns;
-    const auto& fit = d.scene->resolved.projections[1].placement;
-    // The far left houses (instances 3..5) move toward the street's center
-    // (the picture's middle) against the straight-C street.
+        *columnsOut = columns;
+        return double(on) / double(columns);
+    };
+    // The far left houses (instances 3..5): their walls' centroid x, px.
     auto farLeftX = [](const Image& img) {
         double sx = 0;
         long n = 0;
@@ -174,19 +173,36 @@ TEST(Thesis, Figure5_2Street) {
             }
         return sx / double(n);
     };
+    long columns = 0, fullColumns = 0;
+    const double share = standing(d.image, &columns);
+    const auto& fit = d.scene->resolved.projections[1].placement;
     const double xd = farLeftX(d.image), xs = farLeftX(s.image);
-    std::printf("5-2d: k %.4f, R [[%.4f, %.4f], [%.4f, %.4f]]%s; %.1f%% of %ld columns stand on road or house; "
-                "%ld fold pixels; far left houses' centroid x %.1f px (straight C %.1f px, center %d)\n",
-                fit.k, fit.R[0][0], fit.R[1][0], fit.R[0][1], fit.R[1][1], fit.degenerate ? " (degenerate)" : "",
-                100.0 * share, columns, d.stats.foldPixels, xd, xs, W / 2);
+    // The same street under the full inertial fit (fit = true), for the record:
+    // its k and R draw the far houses back (docs/gallery.md).
+    SceneOverrides o;
+    o.width = W, o.height = H, o.spp = 1;
+    const Sweep full(thesis("5-2d"), {parseSweepParam("projection.left.fit=true")}, o);
+    const auto fullScene = full.load(0);
+    RenderSettings set;
+    set.quiet = true;
+    RenderStats fullStats;
+    const Image fullImage = renderImage(fullScene->resolved, *fullScene->embree, set, &fullStats);
+    const Similarity& ff = fullScene->resolved.projections[1].placement;
+    const double fullShare = standing(fullImage, &fullColumns);
+    std::printf("5-2d (fit = \"translate\"): %.1f%% of %ld columns stand on road or house; %ld fold pixels; far "
+                "left houses' centroid x %.1f px against %.1f px with the straight C (center %d); centroid moved "
+                "by (%.3f, %.3f) screen units\n",
+                100.0 * share, columns, d.stats.foldPixels, xd, xs, W / 2, fit.cd.x - fit.ci.x, fit.cd.y - fit.ci.y);
+    std::printf("5-2d with fit = true: k %.4f, R a turn of %.2f degrees%s; %.1f%% of %ld columns stand; %ld fold "
+                "pixels; far left houses' centroid x %.1f px\n",
+                ff.k, std::atan2(ff.R[0][1], ff.R[0][0]) * 180.0 / kPi, ff.degenerate ? " (degenerate)" : "",
+                100.0 * fullShare, fullColumns, fullStats.foldPixels, farLeftX(fullImage));
+    EXPECT_EQ(fit.k, 1.0);
     EXPECT_GT(columns, W / 4);
     EXPECT_GE(share, 0.95);
     EXPECT_EQ(d.stats.foldPixels, 0);
-    // The caption's third claim, that the far left houses move toward the
-    // street's center against the straight-C street, is printed, not asserted:
-    // the fit's k < 1 pulls them back toward the subset's centroid and the
-    // movement measured is a fraction of a pixel (docs/gallery.md).
-    (void)xd, (void)xs;
+    EXPECT_GT(xd, xs + 2.0);  // the far left houses move toward the street's center
+    EXPECT_LT(xd, W / 2.0);   // ... and stay on their side of it
 }
 
 // Figure 4-2: the 4 x 4 sheet of n near by n far, made by the sweep itself.
