@@ -3,6 +3,7 @@
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/cli/sweep.h"
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -168,4 +169,49 @@ TEST(Sweep, SeveralKeysOneParameter) {
     } catch (const InputError& e) {
         EXPECT_NE(std::string(e.what()).find("n[9]"), std::string::npos) << e.what();
     }
+}
+
+namespace {
+
+std::string fileBytes(const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+}  // namespace
+
+// The sheet and the kept EXRs are one set: when one of them cannot be written
+// (here sheet-1.exr is a folder), every earlier file keeps its bytes and no
+// temporary is left; then a good run replaces them all.
+TEST(Sweep, OutputsAreOneSet) {
+    TempDir dir;
+    const auto base = dir.write("base.toml", sceneText("50", "n = -1"));
+    const auto sheet = dir.path / "sheet.png";
+    const std::string cmd = std::string(CZ_BINARY) + " sweep " + base.string() + " -o " + sheet.string() + " --keep --quiet";
+    ASSERT_EQ(std::system((cmd + " --param camera.fov=40,50").c_str()), 0);
+    const std::string sheetBefore = fileBytes(sheet), exr0 = fileBytes(dir.path / "sheet-0.exr"),
+                      png0 = fileBytes(dir.path / "sheet-0.png");
+    ASSERT_FALSE(sheetBefore.empty());
+    ASSERT_FALSE(exr0.empty());
+    std::filesystem::remove(dir.path / "sheet-1.exr");
+    std::filesystem::create_directory(dir.path / "sheet-1.exr");
+    auto listing = [&] {
+        std::vector<std::string> names;
+        for (const auto& e : std::filesystem::directory_iterator(dir.path)) names.push_back(e.path().filename().string());
+        std::sort(names.begin(), names.end());
+        return names;
+    };
+    const auto namesBefore = listing();
+    // Other values, so that every file would change.
+    const int rc = std::system((cmd + " --param camera.fov=30,60 2>/dev/null").c_str());
+    EXPECT_NE(rc, 0);
+    EXPECT_EQ(fileBytes(sheet), sheetBefore);
+    EXPECT_EQ(fileBytes(dir.path / "sheet-0.exr"), exr0);
+    EXPECT_EQ(fileBytes(dir.path / "sheet-0.png"), png0);
+    EXPECT_EQ(listing(), namesBefore);  // no temporary left behind
+    std::filesystem::remove(dir.path / "sheet-1.exr");
+    ASSERT_EQ(std::system((cmd + " --param camera.fov=30,60").c_str()), 0);
+    EXPECT_NE(fileBytes(sheet), sheetBefore);
+    EXPECT_NE(fileBytes(dir.path / "sheet-0.exr"), exr0);
+    EXPECT_TRUE(std::filesystem::is_regular_file(dir.path / "sheet-1.exr"));
 }

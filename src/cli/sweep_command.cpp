@@ -1,10 +1,11 @@
 // cezanne sweep: every combination of a few scene parameters rendered into a
-// labelled contact sheet (PNG), with the cells' EXRs on --keep.
+// labelled contact sheet (PNG), with the cells' EXRs on --keep, written as one set.
 #include "cezanne/cli/validators.h"
 #include "cezanne/cli/sweep.h"
 #include "cezanne/distrib/mpi.h"
 
 #include "cezanne/cli/command.h"
+#include "cezanne/common/output_files.h"
 #include "cezanne/common/progress.h"
 #include "cezanne/image/exr.h"
 #include "cezanne/scene/parse_table.h"
@@ -450,6 +451,9 @@ Command addSweepCommand(CLI::App& app) {
             }
         }
         progress.finish();
+        // The kept EXRs (each with its PNG) and the sheet go in as one set: a
+        // failure on any of them leaves every earlier file as it was.
+        OutputSet outputs;
         if (opt->keep) {
             for (size_t i = 0; i < sweep.size(); ++i) {
                 const auto loaded = sweep.load(i);  // for the header's window and depth range
@@ -459,10 +463,11 @@ Command addSweepCommand(CLI::App& app) {
                 meta.extra.push_back({"cezanne:sweep", label});
                 std::filesystem::path exr = out;
                 exr.replace_filename(out.stem().string() + "-" + std::to_string(i) + ".exr");
-                writeRender(exr, cells[i], meta);
+                stageRender(outputs, exr, cells[i], meta);
             }
         }
-        writePng(out, contactSheet(sweep, cells));
+        stagePng(outputs, out, contactSheet(sweep, cells));
+        outputs.commit();
         if (!common->quiet) {
             std::printf("%s: %zu cells (%d x %d)\n", out.string().c_str(), sweep.size(), sweep.columns(), sweep.rows());
             if (opt->keep)
