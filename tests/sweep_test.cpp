@@ -169,6 +169,13 @@ TEST(Sweep, SeveralKeysOneParameter) {
     } catch (const InputError& e) {
         EXPECT_NE(std::string(e.what()).find("n[9]"), std::string::npos) << e.what();
     }
+    // The unknown one of two keys is named, not the good key its name starts with.
+    try {
+        Sweep bad(base, {parseSweepParam("camera.fov,camera.fovv=40")}, {});
+        ADD_FAILURE() << "accepted camera.fovv";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("'--param camera.fovv'"), std::string::npos) << e.what();
+    }
 }
 
 namespace {

@@ -181,6 +181,12 @@ void applyParam(toml::table& root, const std::string& file, const std::string& k
     }
 }
 
+// Whether an unknown-key warning ("unknown key 'camera.fovv'") is about the key
+// whose last part is `last` (fov does not name fovv).
+bool names(const std::string& warning, const std::string& last) {
+    return warning.find("." + last + "'") != std::string::npos || warning.find("'" + last + "'") != std::string::npos;
+}
+
 size_t unknownKeys(const std::vector<std::string>& warnings) {
     size_t n = 0;
     for (const std::string& w : warnings) n += w.find("unknown key") != std::string::npos;
@@ -245,7 +251,7 @@ Sweep::Sweep(const std::filesystem::path& sceneFile, std::vector<SweepParam> par
                         if (w.find("unknown key") != std::string::npos &&
                             std::find(baseScene.warnings.begin(), baseScene.warnings.end(), w) ==
                                 baseScene.warnings.end() &&
-                            w.find(splitKey(name, key).back().name) != std::string::npos)
+                            names(w, splitKey(name, key).back().name))
                             badParam(name, key, "not a key the scene reads (" + w.substr(w.find("unknown key")) + ")");
             badParam(name, params_.front().key, "not a key the scene reads");
         }
