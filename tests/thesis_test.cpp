@@ -498,6 +498,16 @@ TEST(Thesis, Figure5_3Workshop) {
     EXPECT_GT(backC, 0);
     EXPECT_GT(bellD, bellA);
     EXPECT_GT(bellD, bellE);
+    // (c) the cylinder turns the bellows toward the viewer: more of its
+    // sides (faces whose normal lies along x) show than in (a).
+    auto sides = [](const Rendered& r) {
+        long n = 0;
+        for (const Pixel& p : r.image.pixels)
+            n += p.objectId >= 0.0f && r.scene->scene.objects[size_t(p.objectId)].name.rfind("bellows", 0) == 0 &&
+                 std::abs(p.nx) > 0.9f;
+        return n;
+    };
+    std::printf("5-3c: the bellows' side faces %ld px against %ld in (a)\n", sides(c), sides(a));
     const auto& fit = c.scene->resolved.projections[1];
     EXPECT_TRUE(fit.fit);
     std::printf("5-3c: the bellows' fit: k %.3f, R [[%.3f, %.3f], [%.3f, %.3f]]%s\n", fit.placement.k,
