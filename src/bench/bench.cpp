@@ -5,6 +5,7 @@
 
 #include "cezanne/bench/bare_embree.h"
 #include "cezanne/bench/bench_scenes.h"
+#include "cezanne/bench/hit_loss.h"
 #include "cezanne/bench/measure.h"
 #include "cezanne/common/error.h"
 #include "cezanne/raster/raster.h"
@@ -65,6 +66,9 @@ Mode modeFor(const BenchOptions& o) {
     if (o.height > 0) m.height = o.height;
     return m;
 }
+
+// The hit-loss table's reference tol (issue 14).
+constexpr double kHitLossRefTol = 0.002;
 
 int threadsNow() {
     return int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
@@ -146,14 +150,19 @@ public:
     void run() {
         static const std::vector<std::string> all = {"triangles", "sweep", "baseline",
                                                      "embree", "pixels", "subsets"};
+        // Only when asked for: hitloss (it reads the repository's scenes/).
+        static const std::vector<std::string> extra = {"hitloss"};
         std::vector<std::string> chosen = opt_.sections.empty() ? all : opt_.sections;
         for (const std::string& s : chosen)
-            if (std::find(all.begin(), all.end(), s) == all.end())
+            if (std::find(all.begin(), all.end(), s) == all.end() &&
+                std::find(extra.begin(), extra.end(), s) == extra.end())
                 throw InputError("bench: --sections: unknown section '" + s + "'");
         writeMachine(chosen);
         // Triangles first: the peak resident set only grows, so its figures mean
         // most before the big sweep renders have raised it.
-        for (const std::string& s : all) {
+        std::vector<std::string> order = all;
+        order.insert(order.end(), extra.begin(), extra.end());
+        for (const std::string& s : order) {
             if (std::find(chosen.begin(), chosen.end(), s) == chosen.end()) continue;
             const auto start = std::chrono::steady_clock::now();
             if (s == "sweep") sweep();
@@ -162,6 +171,7 @@ public:
             else if (s == "pixels") pixels();
             else if (s == "triangles") triangles();
             else if (s == "subsets") subsets();
+            else if (s == "hitloss") hitloss();
             say("bench: section %s done in %.1f s\n", s.c_str(), secondsSince(start));
         }
     }
@@ -306,6 +316,26 @@ private:
                 }
                 cross.end();
             }
+        }
+    }
+
+    // --- hits lost against a fine reference ----------------------------------------
+    void hitloss() {
+        Csv csv(opt_.out / "hitloss.csv",
+                {"scene", "width", "height", "tol_px", "reference_tol_px", "hits", "reference_hits",
+                 "lost_interior", "lost_silhouette", "gained_interior", "gained_silhouette",
+                 "other_object_interior", "other_object_silhouette"});
+        RenderSettings set;
+        set.planTiles = mode_.tilePlans;
+        set.chordStreams = mode_.chordStreams;
+        set.occupancy = mode_.occupancy;
+        set.planBlock = mode_.planBlock;
+        set.ray.tol = mode_.baselineTol;
+        for (const HitLoss& h : hitLossTable(".", set, kHitLossRefTol, opt_.quiet)) {
+            csv << h.scene << h.width << h.height << h.tol << h.refTol << h.hits << h.refHits << h.lostInterior
+                << h.lostSilhouette << h.gainedInterior << h.gainedSilhouette << h.otherInterior
+                << h.otherSilhouette;
+            csv.end();
         }
     }
 

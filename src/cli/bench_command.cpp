@@ -39,7 +39,7 @@ Command addBenchCommand(CLI::App& app) {
                     "pixels a side of a block of rays that share a slab plan (default: the renderer's; at most the 16-pixel tile)")
         ->check(integerIn(1, 16));
     sub->add_option("--sections", opt->sections,
-                    "only these: triangles sweep baseline embree pixels subsets (default: all)")
+                    "only these: triangles sweep baseline embree pixels subsets (default: all), or hitloss (run from the repository: its scenes/)")
         ->delimiter(',');
     sub->add_option("--scenes", opt->scenes,
                     "only these: still-life sphere-grid workshop knot (default: all)")

@@ -81,9 +81,11 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                 if (!chordClear(*s.bounds, ray.a, ray.b)) {
                     // On a curved surface the plan's trust is the bundle's: check
                     // this ray's chord (docs/projection.md's chord error).
-                    walks = s.curved &&
-                            s.metric->pixels(proj.forwardAt(slabs[ray.next - 1].dm, 0.5 * (ray.a + ray.b)) - ray.X) >
-                                s.tol;
+                    if (s.curved) {
+                        const auto& dc = slabs[ray.next - 1].dc;
+                        auto forwardAt = [&](size_t c, const Vec3& p) { return proj.forwardAt(dc[c], p); };
+                        walks = chordError(ray.a, ray.b, ray.X, *s.metric, s.tol, forwardAt) > s.tol;
+                    }
                     break;
                 }
                 ray.loaded = false;
@@ -114,9 +116,8 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                 continue;
             }
             // The walker's acceptance test (refineStep): within tol, or refine.
-            const Vec3 H = ray.a + double(hit.t) * (ray.b - ray.a);
-            const double r = ray.residual >= 0.0 ? ray.residual : s.metric->pixels(proj.forward(H) - ray.X);
-            if (!(r <= s.tol)) {
+            const HitTest test = testHit(proj, *s.metric, ray.X, ray.a, ray.b, hit.t, s.tol, ray.residual);
+            if (!test.accepted) {
                 toRefine.push_back({ray.sample, ray.next, ray.end, ray.a, ray.b, hit, ray.chords});
                 continue;
             }
@@ -124,9 +125,9 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
             h = WarpedRayHit{};
             h.hit = true;
             h.segment = hit;
-            h.p = H;
+            h.p = test.p;
             h.direction = glm::normalize(ray.b - ray.a);
-            h.residual = r;
+            h.residual = test.residual;
             h.chords = h.rays = ray.chords;
         }
     }

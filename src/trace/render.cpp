@@ -373,7 +373,8 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
                             e.ta = model.planeTerms(ps.za), e.tb = model.planeTerms(ps.zb);
                         } else {
                             e.da = model.depthTerms(ps.za), e.db = model.depthTerms(ps.zb);
-                            e.dm = model.depthTerms(0.5 * (ps.za + ps.zb));
+                            const auto zc = chordCheckDepths(ps.za, ps.zb);
+                            for (size_t c = 0; c < zc.size(); ++c) e.dc[c] = model.depthTerms(zc[c]);
                             e.ea = &ps.endA, e.eb = &ps.endB;
                         }
                     }

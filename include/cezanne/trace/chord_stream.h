@@ -8,7 +8,8 @@
 // pad), is clear of the geometry is passed without solving its ends; the ends
 // of the others, guessed from the surface depths the bundle saw, must land
 // within kGuessBudget tol of X (else Newton from the guess), and each chord that
-// can reach the geometry must be within tol; otherwise the ray walks.
+// can reach the geometry must pass the chord test (chordError, the walker's);
+// otherwise the ray walks.
 #pragma once
 
 #include "cezanne/projection/projection.h"
@@ -27,7 +28,8 @@ namespace cz {
 struct SlabEnds {
     double za, zb;
     Projection::PlaneTerms ta, tb;
-    Projection::DepthTerms da, db, dm;  // dm: at the chords' midpoints, (za + zb) / 2
+    Projection::DepthTerms da, db;
+    std::array<Projection::DepthTerms, kChordChecks.size()> dc;  // at the chord test's depths (chordCheckDepths)
     const BundleEnd *ea = nullptr, *eb = nullptr;
 };
 

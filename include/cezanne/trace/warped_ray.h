@@ -185,6 +185,54 @@ T bundleInterpolate(const std::array<T, kBundle>& f, const Vec2& uv) {
 // blend), and on the default scene chords like it missed 12 of 32,796 hits.
 inline constexpr std::array<double, 3> kChordChecks{0.5, 0.25, 0.75};
 
+// The chord test, the one every path uses (planTile's bundles, the walker, the
+// lean ChordStream path): the error of the chord from a to b of the warped ray
+// of X, in pixels, the most that its points at kChordChecks land from X. The
+// midpoint first; the quarter points only where it holds and `all` (a chord
+// that cannot reach the geometry needs its midpoint alone, to be split or not);
+// it stops at the first point over tol, so compare the result with tol only.
+// `forwardAt(c, p)`: T(p) for the chord's point p at kChordChecks[c] (a caller
+// with the terms of that depth uses them; the same bits as Projection::forward).
+template <class Forward>
+double chordError(const Vec3& a, const Vec3& b, const Vec2& X, const PixelMetric& metric, double tol,
+                  Forward&& forwardAt, bool all = true) {
+    double err = 0.0;
+    for (size_t c = 0; c < kChordChecks.size(); ++c) {
+        err = std::max(err, metric.pixels(forwardAt(c, a + kChordChecks[c] * (b - a)) - X));
+        if (err > tol || !all) break;
+    }
+    return err;
+}
+// The same with forward() itself.
+inline double chordError(const Projection& proj, const Vec3& a, const Vec3& b, const Vec2& X,
+                         const PixelMetric& metric, double tol, bool all = true) {
+    return chordError(a, b, X, metric, tol, [&](size_t, const Vec3& p) { return proj.forward(p); }, all);
+}
+// The depths of a slab [za, zb] at which the chord test measures (kChordChecks).
+inline std::array<double, kChordChecks.size()> chordCheckDepths(double za, double zb) {
+    std::array<double, kChordChecks.size()> z;
+    for (size_t c = 0; c < z.size(); ++c) z[c] = za + kChordChecks[c] * (zb - za);
+    return z;
+}
+
+// The hit-acceptance test, the one every path uses (the walker's refinement and
+// the lean path): a chord from a to b hit at fraction t; its point H and the
+// residual |T(H) - X| in pixels (`known`, where not negative: the residual the
+// caller already has, a straight ray's, which T keeps along the chord). The hit
+// is accepted where the residual is within tol (never where it is NaN); else it
+// is refined.
+struct HitTest {
+    Vec3 p;
+    double residual;
+    bool accepted;
+};
+inline HitTest testHit(const Projection& proj, const PixelMetric& metric, const Vec2& X, const Vec3& a,
+                       const Vec3& b, float t, double tol, double known = -1.0) {
+    const Vec3 H = a + double(t) * (b - a);
+    const double r = known >= 0.0 ? known : metric.pixels(proj.forward(H) - X);
+    return {H, r, r <= tol};
+}
+
 // Split in the middle of log z where a slab spans more than a factor 2 (the
 // curves are power laws in z near the eye), else in the middle.
 inline double splitDepth(double za, double zb) {
@@ -317,21 +365,22 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
     };
     // The chord error at the bundle's points of the chords between a and b, at
     // the chord points of kChordChecks (the quarters where the midpoint holds).
+    // (chordError, each point's, with the terms of the check depths once).
     auto chordError = [&](const Ends& a, const Ends& b) {
-        double err = 0.0;
-        for (double f : kChordChecks) {
-            const double z = a.z + f * (b.z - a.z);
-            if constexpr (plane) {
-                const Projection::PlaneTerms t = proj.planeTerms(z);
-                for (size_t k = 0; k < 4; ++k)
-                    err = std::max(err, metric.pixels(proj.planeForward(t, a.p[k] + f * (b.p[k] - a.p[k])) - X[k]));
-            } else {
-                const Projection::DepthTerms t = proj.depthTerms(z);
-                for (size_t k = 0; k < N; ++k)
-                    err = std::max(err, metric.pixels(proj.forwardAt(t, a.p[k] + f * (b.p[k] - a.p[k])) - X[k]));
-            }
-            if (err > set.tol) break;
+        const auto z = chordCheckDepths(a.z, b.z);
+        using Terms = std::conditional_t<plane, Projection::PlaneTerms, Projection::DepthTerms>;
+        std::array<Terms, kChordChecks.size()> t;
+        for (size_t c = 0; c < t.size(); ++c) {
+            if constexpr (plane) t[c] = proj.planeTerms(z[c]);
+            else t[c] = proj.depthTerms(z[c]);
         }
+        auto forwardAt = [&](size_t c, const Vec3& p) {
+            if constexpr (plane) return proj.planeForward(t[c], p);
+            else return proj.forwardAt(t[c], p);
+        };
+        double err = 0.0;
+        for (size_t k = 0; k < N && err <= set.tol; ++k)
+            err = std::max(err, cz::chordError(a.p[k], b.p[k], X[k], metric, set.tol, forwardAt));
         return err;
     };
     // How far the center strays from the corners' mean (0 on a plane).
@@ -624,17 +673,6 @@ private:
         return {z, inv.p, inv.ok(), warmStart_ && inv.ok() ? logSurfaceAt(z, inv.p) : std::nan("")};
     }
 
-    // The error of a chord (docs/projection.md): where its midpoint lands, in pixels from X;
-    // where that is within tol and the chord may reach the geometry (`mayHit`),
-    // where its quarter points land too (kChordChecks).
-    double chordError(const Vec3& a, const Vec3& b, bool mayHit) const {
-        double err = 0.0;
-        for (double f : kChordChecks) {
-            err = std::max(err, metric_.pixels(proj_.forward(a + f * (b - a)) - X_));
-            if (err > set_.tol || !mayHit) break;
-        }
-        return err;
-    }
 
     // Whether the curve through a, m, b surely misses the geometry: the box of the
     // three points, padded by the curve's bulge off the chord at m, is clear of the
@@ -694,7 +732,7 @@ private:
             // what Embree accepts: a sphere's curve outside its disk runs to 1e18);
             // its curve still may, where it strays from the chord.
             const bool clear = chordClear(bounds_, s.a.p, s.b.p);
-            if (!straight_ && !s.trusted && canSplit && chordError(s.a.p, s.b.p, !clear) > set_.tol) {
+            if (!straight_ && !s.trusted && canSplit && chordError(proj_, s.a.p, s.b.p, X_, metric_, set_.tol, !clear) > set_.tol) {
                 const CurvePoint m = curveBetween(s.a, s.b, splitDepth(s.a.z, s.b.z));
                 if (m.ok && clearOf(s.a.p, s.b.p, m.p)) continue;
                 push(m, s.b, s.depth + 1);
@@ -719,9 +757,10 @@ private:
     }
 
     void refineStep(const SegmentHit& h) {
-        const Vec3 H = ra_.p + double(h.t) * (rb_.p - ra_.p);
-        const double r = metric_.pixels(proj_.forward(H) - X_);
-        bool accept = r <= set_.tol || step_ >= set_.maxRefineSteps;
+        const HitTest test = testHit(proj_, metric_, X_, ra_.p, rb_.p, h.t, set_.tol);
+        const Vec3& H = test.p;
+        const double r = test.residual;
+        bool accept = test.accepted || step_ >= set_.maxRefineSteps;
         if (!accept) {
             rm_ = curveBetween(ra_, rb_, H.z);
             if (!rm_.ok || rm_.z <= ra_.z || rm_.z >= rb_.z) accept = true;  // cannot split further
