@@ -5,6 +5,7 @@
 #include "cezanne/common/progress.h"
 #include "cezanne/composite/composite.h"
 #include "cezanne/image/cryptomatte.h"
+#include "cezanne/trace/gbuffer.h"
 #include "cezanne/trace/sampler.h"
 #include "cezanne/trace/shade.h"
 
@@ -338,56 +339,41 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
         for (int j = 0; j < th; ++j)
             for (int i = 0; i < tw; ++i) {
                 const size_t base = (size_t(j) * tw + i) * spp;
-                Vec3 colorSum(0.0);
-                int covered = 0;
-                double bestDist = kInf;
-                int center = -1;  // the sample nearest the pixel center (G-buffer)
+                PixelSamples samples;  // the G-buffer is the sample nearest the center
                 Surfel centerSurfel;
                 Vec3 centerIncoming(0.0, 0.0, 1.0);
                 ranker.clear();
                 for (int s = 0; s < spp; ++s) {
                     const size_t k = base + s;
-                    const Vec2 o = q[k] - Vec2(i0 + i, j0 + j);
-                    const double dist = glm::length(o - Vec2(0.5));
+                    const bool hit = winner[k] != kNoTriangle;
                     Vec3 c = shader.background();
-                    if (winner[k] != kNoTriangle) {
-                        ++covered;
+                    Surfel sf;
+                    Vec3 incoming(0.0, 0.0, 1.0);
+                    if (hit) {
                         if (ranks) {
-                            const Job& hit = jobs[tris[winner[k]].job];
-                            ranker.add(hit.objectId, hit.instanceId);
+                            const Job& job = jobs[tris[winner[k]].job];
+                            ranker.add(job.objectId, job.instanceId);
                         }
-                        Vec3 incoming;
-                        const Surfel sf = surfel(winner[k], q[k], incoming);
+                        sf = surfel(winner[k], q[k], incoming);
                         c = sf.color;
-                        if (dist < bestDist) centerSurfel = sf, centerIncoming = incoming;
                     }
-                    colorSum += c;
-                    if (dist < bestDist) bestDist = dist, center = s;
+                    if (samples.add(s, q[k] - Vec2(i0 + i, j0 + j), c, hit) && hit)
+                        centerSurfel = sf, centerIncoming = incoming;
                 }
                 Pixel& px = image.at(i0 + i, j0 + j);
                 if (ranks)
                     ranker.rank(spp, &image.crypto[(size_t(j0 + j) * W + i0 + i) * kCryptoRanks]);
-                const Vec3 c = colorSum / double(spp);
-                px.r = float(c.r), px.g = float(c.g), px.b = float(c.b);
-                px.a = float(covered) / float(spp);
+                samples.writeColor(px, spp);
                 const bool folded = fold[size_t(j) * tw + i];
                 px.flags = float(folded ? kFlagFold : 0u);
                 st.fold += folded;
-                const uint32_t t = winner[base + size_t(center)];
+                const uint32_t t = winner[base + size_t(samples.center())];
                 if (t == kNoTriangle) continue;
                 ++st.hits;
-                const DrawTri& d = tris[t];
-                const Job& job = jobs[d.job];
-                const Vec3 w = rs.camera.toWorld(centerSurfel.p);
-                const Vec3 nw =
-                    rs.camera.directionToWorld(facingNormal(centerSurfel.n, centerIncoming));
-                px.z = float(centerSurfel.p.z);
-                px.px = float(w.x), px.py = float(w.y), px.pz = float(w.z);
-                px.nx = float(nw.x), px.ny = float(nw.y), px.nz = float(nw.z);
-                px.objectId = float(job.objectId);
-                px.instanceId = float(job.instanceId);
-                px.projectionId = float(job.projection);
-                px.residual = 0.0f;
+                const Job& job = jobs[tris[t].job];
+                writeGBuffer(px, rs.camera,
+                             {centerSurfel.p, centerSurfel.n, centerIncoming, job.objectId, job.instanceId,
+                              job.projection, 0.0});
             }
         progress.advance();
     });

@@ -1,0 +1,80 @@
+// Stage 1 of a tile (render.cpp): planning. What the tile's rays of each subset
+// share, where its projection allows:
+// - bent rays: one slab plan per block (planTile), and where a plan is trusted
+//   throughout, its slabs with their terms for the lean path (ChordStream);
+// - straight rays on a plane: the chords lie in the box of the corner rays'
+//   ends (affine in X), so a box that misses the subset's drops the subset;
+// - straight rays on a Bezier surface: a kGrid x kGrid grid of solved inverses
+//   at the near depth, to interpolate each ray's near end in (other surfaces
+//   have closed forms).
+#pragma once
+
+#include "cezanne/trace/chord_stream.h"
+#include "cezanne/trace/kernel.h"
+
+#include <array>
+#include <vector>
+
+namespace cz {
+
+enum class Share {
+    None,    // every ray walks on its own
+    Plans,   // one slab plan per block (planTile)
+    Culled,  // no ray of the tile can reach the subset
+    Starts,  // the near ends of straight rays on a Bezier surface, to interpolate
+};
+
+// Straight rays on a Bezier surface: a kGrid x kGrid grid of cells a tile, whose
+// nodes are solved exactly; a ray's near end interpolated in its cell is kept
+// where it lands within kGuessBudget tol of X (warped_ray.h).
+constexpr int kGrid = 4;
+constexpr size_t kGridNodes = size_t(kGrid + 1) * size_t(kGrid + 1);
+
+// Bilinear in (u, v) in [0, 1]^2 over corners q00, q10 (u = 1), q01 and q11.
+inline Vec2 bilinear(const Vec2& q00, const Vec2& q10, const Vec2& q01, const Vec2& q11, double u, double v) {
+    return (1.0 - v) * ((1.0 - u) * q00 + u * q10) + v * ((1.0 - u) * q01 + u * q11);
+}
+
+// A tile's plans, per subset (and per subset and block: index p * blocksPerTile + b).
+struct TilePlans {
+    std::vector<Share> share;
+    std::vector<std::vector<PlannedSlab>> plans;         // Share::Plans
+    std::vector<std::array<Vec2, kGridNodes>> nearGrid;  // Share::Starts: s of T_z0^-1 at the grid nodes
+    // The lean path: per subset, the trusted plans' slabs with their terms, and
+    // per block where its plan's slabs are in them (not lean: some slab is not
+    // trusted, or there is no plan, so its rays walk).
+    struct BlockSlabs {
+        uint32_t first = 0, count = 0;
+        bool lean = false;
+    };
+    std::vector<std::vector<SlabEnds>> slabEnds;
+    std::vector<BlockSlabs> blockSlabs;
+};
+
+// Plans tile t into `out` (its storage reused).
+void planTileShares(const RenderContext& ctx, const TileRect& t, TilePlans& out);
+
+// The near end T_z0^-1(X) of subset p's straight rays in a planned tile. On a
+// plane, from terms computed once. On a Bezier surface (Share::Starts),
+// interpolated in the tile's grid of solved inverses and kept where it lands
+// within a quarter of tol of X (then so does the whole straight chord); else
+// Newton from there; else solved from scratch.
+class NearEnds {
+public:
+    NearEnds(const RenderContext& ctx, const TilePlans& plans, int p);
+    // `inTile`: the ray's place in the tile ([0, 1]^2); `miss`, where not null:
+    // |T - X| there in pixels where known at no cost, which T keeps along the
+    // whole straight ray (else negative).
+    Inverse operator()(const Vec2& X, const Vec2& inTile, double* miss = nullptr) const;
+
+private:
+    const RenderContext& ctx_;
+    const Projection& model_;
+    const std::array<Vec2, kGridNodes>& grid_;
+    double z0_;
+    bool plane_, starts_;
+    Projection::PlaneTerms planeTerms_{};
+    Projection::DepthTerms depthTerms_{};
+};
+
+}  // namespace cz

@@ -1,0 +1,53 @@
+// Stage 4 of a tile: its samples shaded and resolved into pixels (resolve_pixels.h).
+#include "cezanne/trace/resolve_pixels.h"
+
+#include "cezanne/image/cryptomatte.h"
+#include "cezanne/trace/gbuffer.h"
+
+namespace cz {
+
+void resolvePixels(const RenderContext& ctx, const Shader& shader, const TileRect& t,
+                   const std::vector<Sample>& samples, const std::vector<SampleResult>& results,
+                   const TileOutput& out, TileStats& ts) {
+    const int spp = ctx.rs.spp;
+    const RenderSettings& set = ctx.settings;
+    CoverageRanker ranker;
+    for (size_t first = 0; first < samples.size(); first += size_t(spp)) {
+        const int i = samples[first].i, j = samples[first].j;
+        PixelSamples px;
+        ranker.clear();
+        for (int s = 0; s < spp; ++s) {
+            const SampleResult& r = results[first + size_t(s)];
+            const ShadePoint sp = r.hit.hit ? ShadePoint{r.hit.p, r.hit.segment.normal, r.hit.direction,
+                                                         r.hit.segment.objectId}
+                                            : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), Vec3(0.0, 0.0, 1.0), -1};
+            Vec3 c = shader.background();
+            if (r.hit.hit) {
+                if (out.crypto) ranker.add(r.hit.segment.objectId, r.hit.segment.instanceId);
+                c = set.shade ? shader.shade(sp) : Vec3(1.0);
+            }
+            if (set.shadeInputs)
+                (*set.shadeInputs)[(size_t(j) * size_t(ctx.rs.width) + size_t(i)) * size_t(spp) + size_t(s)] = sp;
+            px.add(s, samples[first + size_t(s)].offset, c, r.hit.hit);
+        }
+        const size_t at = out.at(ctx, t, i, j);
+        Pixel& pixel = out.out[at];
+        if (out.crypto) ranker.rank(spp, &out.crypto[at * kCryptoRanks]);
+        px.writeColor(pixel, spp);
+        const SampleResult& center = results[first + size_t(px.center())];
+        const WarpedRayHit& h = center.hit;
+        pixel.flags = float(h.flags);
+        if (h.flags & kFlagFold) ++ts.fold;
+        if (h.flags & kFlagNoInverse) ++ts.noInverse;
+        if (!h.hit) continue;
+        ++ts.hits;
+        if (h.flags & kFlagUnrefined) ++ts.unrefined;
+        writeGBuffer(pixel, ctx.rs.camera,
+                     {h.p, h.segment.normal, h.direction, h.segment.objectId, h.segment.instanceId,
+                      center.projection, h.residual});
+        ts.residualMax = std::max(ts.residualMax, h.residual);
+        ts.residualSum += h.residual;
+    }
+}
+
+}  // namespace cz
