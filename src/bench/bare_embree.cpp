@@ -3,6 +3,8 @@
 #include "cezanne/bench/bare_embree.h"
 
 #include "cezanne/common/error.h"
+#include "cezanne/trace/gbuffer.h"
+#include "cezanne/trace/warped_ray.h"
 
 #include <tbb/parallel_for.h>
 
@@ -213,6 +215,91 @@ BareTrace BareEmbreeScene::trace(int packet, double z0, double z1, bool keepIds,
     out.rays = long(W) * H;
     for (long h : tileHits) out.hits += h;
     return out;
+}
+
+BareTrace traceBareGBuffer(const ResolvedScene& rs, const EmbreeScene& scene, double z0, double z1,
+                           Image& out) {
+    const int W = rs.width, H = rs.height;
+    const Projection& proj = rs.projections.at(0).model;
+    if (!proj.raysAreStraight() || !proj.nConstant() || proj.n[0] != -1.0 || !proj.centerConstant() ||
+        proj.C[0] != Vec2(0.0))
+        throw RenderError("bare G-buffer loop: the default projection must be central (n = -1, C = 0)");
+    out = Image(W, H);
+    const PixelMetric metric(rs.window, W, H);
+    const Shader shader(rs, nullptr);  // its background only
+    const Vec3 background = shader.background();
+    const int tilesX = (W + kTile - 1) / kTile, tilesY = (H + kTile - 1) / kTile;
+    std::vector<long> tileHits(size_t(tilesX) * tilesY, 0);
+    const float tnear = float(z0), tfar = float(z1);
+    const RTCScene target = scene.subsetScene(0);
+    using P = Packet<16>;
+    constexpr int N = P::w * P::h;
+    const auto start = std::chrono::steady_clock::now();
+    tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
+        const int tx = tile % tilesX, ty = tile / tilesX;
+        long hits = 0;
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+        alignas(64) P::Type rh;
+        alignas(64) int valid[N];
+        Vec2 X[N];
+        Vec3 dir[N];
+        for (int by = ty * kTile; by < std::min(H, (ty + 1) * kTile); by += P::h)
+            for (int bx = tx * kTile; bx < std::min(W, (tx + 1) * kTile); bx += P::w) {
+                for (int k = 0; k < N; ++k) {
+                    const int i = bx + k % P::w, j = by + k / P::w;
+                    const bool in = i < W && j < H;
+                    // cezanne's sample at the pixel center, and its ray (z = 1 on it)
+                    X[k] = metric.screenPoint(i + 0.5, j + 0.5);
+                    const Inverse inv = proj.inverse(X[k], 1.0);
+                    valid[k] = in && inv.ok() ? -1 : 0;
+                    dir[k] = valid[k] ? inv.p : Vec3(0, 0, 1);
+                    rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0.0f;
+                    rh.ray.dir_x[k] = float(dir[k].x), rh.ray.dir_y[k] = float(dir[k].y);
+                    rh.ray.dir_z[k] = float(dir[k].z);
+                    rh.ray.tnear[k] = tnear, rh.ray.tfar[k] = tfar;
+                    rh.ray.time[k] = 0.0f;
+                    rh.ray.mask[k] = 0xFFFFFFFFu;
+                    rh.ray.id[k] = unsigned(k);
+                    rh.ray.flags[k] = 0;
+                    rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+                    rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+                }
+                P::intersect(valid, target, &ctx, &rh);
+                for (int k = 0; k < N; ++k) {
+                    const int i = bx + k % P::w, j = by + k / P::w;
+                    if (i >= W || j >= H) continue;
+                    Pixel& px = out.pixels[size_t(j) * W + i];
+                    // One lane as a single ray, for EmbreeScene's own decode.
+                    RTCRayHit one;
+                    one.ray.tfar = rh.ray.tfar[k];
+                    one.hit.geomID = valid[k] ? rh.hit.geomID[k] : RTC_INVALID_GEOMETRY_ID;
+                    one.hit.primID = rh.hit.primID[k];
+                    one.hit.instID[0] = rh.hit.instID[0][k];
+                    one.hit.u = rh.hit.u[k], one.hit.v = rh.hit.v[k];
+                    one.hit.Ng_x = rh.hit.Ng_x[k], one.hit.Ng_y = rh.hit.Ng_y[k], one.hit.Ng_z = rh.hit.Ng_z[k];
+                    SegmentHit hit;
+                    const bool h = scene.decode(0, one, hit);
+                    PixelSamples samples;
+                    samples.add(0, Vec2(0.5), h ? Vec3(1.0) : background, h);
+                    samples.writeColor(px, 1);
+                    px.flags = 0.0f;
+                    if (!h) continue;
+                    ++hits;
+                    const Vec3 p = double(hit.t) * dir[k];
+                    writeGBuffer(px, rs.camera,
+                                 {p, hit.normal, glm::normalize(dir[k]), hit.objectId, hit.instanceId, 0,
+                                  metric.pixels(proj.forward(p) - X[k])});
+                }
+            }
+        tileHits[size_t(tile)] = hits;
+    });
+    BareTrace t;
+    t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    t.rays = long(W) * H;
+    for (long h : tileHits) t.hits += h;
+    return t;
 }
 
 BareTrace traceThroughEmbreeScene(const ResolvedScene& rs, const EmbreeScene& scene, double z0,

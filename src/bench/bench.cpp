@@ -375,7 +375,8 @@ private:
                  "embree_scene_rtc1_s", "bare16_two_level_s", "cezanne_throughput_over_bare16",
                  "cezanne_throughput_over_best_bare16", "bare16_mrays_per_s",
                  "cezanne_mrays_per_s", "id_agreement", "native_ray16", "bare_scene_bytes",
-                 "cezanne_scene_bytes"});
+                 "cezanne_scene_bytes", "bare16_gbuffer_s", "cezanne_throughput_over_bare16_gbuffer",
+                 "gbuffer_id_agreement", "gbuffer_depth_rel_diff_max"});
         for (const std::string& name : scenes_) {
             auto w = world(name, mode_.embreeWidth, mode_.embreeHeight);
             const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, mode_.budget);
@@ -414,14 +415,32 @@ private:
                 same += id == ids.ids[k];
             }
             const double agree = double(same) / double(img.pixels.size());
+            // The bare loop that writes cezanne's G-buffer, and how close its pixels are.
+            Image gbuf;
+            const double bG = bestOf(mode_.repeats, mode_.budget, [&] {
+                return traceBareGBuffer(w->rs, *w->embree, z0, z1, gbuf).seconds;
+            });
+            long sameG = 0;
+            double depthDiff = 0.0;
+            for (size_t k = 0; k < img.pixels.size(); ++k) {
+                const Pixel &p = img.pixels[k], &q = gbuf.pixels[k];
+                const bool match = p.objectId == q.objectId && p.instanceId == q.instanceId;
+                sameG += match;
+                if (match && p.objectId >= 0)
+                    depthDiff = std::max(depthDiff, double(std::abs(p.z - q.z)) / std::max(1e-30, double(std::abs(q.z))));
+            }
+            const double agreeG = double(sameG) / double(img.pixels.size());
             const double mrays = double(img.pixels.size()) / 1e6;
             csv << name << w->rs.width << w->rs.height << threadsNow() << sceneTriangles(w->scene)
                 << sceneSpheres(w->scene) << vis.seconds << shaded.seconds << b16 << b8 << b1 << thru
                 << b16two << b16 / vis.seconds << bestBare / vis.seconds << mrays / b16 << mrays / vis.seconds
                 << agree
                 << std::string(bare.nativePacket16() ? "yes" : "no") << bare.memoryBytes()
-                << w->embree->memoryBytes();
+                << w->embree->memoryBytes() << bG << bG / vis.seconds << agreeG << depthDiff;
             csv.end();
+            say("embree: %-11s bare16 writing the G-buffer %.4f s (cezanne at %.2fx of it), ids agree %.5f, "
+                "depth within %.1e\n",
+                name.c_str(), bG, bG / vis.seconds, agreeG, depthDiff);
             say("embree: %-11s cezanne visibility %.4f s, bare16 %.4f s (cezanne at %.2fx of bare), "
                 "over the two-level scene %.4f s, bare8 %.4f, bare1 %.4f, through EmbreeScene %.4f s, "
                 "ids agree %.5f\n",

@@ -5,6 +5,7 @@
 // cezanne's `shade = false` render of the perspective preset is measured against.
 #pragma once
 
+#include "cezanne/image/pixel.h"
 #include "cezanne/scene/resolve.h"
 #include "cezanne/trace/embree_scene.h"
 
@@ -58,6 +59,17 @@ private:
     std::vector<Vec3> dirs_;       // per pixel: direction with z = 1 (eye space)
     std::unique_ptr<std::atomic<size_t>> memory_;
 };
+
+// The second bare baseline, the honest limit: the same rtcIntersect16 packets
+// over cezanne's own two-level scene (EmbreeScene::subsetScene(0)), writing the
+// G-buffer cezanne's visibility render (shade = false) writes, channel for
+// channel, through the same writeGBuffer: coverage and color (1 for a hit, the
+// background else), Z, P and N in world space (N the interpolated vertex normal,
+// faced, from EmbreeScene::decode), the ids, and the residual |T(H) - X| in
+// pixels, by one forward() of the hit (exact rays: the cheapest correct
+// residual). Same pixel centers (1 spp) and depth range as the render.
+BareTrace traceBareGBuffer(const ResolvedScene& rs, const EmbreeScene& scene, double z0, double z1,
+                           Image& out);
 
 // Primary visibility through cezanne's own EmbreeScene (instanced subsets), one
 // rtcIntersect1 per pixel along the same straight ray: separates the cost of the
