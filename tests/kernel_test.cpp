@@ -1,11 +1,15 @@
 // The tracer kernel's shared pieces: the one chord test (quarter points where the
 // midpoint holds), the one hit-acceptance test, and the hit-loss counts.
 #include "cezanne/bench/hit_loss.h"
+#include "cezanne/scene/parse.h"
+#include "cezanne/trace/plan_cache.h"
+#include "cezanne/trace/render.h"
 #include "cezanne/trace/warped_ray.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 using namespace cz;
 
@@ -15,6 +19,32 @@ namespace {
 PixelMetric metric100() { return PixelMetric(Window{-1.0, 1.0, -1.0, 1.0}, 100, 100); }
 
 }  // namespace
+
+// A sphere and a box under a bent projection on a curved surface (tile plans).
+static const char* kBentScene = R"([image]
+width = 64
+height = 48
+[camera]
+eye = [0, 0, 0]
+look_at = [0, 0, -5]
+fov = 40
+[[object]]
+shape = "sphere"
+center = [0.6, 0.3, -5]
+radius = 1.1
+[[object]]
+shape = "box"
+min = [-3, -2, -9]
+max = [-1, 0, -7]
+[[projection]]
+preset = "spherical"
+n = [1, 0, -1, -1]
+)";
+
+static bool sameBytes(const Image& a, const Image& b) {
+    return a.pixels.size() == b.pixels.size() &&
+           std::memcmp(a.pixels.data(), b.pixels.data(), a.pixels.size() * sizeof(Pixel)) == 0;
+}
 
 // An image that bends one way and then the other (an inflection): its midpoint
 // lands on X and its quarter points do not. The midpoint alone passes it; the
@@ -90,4 +120,43 @@ TEST(Kernel, HitLossCountsLostAndGainedByNeighbourhood) {
     EXPECT_EQ(h.gainedSilhouette, 1);
     EXPECT_EQ(h.otherInterior, 1);  // (0, 4): its in-image neighbours are all object 0
     EXPECT_EQ(h.otherSilhouette, 0);
+}
+
+// Tile plans kept across renders: the second render takes every tile's plans
+// from the cache and draws the same bytes as a render without it; a change of
+// tol (or of the projection) drops them and plans afresh.
+TEST(Kernel, PlanCacheReusesPlansWhileTheProjectionStays) {
+    const Scene scene = parseScene(kBentScene, "bent.toml", ".");
+    ResolvedScene rs = resolveScene(scene);
+    const EmbreeScene embree(rs);
+    RenderSettings set;
+    set.quiet = true;
+    const Image plain = renderImage(rs, embree, set, nullptr);
+    PlanCache cache;
+    set.planCache = &cache;
+    const int tiles = tileGrid(rs, set).count();
+    const Image first = renderImage(rs, embree, set, nullptr);
+    EXPECT_EQ(cache.plannedTiles(), size_t(tiles));
+    EXPECT_EQ(cache.reusedTiles(), 0);
+    const Image second = renderImage(rs, embree, set, nullptr);
+    EXPECT_EQ(cache.reusedTiles(), tiles);
+    EXPECT_TRUE(sameBytes(plain, first));
+    EXPECT_TRUE(sameBytes(plain, second));
+    // Another tol: other plans.
+    set.ray.tol = 0.2;
+    const Image coarse = renderImage(rs, embree, set, nullptr);
+    EXPECT_EQ(cache.reusedTiles(), 0);
+    set.planCache = nullptr;
+    EXPECT_TRUE(sameBytes(coarse, renderImage(rs, embree, set, nullptr)));
+    // Another projection (n), same everything else: replanned too.
+    set.planCache = &cache;
+    set.ray.tol = 0.05;
+    renderImage(rs, embree, set, nullptr);
+    rs.projections[0].model.n[0] = 0.5;
+    const Image other = renderImage(rs, embree, set, nullptr);
+    EXPECT_EQ(cache.reusedTiles(), 0);
+    set.planCache = nullptr;
+    EXPECT_TRUE(sameBytes(other, renderImage(rs, embree, set, nullptr)));
+    cache.clear();
+    EXPECT_EQ(cache.plannedTiles(), 0u);
 }

@@ -4,6 +4,7 @@
 
 #include "cezanne/common/progress.h"
 #include "cezanne/trace/kernel.h"
+#include "cezanne/trace/plan_cache.h"
 #include "cezanne/trace/resolve_pixels.h"
 #include "cezanne/trace/sampler.h"
 #include "cezanne/trace/tile_plan.h"
@@ -107,6 +108,7 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
     for (size_t k = 1; k < tiles.size(); ++k) packedAt[k] = packedAt[k - 1] + ctx.grid.pixels(tiles[k - 1]);
     Progress progress("render", long(tiles.size()), settings.quiet);
     tbb::enumerable_thread_specific<TileScratch> scratch;
+    if (settings.planCache) settings.planCache->begin(ctx);
 
     tbb::parallel_for(0, int(tiles.size()), [&](int slot) {
         if (settings.cancel && settings.cancel->load(std::memory_order_relaxed)) return;
@@ -116,10 +118,12 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
         TileStats& ts = tileStats[size_t(slot)];
         TileScratch& sc = scratch.local();
         tileSamples(ctx, t, sc.samples);
-        planTileShares(ctx, t, sc.plans);
+        const TilePlans* plans = &sc.plans;
+        if (settings.planCache) plans = &settings.planCache->plan(ctx, t, tile);
+        else planTileShares(ctx, t, sc.plans);
         sc.results.resize(sc.samples.size());
         for (size_t b = 0; b < sc.samples.size(); b += kBatch)
-            traceBatch(ctx, t, sc.plans, sc.batch, sc.samples.data() + b, std::min(kBatch, sc.samples.size() - b),
+            traceBatch(ctx, t, *plans, sc.batch, sc.samples.data() + b, std::min(kBatch, sc.samples.size() - b),
                        sc.results.data() + b, ts);
         const TileOutput to{out, ranks, packedAt[size_t(slot)], layout == TileLayout::Packed};
         resolvePixels(ctx, shader, t, sc.samples, sc.results, to, ts);

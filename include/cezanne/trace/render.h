@@ -17,6 +17,7 @@
 namespace cz {
 
 struct ShadePoint;  // trace/shade.h
+class PlanCache;    // trace/plan_cache.h
 
 struct RenderSettings {
     WarpedRaySettings ray;   // tol and limits
@@ -39,6 +40,12 @@ struct RenderSettings {
     // objectId -1 for a miss, so that a material or light edit can reshade.
     const std::atomic<bool>* cancel = nullptr;
     std::vector<ShadePoint>* shadeInputs = nullptr;
+    // Tile plans kept across renders (plan_cache.h), null: each render plans its
+    // tiles afresh. The cache keeps a tile's plans while the projections, their
+    // placements, the image size and window, tol and the tiling are unchanged, and
+    // drops them itself when any of these change; the caller clears it when the
+    // geometry changes. The picture is the same bytes with or without it.
+    PlanCache* planCache = nullptr;
 };
 
 struct RenderStats {
