@@ -321,17 +321,19 @@ private:
 
     // --- hits lost against a fine reference ----------------------------------------
     void hitloss() {
-        Csv csv(opt_.out / "hitloss.csv",
-                {"scene", "width", "height", "tol_px", "reference_tol_px", "hits", "reference_hits",
-                 "lost_interior", "lost_silhouette", "gained_interior", "gained_silhouette",
-                 "other_object_interior", "other_object_silhouette"});
         RenderSettings set;
         set.planTiles = mode_.tilePlans;
         set.chordStreams = mode_.chordStreams;
         set.occupancy = mode_.occupancy;
         set.planBlock = mode_.planBlock;
         set.ray.tol = mode_.baselineTol;
-        for (const HitLoss& h : hitLossTable(".", set, kHitLossRefTol, opt_.quiet)) {
+        // The whole table first: a bad scene leaves no half-written CSV.
+        const std::vector<HitLoss> rows = hitLossTable(".", set, kHitLossRefTol, opt_.quiet);
+        Csv csv(opt_.out / "hitloss.csv",
+                {"scene", "width", "height", "tol_px", "reference_tol_px", "hits", "reference_hits",
+                 "lost_interior", "lost_silhouette", "gained_interior", "gained_silhouette",
+                 "other_object_interior", "other_object_silhouette"});
+        for (const HitLoss& h : rows) {
             csv << h.scene << h.width << h.height << h.tol << h.refTol << h.hits << h.refHits << h.lostInterior
                 << h.lostSilhouette << h.gainedInterior << h.gainedSilhouette << h.otherInterior
                 << h.otherSilhouette;
