@@ -5,6 +5,7 @@
 
 #include "cezanne/bench/bare_embree.h"
 #include "cezanne/bench/bench_scenes.h"
+#include "cezanne/bench/hit_loss.h"
 #include "cezanne/bench/measure.h"
 #include "cezanne/common/error.h"
 #include "cezanne/raster/raster.h"
@@ -65,6 +66,9 @@ Mode modeFor(const BenchOptions& o) {
     if (o.height > 0) m.height = o.height;
     return m;
 }
+
+// The hit-loss table's reference tol (issue 14).
+constexpr double kHitLossRefTol = 0.002;
 
 int threadsNow() {
     return int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
@@ -146,14 +150,19 @@ public:
     void run() {
         static const std::vector<std::string> all = {"triangles", "sweep", "baseline",
                                                      "embree", "pixels", "subsets"};
+        // Only when asked for: hitloss (it reads the repository's scenes/).
+        static const std::vector<std::string> extra = {"hitloss"};
         std::vector<std::string> chosen = opt_.sections.empty() ? all : opt_.sections;
         for (const std::string& s : chosen)
-            if (std::find(all.begin(), all.end(), s) == all.end())
+            if (std::find(all.begin(), all.end(), s) == all.end() &&
+                std::find(extra.begin(), extra.end(), s) == extra.end())
                 throw InputError("bench: --sections: unknown section '" + s + "'");
         writeMachine(chosen);
         // Triangles first: the peak resident set only grows, so its figures mean
         // most before the big sweep renders have raised it.
-        for (const std::string& s : all) {
+        std::vector<std::string> order = all;
+        order.insert(order.end(), extra.begin(), extra.end());
+        for (const std::string& s : order) {
             if (std::find(chosen.begin(), chosen.end(), s) == chosen.end()) continue;
             const auto start = std::chrono::steady_clock::now();
             if (s == "sweep") sweep();
@@ -162,6 +171,7 @@ public:
             else if (s == "pixels") pixels();
             else if (s == "triangles") triangles();
             else if (s == "subsets") subsets();
+            else if (s == "hitloss") hitloss();
             say("bench: section %s done in %.1f s\n", s.c_str(), secondsSince(start));
         }
     }
@@ -309,6 +319,28 @@ private:
         }
     }
 
+    // --- hits lost against a fine reference ----------------------------------------
+    void hitloss() {
+        RenderSettings set;
+        set.planTiles = mode_.tilePlans;
+        set.chordStreams = mode_.chordStreams;
+        set.occupancy = mode_.occupancy;
+        set.planBlock = mode_.planBlock;
+        set.ray.tol = mode_.baselineTol;
+        // The whole table first: a bad scene leaves no half-written CSV.
+        const std::vector<HitLoss> rows = hitLossTable(".", set, kHitLossRefTol, opt_.quiet);
+        Csv csv(opt_.out / "hitloss.csv",
+                {"scene", "width", "height", "tol_px", "reference_tol_px", "hits", "reference_hits",
+                 "lost_interior", "lost_silhouette", "gained_interior", "gained_silhouette",
+                 "other_object_interior", "other_object_silhouette"});
+        for (const HitLoss& h : rows) {
+            csv << h.scene << h.width << h.height << h.tol << h.refTol << h.hits << h.refHits << h.lostInterior
+                << h.lostSilhouette << h.gainedInterior << h.gainedSilhouette << h.otherInterior
+                << h.otherSilhouette;
+            csv.end();
+        }
+    }
+
     // --- baseline ratios ---------------------------------------------------------
     void baseline() {
         Csv csv(opt_.out / "baseline.csv",
@@ -345,7 +377,8 @@ private:
                  "embree_scene_rtc1_s", "bare16_two_level_s", "cezanne_throughput_over_bare16",
                  "cezanne_throughput_over_best_bare16", "bare16_mrays_per_s",
                  "cezanne_mrays_per_s", "id_agreement", "native_ray16", "bare_scene_bytes",
-                 "cezanne_scene_bytes"});
+                 "cezanne_scene_bytes", "bare16_gbuffer_s", "cezanne_throughput_over_bare16_gbuffer",
+                 "gbuffer_id_agreement", "gbuffer_depth_rel_diff_max"});
         for (const std::string& name : scenes_) {
             auto w = world(name, mode_.embreeWidth, mode_.embreeHeight);
             const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, mode_.budget);
@@ -384,14 +417,32 @@ private:
                 same += id == ids.ids[k];
             }
             const double agree = double(same) / double(img.pixels.size());
+            // The bare loop that writes cezanne's G-buffer, and how close its pixels are.
+            Image gbuf;
+            const double bG = bestOf(mode_.repeats, mode_.budget, [&] {
+                return traceBareGBuffer(w->rs, *w->embree, z0, z1, gbuf).seconds;
+            });
+            long sameG = 0;
+            double depthDiff = 0.0;
+            for (size_t k = 0; k < img.pixels.size(); ++k) {
+                const Pixel &p = img.pixels[k], &q = gbuf.pixels[k];
+                const bool match = p.objectId == q.objectId && p.instanceId == q.instanceId;
+                sameG += match;
+                if (match && p.objectId >= 0)
+                    depthDiff = std::max(depthDiff, double(std::abs(p.z - q.z)) / std::max(1e-30, double(std::abs(q.z))));
+            }
+            const double agreeG = double(sameG) / double(img.pixels.size());
             const double mrays = double(img.pixels.size()) / 1e6;
             csv << name << w->rs.width << w->rs.height << threadsNow() << sceneTriangles(w->scene)
                 << sceneSpheres(w->scene) << vis.seconds << shaded.seconds << b16 << b8 << b1 << thru
                 << b16two << b16 / vis.seconds << bestBare / vis.seconds << mrays / b16 << mrays / vis.seconds
                 << agree
                 << std::string(bare.nativePacket16() ? "yes" : "no") << bare.memoryBytes()
-                << w->embree->memoryBytes();
+                << w->embree->memoryBytes() << bG << bG / vis.seconds << agreeG << depthDiff;
             csv.end();
+            say("embree: %-11s bare16 writing the G-buffer %.4f s (cezanne at %.2fx of it), ids agree %.5f, "
+                "depth within %.1e\n",
+                name.c_str(), bG, bG / vis.seconds, agreeG, depthDiff);
             say("embree: %-11s cezanne visibility %.4f s, bare16 %.4f s (cezanne at %.2fx of bare), "
                 "over the two-level scene %.4f s, bare8 %.4f, bare1 %.4f, through EmbreeScene %.4f s, "
                 "ids agree %.5f\n",
