@@ -24,6 +24,7 @@ Command addRenderCommand(CLI::App& app) {
         bool mpi = false;
         std::string paintStyle = "impressionist";
         bool noCryptomatte = false;
+        std::string footprint = "true";
         SceneOverrides overrides;
     };
     auto opt = std::make_shared<Options>();
@@ -31,6 +32,10 @@ Command addRenderCommand(CLI::App& app) {
     CLI::App* sub = cmd.app;
     sub->add_option("scene", opt->scene, "scene file (TOML)")->required();
     sub->add_option("-o,--output", opt->output, "output EXR (default results/<scene>.exr); a PNG goes beside it");
+    sub->add_option("--footprint", opt->footprint,
+                    "what texture lookups are filtered by: true (the warped ray's footprint, default), "
+                    "pinhole (a straight pinhole camera's) or none (docs/textures.md)")
+        ->check(CLI::IsMember({"true", "pinhole", "none"}));
     sub->add_option("--tol", opt->tol, "chord and residual tolerance in pixels (default 0.05)")
         ->check(positiveNumber());
     sub->add_option("--seed", opt->seed, "sample jitter seed (default: the scene's [image] seed)")
@@ -62,6 +67,7 @@ Command addRenderCommand(CLI::App& app) {
         settings.seed = sub->count("--seed") ? opt->seed : loaded->scene.image.seed;
         settings.quiet = common->quiet;
         settings.cryptomatte = !opt->noCryptomatte;
+        parseFootprintMode(opt->footprint, &settings.footprint);  // checked by IsMember
         RenderStats stats;
         MpiRenderReport mpiReport;
         const Image image = mpi ? mpiRenderImage(*mpi, rs, *loaded->embree, settings, &stats, &mpiReport)

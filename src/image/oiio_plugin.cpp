@@ -30,7 +30,7 @@ const OiioApi* load() {
     if (!handle) {
         const char* why = ::dlerror();
         throw RenderError("cannot load the OpenImageIO plugin '" + path.string() +
-                          "' (compare needs it; it is built beside the cezanne executable): " + (why ? why : "unknown error"));
+                          "' (compare, paint and textures need it; it is built beside the cezanne executable): " + (why ? why : "unknown error"));
     }
     auto entry = reinterpret_cast<OiioEntry>(::dlsym(handle, kOiioEntry));
     const OiioApi* api = entry ? entry() : nullptr;

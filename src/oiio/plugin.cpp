@@ -1,11 +1,21 @@
 // libcezanne_oiio.so: the OpenImageIO entry points of OiioApi (make_kernel,
-// convolve, compare), loaded by oiio() only by the commands that need them.
+// convolve, compare, textures), loaded by oiio() only by the commands that need them.
 #include "cezanne/image/oiio_plugin.h"
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
 
+#include <OpenImageIO/texture.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <limits>
+#include <map>
+#include <mutex>
+
+#include <unistd.h>
 
 namespace {
 
@@ -63,7 +73,103 @@ bool compareRgb(const float* a, const float* b, int width, int height, int threa
     return true;
 }
 
-const cz::OiioApi kApi = {cz::kOiioApiVersion, gaussianKernel, convolve, compareRgb};
+// Textures: one shared TextureSystem, the textures it reads made once a process.
+struct Textures {
+    std::mutex mutex;
+    OIIO::TextureSystem* system = nullptr;
+    std::map<std::string, OIIO::TextureSystem::TextureHandle*> byPath;
+    std::vector<std::string> made;  // the temporary .exr files, removed at exit
+};
+Textures& textures() {
+    static Textures* t = new Textures;  // never destroyed: OIIO's threads outlive statics
+    return *t;
+}
+void removeMade() {
+    for (const std::string& f : textures().made) std::remove(f.c_str());
+}
+
+float srgbToLinear(float c) {
+    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+bool textureOpen(const std::string& path, void** handle, std::string* error) {
+    Textures& tx = textures();
+    std::lock_guard<std::mutex> lock(tx.mutex);
+    if (auto it = tx.byPath.find(path); it != tx.byPath.end()) {
+        *handle = it->second;
+        return true;
+    }
+    OIIO::ImageBuf in(path);
+    if (!in.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
+        *error = in.geterror();
+        if (error->empty()) *error = "cannot be decoded";
+        return false;
+    }
+    const OIIO::ImageSpec& spec = in.spec();
+    if (spec.nchannels < 1 || spec.width < 1 || spec.height < 1) {
+        *error = "has no pixels";
+        return false;
+    }
+    // RGB (grey repeated), linear: 8- and 16-bit images are sRGB-encoded.
+    const bool encoded = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16 ||
+                         spec.get_string_attribute("oiio:ColorSpace") == "sRGB";
+    OIIO::ImageBuf rgb(OIIO::ImageSpec(spec.width, spec.height, 3, OIIO::TypeDesc::FLOAT));
+    std::vector<float> px(size_t(spec.nchannels));
+    for (int y = 0; y < spec.height; ++y)
+        for (int x = 0; x < spec.width; ++x) {
+            in.getpixel(spec.x + x, spec.y + y, px.data(), spec.nchannels);
+            float c[3];
+            for (int k = 0; k < 3; ++k) {
+                float v = px[size_t(spec.nchannels >= 3 ? k : 0)];
+                if (!std::isfinite(v)) v = 0.0f;
+                c[k] = encoded ? srgbToLinear(std::max(0.0f, v)) : v;
+            }
+            rgb.setpixel(x, y, c, 3);
+        }
+    static int serial = 0;
+    const std::string made = (std::filesystem::temp_directory_path() /
+                              ("cezanne-texture-" + std::to_string(::getpid()) + "-" + std::to_string(serial++) + ".exr"))
+                                 .string();
+    OIIO::ImageSpec config;
+    config.set_format(OIIO::TypeDesc::HALF);
+    config.attribute("wrapmodes", "periodic,periodic");
+    if (!OIIO::ImageBufAlgo::make_texture(OIIO::ImageBufAlgo::MakeTxTexture, rgb, made, config)) {
+        *error = "cannot be mip-mapped: " + OIIO::geterror();
+        std::remove(made.c_str());
+        return false;
+    }
+    if (tx.made.empty()) std::atexit(removeMade);
+    tx.made.push_back(made);
+    if (!tx.system) {
+        tx.system = OIIO::TextureSystem::create(true);
+        tx.system->attribute("max_open_files", 1000);
+    }
+    OIIO::TextureSystem::TextureHandle* h = tx.system->get_texture_handle(OIIO::ustring(made));
+    if (!h) {
+        *error = "cannot be opened as a texture: " + tx.system->geterror();
+        return false;
+    }
+    *handle = h;
+    tx.byPath.emplace(path, h);
+    return true;
+}
+
+void textureLookup(void* handle, float s, float t, float dsdx, float dtdx, float dsdy, float dtdy, float* rgb) {
+    Textures& tx = textures();
+    // Each thread's own per-thread info, fetched once (the TextureSystem is never
+    // destroyed, so the pointer stays valid).
+    thread_local OIIO::TextureSystem::Perthread* perThread = nullptr;
+    if (!perThread) perThread = tx.system->get_perthread_info();
+    auto* h = static_cast<OIIO::TextureSystem::TextureHandle*>(handle);
+    OIIO::TextureOpt opt;
+    opt.swrap = opt.twrap = OIIO::TextureOpt::WrapPeriodic;
+    if (!tx.system->texture(h, perThread, opt, s, t, dsdx, dtdx, dsdy, dtdy, 3, rgb))
+        rgb[0] = rgb[1] = rgb[2] = 0.0f;
+    for (int k = 0; k < 3; ++k)
+        if (!std::isfinite(rgb[k])) rgb[k] = 0.0f;
+}
+
+const cz::OiioApi kApi = {cz::kOiioApiVersion, gaussianKernel, convolve, compareRgb, textureOpen, textureLookup};
 
 }  // namespace
 

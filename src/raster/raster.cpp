@@ -5,6 +5,7 @@
 #include "cezanne/common/progress.h"
 #include "cezanne/composite/composite.h"
 #include "cezanne/image/cryptomatte.h"
+#include "cezanne/texture/footprint.h"
 #include "cezanne/trace/sampler.h"
 #include "cezanne/trace/shade.h"
 
@@ -98,6 +99,7 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
     const bool ranks = settings.cryptomatte && spp > 1;
     if (ranks) assignFrame(image.crypto, size_t(W) * size_t(H) * kCryptoRanks);
     const Shader shader(rs, &scene);
+    const Footprints footprints(rs, FootprintMode::True);
 
     // One job per object copy, in (objectId, instanceId) order: the order of the
     // global triangle index that breaks depth ties.
@@ -138,7 +140,7 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
         const BaseMesh base = eyeSpaceMesh(obj, job.instanceId, rs.camera);
         job.sphere = base.sphere;
         job.mesh = tessellate(base, map, ts);
-        if (settings.gouraud && settings.shade && !job.mesh.flat) {
+        if (settings.gouraud && settings.shade && !job.mesh.flat && !footprints.textured(job.objectId)) {
             // The thesis's lighting: at the vertices, interpolated across.
             job.vertexColor.resize(job.mesh.vertices.size());
             for (size_t v = 0; v < job.mesh.vertices.size(); ++v) {
@@ -317,7 +319,7 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
             sf.n = len > 0.0 ? nrm / len : -incoming;
             if (!settings.shade) {
                 sf.color = Vec3(1.0);
-            } else if (settings.gouraud) {
+            } else if (settings.gouraud && !footprints.textured(job.objectId)) {  // textures need UVs: per sample
                 if (!job.vertexColor.empty()) {
                     for (int c = 0; c < 3; ++c) sf.color += b[c] * job.vertexColor[rt.v[size_t(c)]];
                 } else {
@@ -328,7 +330,10 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
                                                                    job.objectId});
                 }
             } else {
-                sf.color = shader.shade(ShadePoint{sf.p, sf.n, incoming, job.objectId});
+                ShadePoint sp{sf.p, sf.n, incoming, job.objectId};
+                if (footprints.textured(job.objectId))
+                    footprints.fill(sp, pointUv(rs, job.objectId, job.instanceId, rt.base, sf.p, sf.n), job.projection);
+                sf.color = shader.shade(sp);
             }
             return sf;
         };

@@ -151,9 +151,45 @@ std::string plyCountRefusal(std::string_view head, double totalBytes, bool named
 
 // The merged triangle mesh of an assimp scene.
 // With `groups`, each triangle's OBJ group (assimp's mesh name) and material too.
+// The material of the first triangle mesh that has one: MTL Kd and map_Kd, glTF
+// base colour and texture. Textures embedded in the file ("*0") are not read.
+std::optional<TriangleMesh::FileMaterial> fileMaterial(const aiScene* scene, const std::filesystem::path& dir) {
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+        const aiMesh* am = scene->mMeshes[m];
+        if ((am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) == 0 || am->mMaterialIndex >= scene->mNumMaterials)
+            continue;
+        const aiMaterial* mat = scene->mMaterials[am->mMaterialIndex];
+        TriangleMesh::FileMaterial fm;
+        aiString name;
+        mat->Get(AI_MATKEY_NAME, name);
+        fm.name = name.C_Str();
+        aiColor4D c;
+        if (mat->Get(AI_MATKEY_BASE_COLOR, c) == AI_SUCCESS || mat->Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS) {
+            const Vec3 col(c.r, c.g, c.b);
+            if (isFinite(col) && col.r >= 0.0 && col.g >= 0.0 && col.b >= 0.0) fm.color = col;
+        }
+        aiString tex;
+        if (mat->GetTexture(aiTextureType_BASE_COLOR, 0, &tex) == AI_SUCCESS ||
+            mat->GetTexture(aiTextureType_DIFFUSE, 0, &tex) == AI_SUCCESS) {
+            const std::string t = tex.C_Str();
+            if (!t.empty() && t[0] != '*') {
+                std::filesystem::path path(t);
+                fm.texture = path.is_relative() ? dir / path : path;
+            }
+        }
+        return fm;
+    }
+    return std::nullopt;
+}
+
 TriangleMesh convertScene(const aiScene* scene, const std::string& name, const SourceLoc& loc,
                           const std::string& key, MeshGroups* groups) {
     TriangleMesh mesh;
+    bool anyUv = false;
+    for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+        const aiMesh* am = scene->mMeshes[m];
+        if ((am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) != 0 && am->HasTextureCoords(0)) anyUv = true;
+    }
     for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
         const aiMesh* am = scene->mMeshes[m];
         if ((am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE) == 0) continue;
@@ -175,6 +211,11 @@ TriangleMesh convertScene(const aiScene* scene, const std::string& name, const S
                                            ", vertex " + std::to_string(v) + ")");
             }
             mesh.positions.push_back(pos);
+            if (anyUv) {  // meshes without UVs among ones with them get (0, 0)
+                Vec2 uv(0.0);
+                if (am->HasTextureCoords(0)) uv = Vec2(am->mTextureCoords[0][v].x, am->mTextureCoords[0][v].y);
+                mesh.uvs.push_back(isFinite(uv) ? uv : Vec2(0.0));
+            }
             if (am->HasNormals()) {
                 const aiVector3D& n = am->mNormals[v];
                 mesh.normals.emplace_back(n.x, n.y, n.z);
@@ -194,6 +235,7 @@ TriangleMesh convertScene(const aiScene* scene, const std::string& name, const S
         throw InputError(loc, key, "expected at least one triangle, '" + name + "' has none");
     }
     repairNormals(mesh);
+    mesh.fileMaterial = fileMaterial(scene, std::filesystem::path(name).parent_path());
     return mesh;
 }
 

@@ -326,6 +326,18 @@ CameraDesc readCamera(TableReader& r) {
 // ---------------------------------------------------------------------------------
 // [[material]], [[light]]
 
+// Why an image file cannot be a texture before it is decoded (missing, a folder,
+// unreadable), or "".
+std::string textureFileRefusal(const std::filesystem::path& path) {
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) return "'" + path.string() + "' not found";
+    if (std::filesystem::is_directory(path, ec)) return "'" + path.string() + "' is a directory";
+    std::ifstream in(path, std::ios::binary);
+    char byte;
+    if (!in.good() || !in.read(&byte, 1)) return "'" + path.string() + "' cannot be read";
+    return "";
+}
+
 Material readMaterial(TableReader& r) {
     Material m;
     const toml::node* nameNode = r.take("name");
@@ -341,6 +353,17 @@ Material readMaterial(TableReader& r) {
                           [](double x) { return x >= 0.0 && x <= 1.0; })) {
         m.mirror = *v;
     }
+    if (const toml::node* t = r.take("texture")) {
+        if (!t->is_string() || t->as_string()->get().empty()) r.expected("texture", *t, "an image file path (string)");
+        std::filesystem::path path(t->as_string()->get());
+        if (path.is_relative()) path = r.context().baseDir / path;
+        if (const std::string why = textureFileRefusal(path); !why.empty())
+            r.fail("texture", "expected a readable image file, " + why);
+        m.texture = path;
+        m.textureLoc = r.locOf(*t);
+        m.textureKey = r.keyPath("texture");
+    }
+    if (auto v = r.numbers<2>("uv_scale", "[su, sv], 2 numbers > 0", positive)) m.uvScale = Vec2((*v)[0], (*v)[1]);
     r.finish();
     return m;
 }
@@ -689,11 +712,13 @@ TriangleMesh meshPart(const TriangleMesh& mesh, const std::vector<int>& label, i
                 remap[v] = uint32_t(part.positions.size());
                 part.positions.push_back(mesh.positions[v]);
                 if (smooth) part.normals.push_back(mesh.normals[v]);
+                if (!mesh.uvs.empty()) part.uvs.push_back(mesh.uvs[v]);
             }
             tri[k] = remap[v];
         }
         part.triangles.push_back(tri);
     }
+    part.fileMaterial = mesh.fileMaterial;
     return part;
 }
 
@@ -903,6 +928,28 @@ Scene readScene(const toml::table& root, Context& ctx) {
         }
         if (!objectNames.insert(obj.name).second) {
             r.warn("name", "duplicate object name \"" + obj.name + "\"");
+        }
+        // A mesh file's own material where the scene names none (docs/textures.md).
+        const auto* mesh = std::get_if<TriangleMesh>(&obj.geometry);
+        if (obj.material < 0 && mesh && mesh->fileMaterial) {
+            const TriangleMesh::FileMaterial& fm = *mesh->fileMaterial;
+            Material m;
+            m.name = obj.name + ":" + (fm.name.empty() ? "file" : fm.name);
+            m.color = fm.color;
+            if (!fm.texture.empty()) {
+                if (const std::string why = textureFileRefusal(fm.texture); why.empty()) {
+                    m.texture = fm.texture;
+                    m.textureLoc = r.locOf("file");
+                    m.textureKey = r.keyPath("file");
+                    m.color = Vec3(1.0);  // the texture's colour, as the file means it
+                } else {
+                    r.warn("file", "the mesh file's texture " + why + ": its material's colour is used instead");
+                }
+            }
+            obj.material = int(scene.materials.size());
+            for (Object& part : parts)
+                if (part.name.rfind(obj.name + ":", 0) == 0 && part.material < 0) part.material = obj.material;
+            scene.materials.push_back(std::move(m));
         }
         scene.objects.push_back(std::move(obj));
     });

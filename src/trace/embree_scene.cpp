@@ -196,6 +196,7 @@ bool EmbreeScene::finishHit(const RTCRayHit& rh, const Subset& s, SegmentHit& hi
     hit.t = rh.ray.tfar;
     hit.objectId = info.objectId;
     hit.instanceId = info.instanceId;
+    hit.primId = rh.hit.primID, hit.u = rh.hit.u, hit.v = rh.hit.v;
     // The interpolated vertex normal where the mesh has them, else (or where
     // they cancel) the geometric one.
     const Prototype& proto = prototypes_[size_t(info.objectId)];

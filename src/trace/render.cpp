@@ -84,6 +84,7 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
     // Cryptomatte ranks: with one sample a pixel the id channels already say it all.
     const bool ranks = crypto != nullptr && spp > 1;
     const Shader shader(rs, &scene);
+    const Footprints footprints(rs, settings.footprint);
     const PixelMetric metric{rs.window, W, H};
     const float tfar = 1.0f + settings.ray.chordOverlap;
 
@@ -467,18 +468,16 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
             for (size_t k = first; k < first + size_t(spp); ++k) {
                 const SampleResult& r = results[k];
                 Vec3 c = shader.background();
+                ShadePoint sp{Vec3(0.0), Vec3(0.0, 0.0, -1.0), Vec3(0.0, 0.0, 1.0), -1};
                 if (r.hit.hit) {
                     ++covered;
                     if (ranks) ranker.add(r.hit.segment.objectId, r.hit.segment.instanceId);
-                    c = settings.shade ? shader.shade({r.hit.p, r.hit.segment.normal, r.hit.direction,
-                                                       r.hit.segment.objectId})
-                                       : Vec3(1.0);
+                    sp = ShadePoint{r.hit.p, r.hit.segment.normal, r.hit.direction, r.hit.segment.objectId};
+                    if (footprints.textured(sp.objectId)) footprints.fill(sp, hitUv(rs, r.hit.segment), r.projection);
+                    c = settings.shade ? shader.shade(sp) : Vec3(1.0);
                 }
                 if (settings.shadeInputs)
-                    (*settings.shadeInputs)[(size_t(j) * size_t(W) + size_t(i)) * size_t(spp) + (k - first)] =
-                        r.hit.hit ? ShadePoint{r.hit.p, r.hit.segment.normal, r.hit.direction,
-                                               r.hit.segment.objectId}
-                                  : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), Vec3(0.0, 0.0, 1.0), -1};
+                    (*settings.shadeInputs)[(size_t(j) * size_t(W) + size_t(i)) * size_t(spp) + (k - first)] = sp;
                 colorSum += c;
                 const double d = glm::length(samples[k].offset - Vec2(0.5));
                 if (d < bestDist) bestDist = d, center = &r;

@@ -2,18 +2,21 @@
 // no light (docs/scene-format.md).
 #include "cezanne/trace/shade.h"
 
+#include "cezanne/texture/footprint.h"
+
 #include <algorithm>
 
 namespace cz {
 namespace {
 
 constexpr int kMaxMirrorDepth = 4;
-const Material kDefaultMaterial{"", Vec3(0.8), 0.0, 32.0, 0.0};
+const Material kDefaultMaterial{};  // grey diffuse: the defaults
 
 }  // namespace
 
 Shader::Shader(const ResolvedScene& rs, const EmbreeScene* scene)
-    : rs_(rs), scene_(scene), background_(rs.scene->image.background) {
+    : rs_(rs), scene_(scene), background_(rs.scene->image.background), textures_(*rs.scene),
+      mirrorUv_(std::make_shared<const Footprints>(rs, FootprintMode::None)) {
     const CameraFrame& cam = rs.camera;
     for (const Light& l : rs.scene->lights) {
         lights_.push_back({l.type, cam.toEye(l.position),
@@ -36,11 +39,12 @@ Vec3 Shader::shade(const ShadePoint& sp, int depth) const {
     const Vec3 V = glm::length(sp.p) > 0.0 ? glm::normalize(-sp.p) : -sp.incoming;  // toward E
     const double eps = epsilon_ + 1e-6 * glm::length(sp.p);
     const Vec3 origin = sp.p + N * eps;
+    const Vec3 albedo = textures_.albedo(sp, m);
 
     Vec3 color(0.0);
     for (const EyeLight& l : lights_) {
         if (l.type == LightType::Ambient) {
-            color += l.radiance * m.color;
+            color += l.radiance * albedo;
             continue;
         }
         Vec3 L;
@@ -59,7 +63,7 @@ Vec3 Shader::shade(const ShadePoint& sp, int depth) const {
             const float tfar = std::isfinite(dist) ? float(dist - 2.0 * eps) : INFINITY;
             if (tfar > 0.0f && scene_->occluded(origin, L, 0.0f, tfar)) continue;
         }
-        Vec3 c = m.color * ndl;
+        Vec3 c = albedo * ndl;
         if (m.specular > 0.0) {
             const Vec3 H = glm::normalize(L + V);
             c += Vec3(m.specular * std::pow(std::max(0.0, glm::dot(N, H)), m.shininess));
@@ -74,6 +78,7 @@ Vec3 Shader::shade(const ShadePoint& sp, int depth) const {
             SegmentHit hit;
             if (scene_->intersect(-1, origin, r, 0.0f, INFINITY, hit)) {
                 ShadePoint next{origin + double(hit.t) * r, hit.normal, r, hit.objectId};
+                if (mirrorUv_->textured(hit.objectId)) mirrorUv_->fill(next, hitUv(rs_, hit), -1);
                 reflected = shade(next, depth + 1);
             }
         }

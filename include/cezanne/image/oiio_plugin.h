@@ -1,6 +1,6 @@
 // The OpenImageIO plugin: the few things that need OIIO itself (idiff's colour
 // metrics for compare and bench; make_kernel and ImageBufAlgo::convolve as the
-// paint tests' reference) live in libcezanne_oiio.so beside the executable, loaded
+// paint tests' reference; the TextureSystem of textured materials) live in libcezanne_oiio.so beside the executable, loaded
 // on first use, so every other command starts without OIIO's ~250 libraries.
 #pragma once
 
@@ -24,8 +24,18 @@ struct OiioApi {
     // PSNR as idiff prints them.
     bool (*compareRgb)(const float* a, const float* b, int width, int height, int threads,
                        double* rmse, double* psnr, std::string* error);
+    // Textures (docs/textures.md). Opens the image at `path` once a process: decoded,
+    // made linear where it is 8- or 16-bit (sRGB), mip-mapped (make_texture) into a
+    // temporary file that the process's TextureSystem reads; *handle names it (for
+    // the life of the process).
+    bool (*textureOpen)(const std::string& path, void** handle, std::string* error);
+    // TextureSystem::texture of `handle` at (s, t) (t down the image) filtered by
+    // the derivatives, periodic wrap: linear RGB into rgb[3]. Any thread (each has
+    // its own per-thread info).
+    void (*textureLookup)(void* handle, float s, float t, float dsdx, float dtdx, float dsdy, float dtdy,
+                          float* rgb);
 };
-inline constexpr int kOiioApiVersion = 1;
+inline constexpr int kOiioApiVersion = 2;
 
 // The plugin's C entry point: returns its OiioApi.
 using OiioEntry = const OiioApi* (*)();

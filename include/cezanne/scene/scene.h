@@ -42,6 +42,13 @@ struct Material {
     double specular = 0.0;      // Blinn-Phong weight
     double shininess = 32.0;    // Blinn-Phong exponent
     double mirror = 0.0;        // 0..1 mirror reflection weight
+    // A colour texture (docs/textures.md): the image's colour replaces `color`.
+    // `texture` is the path as resolved (relative paths from the scene file's
+    // folder, or from a mesh file's for its own materials); empty: none.
+    std::filesystem::path texture;
+    Vec2 uvScale{1.0, 1.0};     // uv_scale: texture repeats across the surface's UVs
+    SourceLoc textureLoc;       // of `texture`, for errors found when it is decoded
+    std::string textureKey;     // its key path, for those errors
 };
 
 enum class LightType { Point, Directional, Ambient };
@@ -57,10 +64,20 @@ struct Light {
 
 // A triangle mesh in world space. Normals are per vertex (smooth shading) when
 // `normals` has one entry per position, else the faces are flat.
+// `uvs`, where not empty, has one texture coordinate per position.
 struct TriangleMesh {
     std::vector<Vec3> positions;
     std::vector<Vec3> normals;
     std::vector<std::array<uint32_t, 3>> triangles;
+    std::vector<Vec2> uvs;
+    // The mesh file's own material (its first mesh's: MTL Kd and map_Kd, glTF base
+    // colour and texture), used where the scene gives the object none.
+    struct FileMaterial {
+        std::string name;
+        Vec3 color{0.8};
+        std::filesystem::path texture;  // absolute, or empty
+    };
+    std::optional<FileMaterial> fileMaterial;
 };
 
 // An exact sphere in world space (the object's transform was a similarity).

@@ -29,6 +29,8 @@ struct SegmentHit {
     float t = 0.0f;
     int objectId = -1, instanceId = -1;
     Vec3 normal{0.0};  // unit shading normal in eye space (not yet faced)
+    uint32_t primId = 0;  // the triangle hit (meshes), for its UVs
+    float u = 0.0f, v = 0.0f;  // Embree's barycentrics of vertices 1 and 2 there
 };
 
 class EmbreeScene {

@@ -5,6 +5,7 @@
 
 #include "cezanne/image/pixel.h"
 #include "cezanne/scene/resolve.h"
+#include "cezanne/texture/footprint.h"
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/warped_ray.h"
 
@@ -23,6 +24,7 @@ struct RenderSettings {
     uint64_t seed = 0;       // sample jitter
     bool quiet = false;      // no progress bar
     bool shade = true;       // false: visibility only (benchmarks)
+    FootprintMode footprint = FootprintMode::True;  // what texture lookups filter by (docs/textures.md)
     int tileSize = 16;
     bool planTiles = true;   // slab plans shared by blocks of rays where the projection allows
                              // (planTile), and subsets culled per tile for straight rays on planes

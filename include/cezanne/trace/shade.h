@@ -5,17 +5,25 @@
 #pragma once
 
 #include "cezanne/scene/resolve.h"
+#include "cezanne/texture/texture.h"
 #include "cezanne/trace/embree_scene.h"
 
+#include <memory>
 #include <vector>
 
 namespace cz {
+
+class Footprints;  // texture/footprint.h
 
 struct ShadePoint {
     Vec3 p{0.0};                 // eye-space position
     Vec3 normal{0.0, 0.0, -1.0}; // unit normal, any orientation
     Vec3 incoming{0.0, 0.0, 1.0};// unit direction in which the (warped) ray arrived
     int objectId = -1;
+    // Texture inputs (texture/footprint.h, Footprints::fill): UVs (uv_scale applied)
+    // and their derivatives with respect to the pixel position, and the point's.
+    Vec2 uv{0.0}, duvdx{0.0}, duvdy{0.0};
+    Vec3 dpdx{0.0}, dpdy{0.0};
 };
 
 // The side of a surface that a ray arriving along `incoming` sees.
@@ -44,6 +52,8 @@ private:
     std::vector<EyeLight> lights_;
     Vec3 background_;
     double epsilon_;  // ray offset, relative to the scene's size
+    TextureSet textures_;
+    std::shared_ptr<const Footprints> mirrorUv_;  // UVs of mirrored hits (no footprint)
 };
 
 }  // namespace cz
