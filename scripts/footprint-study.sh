@@ -3,8 +3,8 @@
 # projections, its texture lookups filtered by the warped ray's true footprint, by
 # a straight pinhole camera's footprint, and by none, each against a supersampled
 # reference (REF_SPP samples a pixel, box-filtered, lookups unfiltered). Writes the
-# RMSE table (results/textures/footprint.md and .csv) and, per projection, crops of
-# reference | true | pinhole | none side by side (results/textures/<name>.png).
+# RMSE table (results/textures/footprint.md and .csv) and, per projection, the
+# pictures reference | true | pinhole | none side by side (results/textures/<name>.png).
 #   scripts/footprint-study.sh            # 200 x 150, reference at 1024 spp
 #   W=96 H=72 REF_SPP=256 scripts/footprint-study.sh   # a quick look
 set -euo pipefail
@@ -83,13 +83,9 @@ TOML
     done
     echo "$row" >> "$csv"
     echo "$mdrow |" >> "$md"
-    # The far half of the floor, where it is minified most, side by side.
-    cw=$((W / 2)) ch=$((H / 3)) cx=$((W / 4)) cy=$((H / 3))
-    oiiotool "$work/$name-ref.png" --cut "${cw}x${ch}+${cx}+${cy}" \
-        "$work/$name-true.png" --cut "${cw}x${ch}+${cx}+${cy}" \
-        "$work/$name-pinhole.png" --cut "${cw}x${ch}+${cx}+${cy}" \
-        "$work/$name-none.png" --cut "${cw}x${ch}+${cx}+${cy}" \
-        --mosaic:pad=2 4x1 --resize 200% -o "$out/$name.png"
+    # reference | true | pinhole | none, side by side.
+    oiiotool "$work/$name-ref.png" "$work/$name-true.png" "$work/$name-pinhole.png" "$work/$name-none.png" \
+        --mosaic:pad=4 4x1 -o "$out/$name.png"
     echo "$name done" >&2
 done
 cat "$md"

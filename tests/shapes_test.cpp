@@ -81,7 +81,7 @@ TEST(Shapes, CylinderIsWatertightWithSmoothSide) {
         const Vec3 d = m.positions[i] - base;
         EXPECT_NEAR(glm::dot(glm::normalize(Vec3(d.x, 0, d.z)), n), 1.0, 1e-12);
     }
-    EXPECT_EQ(radial, 48);
+    EXPECT_EQ(radial, 50);  // 24 columns, the seam twice (u = 0 and 1), at the bottom and top
 }
 
 TEST(Shapes, ConeIsWatertightWithOutwardNormals) {
