@@ -113,19 +113,26 @@ bool textureOpen(const std::string& path, void** handle, std::string* error) {
     // RGB (grey repeated), linear: 8- and 16-bit images are sRGB-encoded.
     const bool encoded = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16 ||
                          spec.get_string_attribute("oiio:ColorSpace") == "sRGB";
-    OIIO::ImageBuf rgb(OIIO::ImageSpec(spec.width, spec.height, 3, OIIO::TypeDesc::FLOAT));
-    std::vector<float> px(size_t(spec.nchannels));
-    for (int y = 0; y < spec.height; ++y)
-        for (int x = 0; x < spec.width; ++x) {
-            in.getpixel(spec.x + x, spec.y + y, px.data(), spec.nchannels);
-            float c[3];
-            for (int k = 0; k < 3; ++k) {
-                float v = px[size_t(spec.nchannels >= 3 ? k : 0)];
-                if (!std::isfinite(v)) v = 0.0f;
-                c[k] = encoded ? srgbToLinear(std::max(0.0f, v)) : v;
-            }
-            rgb.setpixel(x, y, c, 3);
-        }
+    const OIIO::ImageSpec rgbSpec(spec.width, spec.height, 3, OIIO::TypeDesc::FLOAT);
+    std::vector<float> pixels(size_t(spec.width) * size_t(spec.height) * 3);
+    if (!in.get_pixels(OIIO::ROI(spec.x, spec.x + spec.width, spec.y, spec.y + spec.height, 0, 1, 0, 1),
+                       OIIO::TypeDesc::FLOAT, pixels.data(), 3 * sizeof(float)) &&
+        spec.nchannels >= 3) {
+        *error = "cannot be decoded: " + in.geterror();
+        return false;
+    }
+    if (spec.nchannels < 3) {  // grey (and alpha): the first channel, three times
+        std::vector<float> grey(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
+        in.get_pixels(OIIO::ROI(spec.x, spec.x + spec.width, spec.y, spec.y + spec.height), OIIO::TypeDesc::FLOAT,
+                      grey.data());
+        for (size_t k = 0; k < pixels.size() / 3; ++k)
+            pixels[3 * k] = pixels[3 * k + 1] = pixels[3 * k + 2] = grey[k * size_t(spec.nchannels)];
+    }
+    for (float& v : pixels) {
+        if (!std::isfinite(v)) v = 0.0f;
+        if (encoded) v = srgbToLinear(std::max(0.0f, v));
+    }
+    const OIIO::ImageBuf rgb(rgbSpec, pixels.data());
     static int serial = 0;
     const std::string made = (std::filesystem::temp_directory_path() /
                               ("cezanne-texture-" + std::to_string(::getpid()) + "-" + std::to_string(serial++) + ".exr"))
@@ -133,6 +140,7 @@ bool textureOpen(const std::string& path, void** handle, std::string* error) {
     OIIO::ImageSpec config;
     config.set_format(OIIO::TypeDesc::HALF);
     config.attribute("wrapmodes", "periodic,periodic");
+    config.attribute("compression", "none");  // a scratch file: written and read once
     if (!OIIO::ImageBufAlgo::make_texture(OIIO::ImageBufAlgo::MakeTxTexture, rgb, made, config)) {
         *error = "cannot be mip-mapped: " + OIIO::geterror();
         std::remove(made.c_str());
@@ -163,6 +171,10 @@ void textureLookup(void* handle, float s, float t, float dsdx, float dtdx, float
     auto* h = static_cast<OIIO::TextureSystem::TextureHandle*>(handle);
     OIIO::TextureOpt opt;
     opt.swrap = opt.twrap = OIIO::TextureOpt::WrapPeriodic;
+    // Anisotropic (OIIO's default mip mode) with bilinear probes, at most 8 along
+    // the footprint's long axis (OIIO's defaults, bicubic and 32, cost more still).
+    opt.interpmode = OIIO::TextureOpt::InterpBilinear;
+    opt.anisotropic = 8;
     if (!tx.system->texture(h, perThread, opt, s, t, dsdx, dtdx, dsdy, dtdy, 3, rgb))
         rgb[0] = rgb[1] = rgb[2] = 0.0f;
     for (int k = 0; k < 3; ++k)
