@@ -219,6 +219,25 @@ TEST(Texture, TrueFootprintHasTheLowestError) {
     }
 }
 
+// Every channel of the image, made linear: a flat-coloured texture under white
+// ambient light renders as its linear colour (the PNG holds it sRGB-encoded).
+TEST(Texture, ColourIsDecodedToLinearRgb) {
+    const Vec3 colour(0.2, 0.6, 0.05);
+    const auto path = tempDir() / "flat.png";
+    Image img(8, 8);
+    for (Pixel& p : img.pixels) p.r = float(colour.r), p.g = float(colour.g), p.b = float(colour.b), p.a = 1.0f;
+    writePng(path, img);
+    const std::string toml = "[image]\nwidth = 8\nheight = 6\n[camera]\n"
+                             "[[material]]\nname = \"m\"\ntexture = \"" + path.string() + "\"\n"
+                             "[[light]]\ntype = \"ambient\"\ncolor = [1, 1, 1]\n"
+                             "[[object]]\nshape = \"sphere\"\ncenter = [0, 0, -3]\nradius = 2\nmaterial = \"m\"\n";
+    const Image out = renderScene(toml, FootprintMode::True);
+    const Pixel& p = out.at(4, 3);
+    EXPECT_NEAR(p.r, colour.r, 0.01);
+    EXPECT_NEAR(p.g, colour.g, 0.01);
+    EXPECT_NEAR(p.b, colour.b, 0.01);
+}
+
 TEST(Texture, MissingTextureIsOneLineError) {
     const std::string toml = "[camera]\n[[material]]\nname = \"m\"\ntexture = \"no-such.png\"\n";
     try {

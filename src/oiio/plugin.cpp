@@ -114,20 +114,17 @@ bool textureOpen(const std::string& path, void** handle, std::string* error) {
     const bool encoded = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16 ||
                          spec.get_string_attribute("oiio:ColorSpace") == "sRGB";
     const OIIO::ImageSpec rgbSpec(spec.width, spec.height, 3, OIIO::TypeDesc::FLOAT);
-    std::vector<float> pixels(size_t(spec.width) * size_t(spec.height) * 3);
-    if (!in.get_pixels(OIIO::ROI(spec.x, spec.x + spec.width, spec.y, spec.y + spec.height, 0, 1, 0, 1),
-                       OIIO::TypeDesc::FLOAT, pixels.data(), 3 * sizeof(float)) &&
-        spec.nchannels >= 3) {
+    // Every channel, then RGB: the first three, or the first (grey) three times.
+    const size_t count = size_t(spec.width) * size_t(spec.height), nc = size_t(spec.nchannels);
+    std::vector<float> all(count * nc);
+    if (!in.get_pixels(OIIO::ROI(spec.x, spec.x + spec.width, spec.y, spec.y + spec.height, 0, 1, 0, spec.nchannels),
+                       OIIO::TypeDesc::FLOAT, all.data())) {
         *error = "cannot be decoded: " + in.geterror();
         return false;
     }
-    if (spec.nchannels < 3) {  // grey (and alpha): the first channel, three times
-        std::vector<float> grey(size_t(spec.width) * size_t(spec.height) * size_t(spec.nchannels));
-        in.get_pixels(OIIO::ROI(spec.x, spec.x + spec.width, spec.y, spec.y + spec.height), OIIO::TypeDesc::FLOAT,
-                      grey.data());
-        for (size_t k = 0; k < pixels.size() / 3; ++k)
-            pixels[3 * k] = pixels[3 * k + 1] = pixels[3 * k + 2] = grey[k * size_t(spec.nchannels)];
-    }
+    std::vector<float> pixels(count * 3);
+    for (size_t k = 0; k < count; ++k)
+        for (size_t c = 0; c < 3; ++c) pixels[3 * k + c] = all[k * nc + (nc >= 3 ? c : 0)];
     for (float& v : pixels) {
         if (!std::isfinite(v)) v = 0.0f;
         if (encoded) v = srgbToLinear(std::max(0.0f, v));
