@@ -269,6 +269,22 @@ TEST(Texture, UndecodableTextureIsInputError) {
     }
 }
 
+// A texture whose decoding would pass the memory limit is refused from its header.
+TEST(Texture, TextureOverTheMemoryLimitIsRefused) {
+    const std::string toml = "[limits]\nmax_memory_gb = 0.000002\n[image]\nwidth = 1\nheight = 1\n[camera]\n"
+                             "[[material]]\nname = \"m\"\ntexture = \"" + checkerPng(256, 2).string() + "\"\n";
+    const Scene scene = parseScene(toml, "s.toml", ".");
+    try {
+        TextureSet textures(scene);
+        FAIL() << "no error";
+    } catch (const InputError& e) {
+        const std::string msg = e.what();
+        EXPECT_NE(msg.find("material[0].texture"), std::string::npos) << msg;
+        EXPECT_NE(msg.find("256 x 256"), std::string::npos) << msg;
+        EXPECT_NE(msg.find("max_memory_gb"), std::string::npos) << msg;
+    }
+}
+
 // OBJ UVs and its MTL's texture reach the object when the scene names no material.
 TEST(Texture, MeshFileUvsAndMaterial) {
     const auto dir = tempDir();

@@ -92,7 +92,7 @@ float srgbToLinear(float c) {
     return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
 }
 
-bool textureOpen(const std::string& path, void** handle, std::string* error) {
+bool textureOpen(const std::string& path, double maxBytes, void** handle, std::string* error) {
     Textures& tx = textures();
     std::lock_guard<std::mutex> lock(tx.mutex);
     if (auto it = tx.byPath.find(path); it != tx.byPath.end()) {
@@ -100,6 +100,22 @@ bool textureOpen(const std::string& path, void** handle, std::string* error) {
         return true;
     }
     OIIO::ImageBuf in(path);
+    if (!in.init_spec(path, 0, 0)) {
+        *error = in.geterror();
+        if (error->empty()) *error = "cannot be decoded";
+        return false;
+    }
+    {
+        // Decoding holds the file's channels and RGB in floats, then its mip-map.
+        const OIIO::ImageSpec& head = in.spec();
+        const double bytes = double(head.width) * double(head.height) * (double(head.nchannels) + 6.0) * 4.0;
+        if (maxBytes > 0.0 && bytes > maxBytes) {
+            *error = "is " + std::to_string(head.width) + " x " + std::to_string(head.height) + " x " +
+                     std::to_string(head.nchannels) + ", about " + std::to_string(int64_t(bytes / 1048576.0)) +
+                     " MiB to decode, more than the memory limit allows (max_memory_gb in [limits])";
+            return false;
+        }
+    }
     if (!in.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
         *error = in.geterror();
         if (error->empty()) *error = "cannot be decoded";

@@ -359,6 +359,9 @@ Material readMaterial(TableReader& r) {
         if (path.is_relative()) path = r.context().baseDir / path;
         if (const std::string why = textureFileRefusal(path); !why.empty())
             r.fail("texture", "expected a readable image file, " + why);
+        if (std::string why = fileSizeRefusal(path, r.context().limits.maxFileBytes, "max_file_mb in [limits]");
+            !why.empty())
+            r.fail("texture", "expected a smaller image file: " + why);
         m.texture = path;
         m.textureLoc = r.locOf(*t);
         m.textureKey = r.keyPath("texture");

@@ -16,7 +16,7 @@ TextureSet::TextureSet(const Scene& scene) : scene_(scene) {
         const Material& m = scene.materials[k];
         if (m.texture.empty()) continue;
         std::string why;
-        if (!api.textureOpen(m.texture.string(), &handles_[k], &why))
+        if (!api.textureOpen(m.texture.string(), scene.limits.maxMemoryBytes, &handles_[k], &why))
             throw InputError(m.textureLoc, m.textureKey,
                              "expected an image file OpenImageIO can read, '" + m.texture.string() + "' " + why);
     }

@@ -27,8 +27,9 @@ struct OiioApi {
     // Textures (docs/textures.md). Opens the image at `path` once a process: decoded,
     // made linear where it is 8- or 16-bit (sRGB), mip-mapped (make_texture) into a
     // temporary file that the process's TextureSystem reads; *handle names it (for
-    // the life of the process).
-    bool (*textureOpen)(const std::string& path, void** handle, std::string* error);
+    // the life of the process). Refused from its header alone, before any pixel is
+    // read, where decoding it would take more than `maxBytes` (> 0).
+    bool (*textureOpen)(const std::string& path, double maxBytes, void** handle, std::string* error);
     // TextureSystem::texture of `handle` at (s, t) (t down the image) filtered by
     // the derivatives, periodic wrap: linear RGB into rgb[3]. Any thread (each has
     // its own per-thread info).
