@@ -16,9 +16,13 @@ TextureSet::TextureSet(const Scene& scene) : scene_(scene) {
         const Material& m = scene.materials[k];
         if (m.texture.empty()) continue;
         std::string why;
-        if (!api.textureOpen(m.texture.string(), scene.limits.maxMemoryBytes, &handles_[k], &why))
+        if (!api.textureOpen(m.texture.string(), scene.limits.maxMemoryBytes, &handles_[k], &why)) {
+            for (char& c : why)
+                if (c == '\n' || c == '\r') c = ' ';  // one line
+            while (!why.empty() && why.back() == ' ') why.pop_back();
             throw InputError(m.textureLoc, m.textureKey,
-                             "expected an image file OpenImageIO can read, '" + m.texture.string() + "' " + why);
+                             "expected an image file OpenImageIO can read, '" + m.texture.string() + "': " + why);
+        }
     }
 }
 
