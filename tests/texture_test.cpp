@@ -4,6 +4,7 @@
 // bytes at 1 and 2 threads.
 #include "cezanne/common/error.h"
 #include "cezanne/image/exr.h"
+#include "cezanne/raster/raster.h"
 #include "cezanne/raster/tessellate.h"
 #include "cezanne/scene/parse.h"
 #include "cezanne/scene/resolve.h"
@@ -309,6 +310,29 @@ TEST(Texture, MeshFileUvsAndMaterial) {
                                  "s.toml", dir);
     EXPECT_EQ(own.materials.size(), 1u);
     EXPECT_TRUE(own.materials[0].texture.empty());
+}
+
+// The rasterizer fills its samples' UVs and footprints through the same function:
+// the same textured picture as the tracer's, and not the untextured one.
+TEST(Texture, RasterAgreesWithTracer) {
+    const std::string toml = floorScene(kProjections[3], 64, 48, 1);
+    const Scene scene = parseScene(toml, "test.toml", ".");
+    const ResolvedScene rs = resolveScene(scene);
+    const EmbreeScene es(rs);
+    RenderSettings rset;
+    rset.quiet = true;
+    RasterSettings aset;
+    aset.quiet = true;
+    const Image traced = renderImage(rs, es, rset, nullptr);
+    const Image drawn = rasterImage(rs, es, aset, nullptr);
+    Scene flatScene = scene;
+    flatScene.materials[0].texture.clear();
+    const ResolvedScene frs = resolveScene(flatScene);
+    const EmbreeScene fes(frs);
+    const Image flat = renderImage(frs, fes, rset, nullptr);
+    const double agree = rmse(traced, drawn), differ = rmse(traced, flat);
+    EXPECT_LT(agree, 0.02);
+    EXPECT_GT(differ, 5.0 * agree);
 }
 
 TEST(Texture, DeterministicAcrossThreads) {
