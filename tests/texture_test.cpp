@@ -4,6 +4,7 @@
 // bytes at 1 and 2 threads.
 #include "cezanne/common/error.h"
 #include "cezanne/image/exr.h"
+#include "cezanne/image/oiio_plugin.h"
 #include "cezanne/raster/raster.h"
 #include "cezanne/raster/tessellate.h"
 #include "cezanne/scene/parse.h"
@@ -333,6 +334,19 @@ TEST(Texture, RasterAgreesWithTracer) {
     const double agree = rmse(traced, drawn), differ = rmse(traced, flat);
     EXPECT_LT(agree, 0.02);
     EXPECT_GT(differ, 5.0 * agree);
+}
+
+// OpenImageIO is loaded by scenes with a texture only (ctest runs each test in a
+// process of its own; where another test loaded it before, there is nothing to see).
+TEST(Texture, PluginLoadedOnlyForTextures) {
+    if (oiioLoaded()) GTEST_SKIP() << "the plugin was loaded by an earlier test in this process";
+    std::string toml = floorScene(kProjections[1], 16, 12, 1);
+    const size_t at = toml.find("texture = ");
+    toml.erase(at, toml.find('\n', at) - at);
+    renderScene(toml, FootprintMode::True);
+    EXPECT_FALSE(oiioLoaded());
+    renderScene(floorScene(kProjections[1], 16, 12, 1), FootprintMode::True);
+    EXPECT_TRUE(oiioLoaded());
 }
 
 TEST(Texture, DeterministicAcrossThreads) {
