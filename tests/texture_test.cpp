@@ -287,14 +287,19 @@ TEST(Texture, TextureOverTheMemoryLimitIsRefused) {
     }
 }
 
-// OBJ UVs and its MTL's texture reach the object when the scene names no material.
+// OBJ UVs and its MTL's texture reach the object when the scene names no material
+// and asks for the file's (file_material = true); without it the object is grey.
 TEST(Texture, MeshFileUvsAndMaterial) {
     const auto dir = tempDir();
     std::filesystem::copy_file(checkerPng(64, 2), dir / "tex.png", std::filesystem::copy_options::overwrite_existing);
     std::ofstream(dir / "quad.mtl") << "newmtl skin\nKd 0.2 0.4 0.6\nmap_Kd tex.png\n";
     std::ofstream(dir / "quad.obj") << "mtllib quad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
                                        "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nusemtl skin\nf 1/1 2/2 3/3 4/4\n";
-    const Scene scene = parseScene("[camera]\n[[object]]\nname = \"q\"\nshape = \"mesh\"\nfile = \"quad.obj\"\n", "s.toml", dir);
+    const Scene grey = parseScene("[camera]\n[[object]]\nname = \"q\"\nshape = \"mesh\"\nfile = \"quad.obj\"\n", "s.toml", dir);
+    EXPECT_EQ(grey.objects[0].material, -1);
+    EXPECT_TRUE(grey.materials.empty());
+    const Scene scene = parseScene("[camera]\n[[object]]\nname = \"q\"\nshape = \"mesh\"\nfile = \"quad.obj\"\n"
+                                   "file_material = true\n", "s.toml", dir);
     const Object& obj = scene.objects[0];
     const TriangleMesh& m = std::get<TriangleMesh>(obj.geometry);
     ASSERT_EQ(m.uvs.size(), m.positions.size());

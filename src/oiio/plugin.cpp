@@ -95,10 +95,6 @@ float srgbToLinear(float c) {
 bool textureOpen(const std::string& path, double maxBytes, void** handle, std::string* error) {
     Textures& tx = textures();
     std::lock_guard<std::mutex> lock(tx.mutex);
-    if (auto it = tx.byPath.find(path); it != tx.byPath.end()) {
-        *handle = it->second;
-        return true;
-    }
     OIIO::ImageBuf in(path);
     if (!in.init_spec(path, 0, 0)) {
         *error = in.geterror();
@@ -106,7 +102,8 @@ bool textureOpen(const std::string& path, double maxBytes, void** handle, std::s
         return false;
     }
     {
-        // Decoding holds the file's channels and RGB in floats, then its mip-map.
+        // Decoding holds the file's channels and RGB in floats, then its mip-map. The
+        // limit is the caller's: checked again for a path opened before.
         const OIIO::ImageSpec& head = in.spec();
         const double bytes = double(head.width) * double(head.height) * (double(head.nchannels) + 6.0) * 4.0;
         if (maxBytes > 0.0 && bytes > maxBytes) {
@@ -115,6 +112,10 @@ bool textureOpen(const std::string& path, double maxBytes, void** handle, std::s
                      " MiB to decode, more than the memory limit allows (max_memory_gb in [limits])";
             return false;
         }
+    }
+    if (auto it = tx.byPath.find(path); it != tx.byPath.end()) {
+        *handle = it->second;
+        return true;
     }
     if (!in.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
         *error = in.geterror();

@@ -816,8 +816,15 @@ Object readObject(TableReader& r, size_t index, const Scene& scene, const NameIn
     if (groupTable && obj.shape != "mesh")
         r.fail("projection_groups", "applies to shape = \"mesh\" only: expected no projection_groups on a " +
                                         obj.shape);
+    // file_material = true: a mesh object without `material` takes its file's own
+    // (MTL or glTF); off by default, so such an object stays the default grey.
+    const std::optional<bool> fileMaterial = r.boolean("file_material");
+    if (fileMaterial && obj.shape != "mesh")
+        r.fail("file_material", "applies to shape = \"mesh\" only: expected no file_material on a " + obj.shape);
     MeshGroups groups;
     obj.geometry = readGeometry(r, obj.shape, t, groupTable ? &groups : nullptr);
+    if (auto* mesh = std::get_if<TriangleMesh>(&obj.geometry); mesh && !fileMaterial.value_or(false))
+        mesh->fileMaterial.reset();
     const size_t partsBefore = parts.size();
     if (groupTable) splitByGroups(r, *groupTable, groups, obj, scene, projections, parts);
     r.context().instances += obj.instances();
