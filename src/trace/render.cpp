@@ -47,7 +47,8 @@ TileGrid tileGrid(const ResolvedScene& rs, const RenderSettings& settings) {
 
 RenderContext::RenderContext(const ResolvedScene& rs_, const EmbreeScene& scene_, const RenderSettings& settings_)
     : rs(rs_), scene(scene_), settings(settings_), metric{rs_.window, rs_.width, rs_.height},
-      tfar(1.0f + settings_.ray.chordOverlap), P(int(rs_.projections.size())), grid(tileGrid(rs_, settings_)) {
+      tfar(1.0f + settings_.ray.chordOverlap), P(int(rs_.projections.size())), grid(tileGrid(rs_, settings_)),
+      footprints(rs_, settings_.footprint) {
     ranges.resize(size_t(P));
     bounds.resize(size_t(P));
     for (int p = 0; p < P; ++p) {

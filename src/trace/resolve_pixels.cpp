@@ -18,9 +18,11 @@ void resolvePixels(const RenderContext& ctx, const Shader& shader, const TileRec
         ranker.clear();
         for (int s = 0; s < spp; ++s) {
             const SampleResult& r = results[first + size_t(s)];
-            const ShadePoint sp = r.hit.hit ? ShadePoint{r.hit.p, r.hit.segment.normal, r.hit.direction,
-                                                         r.hit.segment.objectId}
-                                            : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), Vec3(0.0, 0.0, 1.0), -1};
+            ShadePoint sp = r.hit.hit ? ShadePoint{r.hit.p, r.hit.segment.normal, r.hit.direction,
+                                                   r.hit.segment.objectId}
+                                      : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), Vec3(0.0, 0.0, 1.0), -1};
+            if (r.hit.hit && ctx.footprints.textured(sp.objectId))
+                ctx.footprints.fill(sp, hitUv(ctx.rs, r.hit.segment), r.projection);
             Vec3 c = shader.background();
             if (r.hit.hit) {
                 if (out.crypto) ranker.add(r.hit.segment.objectId, r.hit.segment.instanceId);

@@ -25,6 +25,7 @@ struct RenderContext {
     std::vector<EyeBox> bounds;                 // per subset
     TileGrid grid;
     int B, blocksAcross, blocksPerTile;  // the square blocks of a tile that share one plan
+    Footprints footprints;               // texture lookups' footprints (docs/textures.md)
 
     RenderContext(const ResolvedScene& rs, const EmbreeScene& scene, const RenderSettings& settings);
     // Whether subset p is traced at all.
