@@ -16,6 +16,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -185,10 +186,11 @@ struct Editor {
     int port = 0;
     httplib::Headers auth;
 
-    explicit Editor(const std::string& name, const std::string& text = kScene) {
+    explicit Editor(const std::string& name, const std::string& text = kScene,
+                    const cz::EditSession::Options& options = {}) {
         dir = tempDir(name);
         scene = writeScene(dir, text);
-        session = std::make_unique<cz::EditSession>(scene, cz::EditSession::Options{});
+        session = std::make_unique<cz::EditSession>(scene, options);
         server = std::make_unique<cz::EditServer>(*session, cz::randomToken());
         port = server->bind("127.0.0.1", 0);
         server->start();
@@ -524,4 +526,93 @@ TEST(EditServer, Survives500RapidEditsAndClientsThatGoAway) {
     ASSERT_TRUE(r);
     EXPECT_EQ(r->status, 200);
     EXPECT_EQ(json::parse(r->body)["pieces"].size(), 3u);
+}
+
+// The Embree scene kept across edits that leave the geometry alone, and each
+// subset's fit kept while its inputs stay: every final frame has the bytes of a
+// session that builds and fits every version from scratch.
+TEST(EditServer, KeptEmbreeSceneAndFitsGiveTheBytesOfAFreshBuild) {
+    Editor kept("reuse");
+    cz::EditSession::Options fresh;
+    fresh.reuse = false;
+    Editor scratch("scratch", kScene, fresh);
+    struct Step {
+        json set;
+        bool embreeKept;
+        int fitsKept, fitsMade;
+    };
+    ASSERT_TRUE(kept.finalFrame(1) && scratch.finalFrame(1));  // the first version's render, before the counts
+    const std::vector<Step> steps = {
+        {{{"projection.0.n", {-1, -1.3, -1.6, -1.8}}}, true, 0, 1},  // the default projection: refit
+        {{{"image.background", {0.3, 0.2, 0.2}}}, true, 1, 0},        // neither geometry nor fit inputs
+        {{{"object.1.center", {-0.9, 0.6, 0.2}}}, false, 1, 0},       // subset 0 moved: rebuilt, fit kept
+        {{{"projection.1.n", {-1, -1.2, -2, -2.5}}}, true, 0, 1},     // the fitted projection: refit
+        {{{"object.2.translate", {0.1, 0, 0}}}, false, 0, 1},         // subset 1 moved: rebuilt, refit
+    };
+    for (size_t k = 0; k < steps.size(); ++k) {
+        const cz::SessionStats before = kept.session->stats();
+        const uint64_t va = kept.editOk(steps[k].set), vb = scratch.editOk(steps[k].set);
+        const auto fa = kept.finalFrame(va), fb = scratch.finalFrame(vb);
+        ASSERT_TRUE(fa && fb) << k;
+        ASSERT_EQ(fa->version, va) << k;
+        const cz::SessionStats after = kept.session->stats();
+        EXPECT_EQ(after.embreeKept - before.embreeKept, steps[k].embreeKept ? 1u : 0u) << k;
+        EXPECT_EQ(after.embreeBuilds - before.embreeBuilds, steps[k].embreeKept ? 0u : 1u) << k;
+        EXPECT_EQ(after.fitsKept - before.fitsKept, uint64_t(steps[k].fitsKept)) << k;
+        EXPECT_EQ(after.fitsMade - before.fitsMade, uint64_t(steps[k].fitsMade)) << k;
+        uint64_t ia = 0, ib = 0;
+        const auto a = kept.session->lastFinalImage(&ia), b = scratch.session->lastFinalImage(&ib);
+        ASSERT_TRUE(a && b) << k;
+        ASSERT_EQ(ia, va) << k;
+        ASSERT_EQ(ib, vb) << k;
+        std::string why;
+        EXPECT_TRUE(samePixels(*a, *b, &why)) << "step " << k << ": " << why;
+    }
+    EXPECT_EQ(scratch.session->stats().embreeKept, 0u);
+    EXPECT_EQ(scratch.session->stats().fitsKept, 0u);
+}
+
+// An invalid edit is refused with the very line `cezanne check` prints for the
+// file Save would have written (only the file's name differs), and the picture stays.
+TEST(EditServer, AnInvalidEditGetsTheMessageOfCheckAndThePictureStays) {
+    Editor ed("checkmsg");
+    const auto first = ed.finalFrame(1);
+    ASSERT_TRUE(first);
+    // The same document with a valid distance, saved: its text differs from the
+    // refused one's only in the number.
+    const uint64_t v = ed.editOk({{"projection.1.surface", {{"kind", "plane"}, {"distance", 1.5}}}});
+    const auto good = ed.finalFrame(v);
+    ASSERT_TRUE(good);
+    auto r = ed.post("/api/save", {{"file", "valid.toml"}});
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << r->body;
+    std::ifstream in(ed.dir / "valid.toml");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t at = text.find("distance = 1.5");
+    ASSERT_NE(at, std::string::npos) << text;
+    text.replace(at, 14, "distance = -1.5");
+    const fs::path bad = ed.dir / "bad.toml";
+    std::ofstream(bad) << text;
+    const fs::path err = ed.dir / "check.err";
+    const std::string cmd = std::string(CZ_BINARY) + " check " + bad.string() + " > /dev/null 2> " + err.string();
+    EXPECT_EQ(WEXITSTATUS(std::system(cmd.c_str())), 2);
+    std::ifstream ein(err);
+    std::string checkLine;
+    std::getline(ein, checkLine);
+
+    r = ed.post("/api/edit", {{"set", {{"projection.1.surface", {{"kind", "plane"}, {"distance", -1.5}}}}}});
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400);
+    std::string message = json::parse(r->body)["message"];
+    const size_t file = message.find(ed.scene.string());
+    ASSERT_NE(file, std::string::npos) << message;
+    message.replace(file, ed.scene.string().size(), bad.string());
+    EXPECT_EQ(message, checkLine);
+    // The last good picture is still the one served.
+    EXPECT_EQ(ed.session->version(), v);
+    auto f = ed.client().Get("/api/frame", ed.auth);
+    ASSERT_TRUE(f);
+    EXPECT_EQ(f->status, 200);
+    EXPECT_EQ(f->get_header_value("X-Cezanne-Seq"), std::to_string(good->seq));
+    EXPECT_EQ(f->body, good->png);
 }

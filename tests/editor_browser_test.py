@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """The editor in a real browser (headless Chromium through Selenium): the page
 loads, dragging an n(z) control point changes the preview, Save writes the new
-n, the transform window draws the warped scene, and the console stays clean.
+n, the transform window draws the warped scene, a second tab closed mid-stream
+leaves the server working, and the console stays clean.
 Screenshots of each window go to $CZ_EDITOR_SHOTS (the suite gives its build
 folder; `CZ_EDITOR_SHOTS=results/editor` regenerates the committed ones). Exits 77 (ctest SKIP) when
 Chromium or its driver is not installed.
@@ -130,6 +131,24 @@ def main():
         driver.find_element(By.CSS_SELECTOR, "[data-test=undo]").click()
         wait("Math.abs(cz.ctrl.n[1] - (%r)) < 1e-9" % n0[1], "undo")
         wait("cz.frame.final && cz.frame.version === cz.scene.version", "the undone frame")
+
+        # A second tab closed mid-stream (its edits going out, its frame poll open):
+        # the server carries on and the first tab's next edit gets its frame.
+        first = driver.current_window_handle
+        driver.switch_to.new_window("tab")
+        driver.get(url)
+        wait("window.cz && cz.scene && cz.frame", "the second tab's first frame")
+        v_before = driver.execute_script("return cz.scene.version")
+        driver.execute_script("""
+            const n = cz.scene.projections[cz.proj].n.slice();
+            for (let k = 0; k < 20; ++k) { n[2] += 0.01; cz.edit({[`projection.${cz.proj}.n`]: n.slice()}); }""")
+        time.sleep(0.05)
+        driver.close()
+        driver.switch_to.window(first)
+        driver.execute_script("cz.edit({[`projection.${cz.proj}.n`]: arguments[0]})", n0)
+        wait("cz.frame.final && cz.scene.version > %d && cz.frame.version === cz.scene.version" % v_before,
+             "the first tab's frame after the second tab closed")
+        assert driver.execute_script("return cz.ctrl.n.slice()") == n0
 
         # Objects panel lists every object.
         rows = driver.find_elements(By.CSS_SELECTOR, "[data-test=objects] tr")

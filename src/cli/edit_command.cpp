@@ -27,6 +27,7 @@ Command addEditCommand(CLI::App& app) {
         std::string bind = "127.0.0.1";
         double tol = 0.05;
         bool noPreviews = false;
+        bool noReuse = false;
         SceneOverrides overrides;
     };
     auto opt = std::make_shared<Options>();
@@ -39,6 +40,8 @@ Command addEditCommand(CLI::App& app) {
     sub->add_option("--tol", opt->tol, "chord and residual tolerance in pixels (default 0.05)")
         ->check(positiveNumber());
     sub->add_flag("--no-previews", opt->noPreviews, "render only at the scene's own settings");
+    sub->add_flag("--no-reuse", opt->noReuse,
+                  "build, fit and trace every version from scratch (to measure what reuse saves)");
     addSceneOverrides(sub, opt->overrides);
     cmd.run = [opt, common = cmd.common]() -> int {
         nlohmann::json initial = nlohmann::json::object();  // written into the scene: Save keeps them
@@ -48,6 +51,7 @@ Command addEditCommand(CLI::App& app) {
         EditSession::Options so;
         so.tol = opt->tol;
         so.previews = !opt->noPreviews;
+        so.reuse = !opt->noReuse;
         EditSession session(opt->scene, so, initial);
         EditServer server(session, randomToken());
         const int port = server.bind(opt->bind, opt->port);

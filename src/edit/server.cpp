@@ -180,6 +180,7 @@ struct EditServer::Impl {
                 res.set_header("X-Cezanne-Reshaded", f->reshaded ? "1" : "0");
                 res.set_header("X-Cezanne-View", f->view);
                 res.set_header("X-Cezanne-Render-Ms", std::to_string(f->renderSeconds * 1000.0));
+                res.set_header("X-Cezanne-Timing", timingJson(f->timing).dump());
                 res.set_content(f->png, "image/png");
             });
         });

@@ -207,22 +207,123 @@ json profileJson(const Surface& surface, double halfA, double halfB) {
     return {{"top", top}, {"side", side}};
 }
 
-// A scene fitted at one resolution: what a render needs, kept together.
-struct Built {
-    std::unique_ptr<Scene> scene;
-    ResolvedScene rs;
+// The Embree scene and what it was built from. It reads every object's shape,
+// copies and subset, and the camera's eye frame (trace/embree_scene.cpp), nothing
+// else: an edit that leaves those alone keeps it (sameGeometry).
+struct GeometryCache {
+    std::shared_ptr<const Scene> scene;
+    std::unique_ptr<ResolvedScene> rs;  // the Embree scene holds a reference to it
     std::unique_ptr<EmbreeScene> embree;
 };
 
-// As loadAndResolve (cli/scene_setup.cpp) does after reading the file.
-std::unique_ptr<Built> build(const Scene& base, int width, int height, int spp) {
-    auto b = std::make_unique<Built>();
-    b->scene = std::make_unique<Scene>(base);
-    b->scene->image.width = width, b->scene->image.height = height, b->scene->image.spp = spp;
-    b->rs = resolveScene(*b->scene);
-    b->embree = std::make_unique<EmbreeScene>(b->rs);
-    fitProjections(b->rs, *b->embree);
-    return b;
+// A version resolved at its own resolution with its subsets fitted, and the Embree
+// scene it was fitted on: what its renders, its reshades and the transform window use.
+struct Fitted {
+    std::shared_ptr<const Scene> scene;
+    ResolvedScene rs;  // rs.scene is scene.get()
+    std::shared_ptr<const GeometryCache> geometry;
+};
+
+bool sameShape(const Geometry& a, const Geometry& b) {
+    if (a.index() != b.index()) return false;
+    if (const auto* s = std::get_if<Sphere>(&a)) {
+        const Sphere& t = std::get<Sphere>(b);
+        return s->center == t.center && s->radius == t.radius;
+    }
+    const TriangleMesh &m = std::get<TriangleMesh>(a), &n = std::get<TriangleMesh>(b);
+    return m.positions == n.positions && m.normals == n.normals && m.triangles == n.triangles;
+}
+
+bool sameCopies(const Object& a, const Object& b) {
+    return a.repeatCount == b.repeatCount && a.repeatStep == b.repeatStep && sameShape(a.geometry, b.geometry);
+}
+
+bool sameEyeFrame(const CameraFrame& a, const CameraFrame& b) {
+    return a.eye == b.eye && a.right == b.right && a.up == b.up && a.forward == b.forward;
+}
+
+// Whether the Embree scene built for (a, ca) serves (b, cb) as well.
+bool sameGeometry(const Scene& a, const CameraFrame& ca, const Scene& b, const CameraFrame& cb) {
+    if (!sameEyeFrame(ca, cb) || a.objects.size() != b.objects.size() ||
+        a.projections.size() != b.projections.size())
+        return false;
+    for (size_t i = 0; i < a.objects.size(); ++i)
+        if (a.objects[i].projection != b.objects[i].projection || !sameCopies(a.objects[i], b.objects[i]))
+            return false;
+    return true;
+}
+
+// Whether subset `p` holds the same geometry in both (what its fit images).
+bool sameSubset(const Scene& a, const CameraFrame& ca, const Scene& b, const CameraFrame& cb, int p) {
+    if (!sameEyeFrame(ca, cb)) return false;
+    size_t i = 0, j = 0;
+    while (true) {
+        while (i < a.objects.size() && a.objects[i].projection != p) ++i;
+        while (j < b.objects.size() && b.objects[j].projection != p) ++j;
+        if (i == a.objects.size() || j == b.objects.size()) return i == a.objects.size() && j == b.objects.size();
+        if (!sameCopies(a.objects[i], b.objects[j])) return false;
+        ++i, ++j;
+    }
+}
+
+void put(std::string& key, double v) { key.append(reinterpret_cast<const char*>(&v), sizeof v); }
+void put(std::string& key, const Vec2& v) { put(key, v.x), put(key, v.y); }
+void put(std::string& key, const Vec3& v) { put(key, v.x), put(key, v.y), put(key, v.z); }
+
+void putModel(std::string& key, const Projection& m) {
+    for (double n : m.n) put(key, n);
+    for (const Vec2& c : m.C) put(key, c);
+    put(key, m.K), put(key, m.skewPivot), put(key, m.zNear), put(key, m.zFar);
+    key += surfaceJson(m.surface).dump();
+}
+
+// Everything fitProjections reads for subset p (composite/fit.cpp) but the
+// subset's geometry, which `geometryGeneration` stands for: the resolution, the
+// camera, depth range, near clip and window, the default projection's and p's
+// models, and p's fit controls. Two equal keys give the same placement.
+std::string fitKey(const ResolvedScene& rs, size_t p, uint64_t geometryGeneration) {
+    std::string key;
+    put(key, double(rs.width)), put(key, double(rs.height)), put(key, double(geometryGeneration));
+    const CameraFrame& c = rs.camera;
+    put(key, c.eye), put(key, c.right), put(key, c.up), put(key, c.forward);
+    put(key, c.halfA), put(key, c.halfB), put(key, c.lookAtDepth);
+    put(key, rs.zNear), put(key, rs.zFar), put(key, rs.nearClip);
+    put(key, rs.window.xmin), put(key, rs.window.xmax), put(key, rs.window.ymin), put(key, rs.window.ymax);
+    const FitControls& f = rs.projections[p].fitControls;
+    put(key, f.translateOnly ? 1.0 : 0.0), put(key, f.margin), put(key, f.offset), put(key, f.rotate),
+        put(key, f.scale);
+    putModel(key, rs.projections[0].model);
+    putModel(key, rs.projections[p].model);
+    return key;
+}
+
+}  // namespace
+
+json timingJson(const FrameTiming& t) {
+    return {{"resolve_ms", t.resolve}, {"embree_ms", t.embree}, {"fit_ms", t.fit},
+            {"trace_ms", t.trace},     {"encode_ms", t.encode}, {"embree_kept", t.embreeKept},
+            {"fits_kept", t.fitsKept}, {"fits_made", t.fitsMade}};
+}
+
+namespace {
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The scene resolved and fitted from scratch, with its own Embree scene (the
+// transform window's fallback when the worker has not fitted this version yet).
+std::shared_ptr<const Fitted> fitFresh(const std::shared_ptr<const Scene>& scene) {
+    auto g = std::make_shared<GeometryCache>();
+    g->scene = scene;
+    g->rs = std::make_unique<ResolvedScene>(resolveScene(*scene));
+    g->embree = std::make_unique<EmbreeScene>(*g->rs);
+    auto f = std::make_shared<Fitted>();
+    f->scene = scene;
+    f->rs = *g->rs;
+    fitProjections(f->rs, *g->embree);
+    f->geometry = std::move(g);
+    return f;
 }
 
 }  // namespace
@@ -265,11 +366,24 @@ struct EditSession::Impl {
     struct Final {
         uint64_t version = 0;
         toml::table doc;
-        std::unique_ptr<Built> built;
+        std::shared_ptr<const Fitted> fitted;
         std::vector<ShadePoint> inputs;
         Image image;
     };
     std::unique_ptr<Final> final;
+
+    // What renders reuse across versions (the worker's alone; options.reuse false
+    // keeps none of it): the Embree scene while the geometry stays, and each
+    // subset's placement while its fitKey and its geometry stay. The kernel's
+    // tile-plan cache belongs beside the fits (kept while the projection models,
+    // window and resolution stay, across geometry edits) and is handed to the
+    // tracer in renderSettings().
+    std::shared_ptr<const GeometryCache> geometry;
+    std::vector<uint64_t> subsetGeneration;  // by subset: a new number when its geometry changes
+    uint64_t generations = 0;
+    std::vector<std::string> fitKeys;        // by projection: the key of the kept placement
+    std::vector<Similarity> fitPlacements;
+    std::shared_ptr<const Fitted> fitted;    // the latest version fitted (warpJson reads it under mu)
 
     // The warped scene of a version (transform window).
     mutable std::mutex warpMu;
@@ -298,12 +412,15 @@ struct EditSession::Impl {
     }
 
     void publish(const Job& job, int stage, bool isFinal, bool reshaded, const Image& image,
-                 double zNear, double zFar, double seconds) {
+                 double zNear, double zFar, FrameTiming timing) {
         auto f = std::make_shared<EditFrame>();
         f->version = job.version, f->stage = stage, f->final = isFinal, f->reshaded = reshaded;
         f->view = job.view, f->width = image.width, f->height = image.height;
-        f->renderSeconds = seconds;
+        f->renderSeconds = (timing.resolve + timing.embree + timing.fit + timing.trace) / 1000.0;
+        const auto t0 = std::chrono::steady_clock::now();
         f->png = encodePng(viewPixels(image, job.view, zNear, zFar, options.tol), image.width, image.height);
+        timing.encode = msSince(t0);
+        f->timing = timing;
         std::lock_guard lock(mu);
         f->seq = ++frameSeq;
         latest = std::move(f);
@@ -324,19 +441,81 @@ struct EditSession::Impl {
         return s;
     }
 
+    // `scene` resolved at its own resolution, on the kept Embree scene where its
+    // geometry allows, with the kept placements where their inputs are unchanged:
+    // the same values as resolving, building and fitting it from scratch.
+    std::shared_ptr<const Fitted> prepare(const std::shared_ptr<const Scene>& scene, FrameTiming& t) {
+        auto f = std::make_shared<Fitted>();
+        f->scene = scene;
+        auto t0 = std::chrono::steady_clock::now();
+        f->rs = resolveScene(*scene);
+        t.resolve = msSince(t0);
+
+        t0 = std::chrono::steady_clock::now();
+        const size_t count = f->rs.projections.size();
+        if (options.reuse && geometry &&
+            sameGeometry(*geometry->scene, geometry->rs->camera, *scene, f->rs.camera)) {
+            t.embreeKept = true;
+        } else {
+            auto g = std::make_shared<GeometryCache>();
+            g->scene = scene;
+            g->rs = std::make_unique<ResolvedScene>(f->rs);
+            g->embree = std::make_unique<EmbreeScene>(*g->rs);
+            subsetGeneration.resize(count, 0);
+            for (size_t p = 0; p < count; ++p)
+                if (!options.reuse || !geometry ||
+                    !sameSubset(*geometry->scene, geometry->rs->camera, *scene, f->rs.camera, int(p)))
+                    subsetGeneration[p] = ++generations;
+            geometry = std::move(g);
+        }
+        f->geometry = geometry;
+        t.embree = msSince(t0);
+
+        t0 = std::chrono::steady_clock::now();
+        fitKeys.resize(count), fitPlacements.resize(count);
+        std::vector<std::string> keys(count);
+        for (size_t p = 1; p < count; ++p) {
+            ResolvedProjection& rp = f->rs.projections[p];
+            if (!rp.fit || geometry->embree->subsetEmpty(int(p))) continue;
+            keys[p] = fitKey(f->rs, p, subsetGeneration[p]);
+            if (options.reuse && keys[p] == fitKeys[p]) {
+                rp.placement = fitPlacements[p];
+                rp.fit = false;  // skipped by fitProjections below, set back after
+                ++t.fitsKept;
+            } else {
+                ++t.fitsMade;
+            }
+        }
+        if (t.fitsMade > 0) fitProjections(f->rs, *geometry->embree);
+        for (size_t p = 1; p < count; ++p) {
+            if (keys[p].empty()) continue;
+            f->rs.projections[p].fit = true;
+            fitKeys[p] = std::move(keys[p]);
+            fitPlacements[p] = f->rs.projections[p].placement;
+        }
+        t.fit = msSince(t0);
+
+        std::lock_guard lock(mu);
+        fitted = f;
+        ++(t.embreeKept ? stats.embreeKept : stats.embreeBuilds);
+        stats.fitsKept += uint64_t(t.fitsKept), stats.fitsMade += uint64_t(t.fitsMade);
+        return f;
+    }
+
     // Reshades the last final render for `job` if only materials and lights changed.
     bool tryReshade(const Job& job) {
-        if (job.view == "raster" || !final || !final->built || final->inputs.empty()) return false;
+        if (!options.reuse || job.view == "raster" || !final || !final->fitted || final->inputs.empty())
+            return false;
         if (!(geometryPart(final->doc) == geometryPart(job.doc))) return false;
-        Built& b = *final->built;
-        if (job.scene->objects.size() != b.scene->objects.size()) return false;
+        if (job.scene->objects.size() != final->fitted->scene->objects.size()) return false;
         const auto t0 = std::chrono::steady_clock::now();
-        b.scene->materials = job.scene->materials;
-        b.scene->lights = job.scene->lights;
-        for (size_t i = 0; i < b.scene->objects.size(); ++i) b.scene->objects[i].material = job.scene->objects[i].material;
-        const Shader shader(b.rs, b.embree.get());
+        // The same resolution, fit and geometry; the new version's materials and lights.
+        auto f = std::make_shared<Fitted>(*final->fitted);
+        f->scene = job.scene;
+        f->rs.scene = job.scene.get();
+        const Shader shader(f->rs, f->geometry->embree.get());
         Image image = final->image;  // lastFinalImage may be reading the old one
-        const int W = image.width, spp = b.rs.spp;
+        const int W = image.width, spp = f->rs.spp;
         // As renderImage's shading loop: the same inputs, the same sums.
         tbb::parallel_for(0, image.height, [&](int j) {
             for (int i = 0; i < W; ++i) {
@@ -349,15 +528,20 @@ struct EditSession::Impl {
                 px.r = float(c.r), px.g = float(c.g), px.b = float(c.b);
             }
         });
-        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        FrameTiming timing;
+        timing.trace = msSince(t0);
+        timing.embreeKept = true;
         {
             std::lock_guard lock(mu);
             final->version = job.version;
             final->doc = job.doc;
             final->image = image;
+            final->fitted = f;
+            fitted = f;
             ++stats.reshades;
         }
-        publish(job, 0, true, true, job.view == "paint" ? paint(image, b.rs) : image, b.rs.zNear, b.rs.zFar, seconds);
+        publish(job, 0, true, true, job.view == "paint" ? paint(image, f->rs) : image, f->rs.zNear, f->rs.zFar,
+                timing);
         return true;
     }
 
@@ -371,7 +555,9 @@ struct EditSession::Impl {
         return paintRender(in, params).painting;
     }
 
-    // Renders `job` stage by stage until done or superseded.
+    // Renders `job` stage by stage until done or superseded. The version is
+    // resolved and fitted once, at its own resolution: the previews show the
+    // placement the final frame has.
     void run(const Job& job) {
         if (tryReshade(job)) return;
         const ImageDesc& img = job.scene->image;
@@ -380,6 +566,9 @@ struct EditSession::Impl {
             stages.push_back({img.width / 2, img.height / 2, 1});
         if (options.previews && img.spp > 1) stages.push_back({img.width, img.height, 1});
         stages.push_back({img.width, img.height, img.spp});
+        FrameTiming setup;
+        const std::shared_ptr<const Fitted> f = prepare(job.scene, setup);
+        const EmbreeScene& embree = *f->geometry->embree;
         for (size_t k = 0; k < stages.size(); ++k) {
             if (superseded(job.version)) return;
             const bool isFinal = k + 1 == stages.size();
@@ -387,41 +576,56 @@ struct EditSession::Impl {
                 std::lock_guard lock(mu);
                 ++stats.renders;
             }
-            const auto t0 = std::chrono::steady_clock::now();
-            auto b = build(*job.scene, stages[k][0], stages[k][1], stages[k][2]);
+            FrameTiming timing = k == 0 ? setup : FrameTiming{};
+            timing.embreeKept = k == 0 ? setup.embreeKept : true;
+            auto t0 = std::chrono::steady_clock::now();
+            ResolvedScene rs;
+            std::unique_ptr<Scene> resized;  // a preview's scene (rs.scene), at its resolution
+            if (stages[k][0] == f->rs.width && stages[k][1] == f->rs.height) {
+                rs = f->rs;
+                rs.spp = stages[k][2];
+            } else {
+                resized = std::make_unique<Scene>(*job.scene);
+                resized->image.width = stages[k][0], resized->image.height = stages[k][1];
+                resized->image.spp = stages[k][2];
+                rs = resolveScene(*resized);
+                for (size_t p = 0; p < rs.projections.size(); ++p)
+                    rs.projections[p].placement = f->rs.projections[p].placement;
+            }
+            timing.resolve += msSince(t0);
+            t0 = std::chrono::steady_clock::now();
             Image image;
             std::vector<ShadePoint> inputs;
             if (job.view == "raster") {
                 RasterSettings rset;
                 rset.tol = options.tol, rset.quiet = true;
                 rset.seed = options.seed ? *options.seed : job.scene->image.seed;
-                image = rasterImage(b->rs, *b->embree, rset, nullptr);
+                image = rasterImage(rs, embree, rset, nullptr);
             } else {
                 RenderSettings rset = renderSettings(*job.scene);
-                const size_t samples = size_t(b->rs.width) * size_t(b->rs.height) * size_t(b->rs.spp);
+                const size_t samples = size_t(rs.width) * size_t(rs.height) * size_t(rs.spp);
                 if (isFinal && samples <= kMaxShadeInputs) {  // else material edits trace again
-                    inputs.resize(size_t(b->rs.width) * size_t(b->rs.height) * size_t(b->rs.spp));
+                    inputs.resize(samples);
                     rset.shadeInputs = &inputs;
                 }
-                image = renderImage(b->rs, *b->embree, rset, nullptr);
+                image = renderImage(rs, embree, rset, nullptr);
             }
+            timing.trace = msSince(t0);
             if (cancel.load() && superseded(job.version)) {
                 std::lock_guard lock(mu);
                 ++stats.cancelled;
                 return;
             }
-            double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            const double zNear = b->rs.zNear, zFar = b->rs.zFar;
             Image shown;
-            if (job.view == "paint") shown = paint(image, b->rs);
+            if (job.view == "paint") shown = paint(image, rs);
             if (isFinal && job.view != "raster") {
-                auto f = std::make_unique<Final>();
-                f->version = job.version, f->doc = job.doc, f->built = std::move(b);
-                f->inputs = std::move(inputs), f->image = image;
+                auto fin = std::make_unique<Final>();
+                fin->version = job.version, fin->doc = job.doc, fin->fitted = f;
+                fin->inputs = std::move(inputs), fin->image = image;
                 std::lock_guard lock(mu);
-                final = std::move(f);
+                final = std::move(fin);
             }
-            publish(job, int(k), isFinal, false, job.view == "paint" ? shown : image, zNear, zFar, seconds);
+            publish(job, int(k), isFinal, false, job.view == "paint" ? shown : image, rs.zNear, rs.zFar, timing);
         }
     }
 
@@ -640,25 +844,28 @@ json EditSession::sceneJson() const {
 json EditSession::warpJson() const {
     const Impl& m = *impl_;
     std::shared_ptr<const Scene> sc;
+    std::shared_ptr<const Fitted> f;  // the worker's fit of this version, when it has one
     uint64_t v;
     {
         std::lock_guard lock(m.mu);
         sc = m.scene, v = m.version;
+        if (m.fitted && m.fitted->scene == sc) f = m.fitted;
     }
     std::lock_guard lock(m.warpMu);
     if (m.warpVersion == v) return m.warpCache;
-    auto b = build(*sc, sc->image.width, sc->image.height, 1);
+    if (!f) f = fitFresh(sc);
+    const ResolvedScene& rs = f->rs;
     // Coarse: a wireframe, not a picture. Coarser still while it is large.
     std::vector<WarpedPiece> pieces;
     for (double tol = 1.0; tol < 1e6; tol *= 4.0) {
-        pieces = warpScene(b->rs, tol);
+        pieces = warpScene(rs, tol);
         size_t triangles = 0;
         for (const WarpedPiece& p : pieces) triangles += p.triangles.size();
         if (triangles <= 60000) break;
     }
     json j;
-    j["depth_range"] = {b->rs.zNear, b->rs.zFar};
-    j["window"] = {b->rs.window.xmin, b->rs.window.xmax, b->rs.window.ymin, b->rs.window.ymax};
+    j["depth_range"] = {rs.zNear, rs.zFar};
+    j["window"] = {rs.window.xmin, rs.window.xmax, rs.window.ymin, rs.window.ymax};
     j["pieces"] = json::array();
     for (const WarpedPiece& p : pieces) {
         std::vector<float> vs;
@@ -691,12 +898,17 @@ json EditSession::statusJson() const {
            {"renders", m.stats.renders},
            {"cancelled", m.stats.cancelled},
            {"reshades", m.stats.reshades},
+           {"embree_builds", m.stats.embreeBuilds},
+           {"embree_kept", m.stats.embreeKept},
+           {"fits_made", m.stats.fitsMade},
+           {"fits_kept", m.stats.fitsKept},
            {"error", m.lastError}};
     if (m.latest)
         j["frame"] = {{"seq", m.latest->seq}, {"version", m.latest->version}, {"stage", m.latest->stage},
                       {"final", m.latest->final}, {"reshaded", m.latest->reshaded},
                       {"width", m.latest->width}, {"height", m.latest->height},
-                      {"render_seconds", m.latest->renderSeconds}, {"view", m.latest->view}};
+                      {"render_seconds", m.latest->renderSeconds}, {"view", m.latest->view},
+                      {"timing", timingJson(m.latest->timing)}};
     return j;
 }
 

@@ -27,6 +27,21 @@ struct EditRefused {
     std::string message;
 };
 
+// Where the worker's time for one frame went (milliseconds) and what it reused.
+// The scene build and fit of a version are counted in its first frame only.
+struct FrameTiming {
+    double resolve = 0.0;  // resolving the version at the stage's resolution
+    double embree = 0.0;   // building the Embree scene (0 when the geometry was kept)
+    double fit = 0.0;      // fitting the subsets whose fit inputs changed
+    double trace = 0.0;    // tracing and shading (or reshading)
+    double encode = 0.0;   // the view's pixels and PNG encoding
+    bool embreeKept = false;  // the Embree scene of an earlier version was used
+    int fitsKept = 0, fitsMade = 0;  // fitted subsets reused, fitted anew
+};
+
+// {resolve_ms, embree_ms, fit_ms, trace_ms, encode_ms, embree_kept, fits_kept, fits_made}
+nlohmann::json timingJson(const FrameTiming& timing);
+
 // One picture of the visualization window.
 struct EditFrame {
     uint64_t seq = 0;       // frames published so far, this one included
@@ -37,6 +52,7 @@ struct EditFrame {
     std::string view;       // traced, raster, paint, z, residual, flags, ids
     int width = 0, height = 0;
     double renderSeconds = 0.0;  // render (or reshade) of this frame, encoding excluded
+    FrameTiming timing;
     std::string png;
 };
 
@@ -46,6 +62,8 @@ struct SessionStats {
     uint64_t renders = 0;    // renders begun
     uint64_t cancelled = 0;  // renders dropped because a newer version came
     uint64_t reshades = 0;   // final frames made by reshading
+    uint64_t embreeBuilds = 0, embreeKept = 0;  // versions that built / kept the Embree scene
+    uint64_t fitsMade = 0, fitsKept = 0;        // subset fits computed / reused
 };
 
 class EditSession {
@@ -53,6 +71,7 @@ public:
     struct Options {
         double tol = 0.05;          // as `cezanne render`'s default
         bool previews = true;       // false: render only the final frame
+        bool reuse = true;          // false: every version built from scratch (for measuring)
         std::optional<uint64_t> seed;  // default: the scene's [image] seed
     };
     // Loads and validates `sceneFile` (throws InputError) and starts the worker.

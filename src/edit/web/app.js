@@ -41,7 +41,10 @@ async function pump() {
   try {
     const r = await api('POST', '/api/edit', merge ? { set, merge } : { set });
     if (r.ok) {
-      cz.sent[r.data.version] = t0;
+      const v = r.data.version, post = performance.now() - t0;
+      // The frame may have come (and been shown) before this answer did.
+      if (cz.frame && cz.frame.version >= v) cz.latencies.push(latency(v, t0, post, cz.frame));
+      else cz.sent[v] = { t0, post };
       showError('');
       if (!cz.drag) await loadScene();
     } else {
@@ -54,6 +57,13 @@ async function pump() {
   pump();
 }
 cz.edit = edit;
+
+// From sending edit `version` to the first frame that shows it, decoded on the
+// page; `post` the edit request's own round trip, `frame` that frame's facts.
+function latency(version, t0, post, frame) {
+  return { version, ms: frame.shownAt - t0, post, stage: frame.stage, final: frame.final,
+    width: frame.width, height: frame.height, timing: frame.timing };
+}
 
 // Frames: one long poll after another; each new one replaces the picture.
 async function frameLoop() {
@@ -73,15 +83,16 @@ async function frameLoop() {
       await img.decode();
       if (old.startsWith('blob:')) URL.revokeObjectURL(old);
       const now = performance.now();
+      cz.lastSeq = seq;
+      cz.frame = { seq, version, stage, final, width: img.naturalWidth, height: img.naturalHeight,
+        reshaded: r.headers.get('X-Cezanne-Reshaded') === '1', renderMs: +r.headers.get('X-Cezanne-Render-Ms'),
+        timing: JSON.parse(r.headers.get('X-Cezanne-Timing') || '{}'), shownAt: now };
       for (const v of Object.keys(cz.sent)) {
         if (+v <= version) {
-          cz.latencies.push({ version: +v, ms: now - cz.sent[v], stage, final });
+          cz.latencies.push(latency(+v, cz.sent[v].t0, cz.sent[v].post, cz.frame));
           delete cz.sent[v];
         }
       }
-      cz.lastSeq = seq;
-      cz.frame = { seq, version, stage, final, width: img.naturalWidth, height: img.naturalHeight,
-        reshaded: r.headers.get('X-Cezanne-Reshaded') === '1', renderMs: +r.headers.get('X-Cezanne-Render-Ms') };
       $('frameInfo').textContent = `${img.naturalWidth}x${img.naturalHeight} ${final ? 'final' : 'preview'}` +
         `${cz.frame.reshaded ? ' (reshaded)' : ''}, ${cz.frame.renderMs.toFixed(1)} ms`;
     } catch (e) {
