@@ -16,6 +16,8 @@
 
 usage: scripts/measure_editor.py [BUILD_DIR] [EDITS] [REUSE_EDITS]
        -> results/editor/latency.csv, results/editor/reuse.csv
+CZ_MEASURE=latency or reuse runs one part; CZ_SCENES=a,b only those scenes (and
+then writes to /tmp/ instead of results/editor/).
 """
 import csv
 import json
@@ -32,6 +34,8 @@ edits = int(sys.argv[2]) if len(sys.argv) > 2 else 20
 reuse_edits = int(sys.argv[3]) if len(sys.argv) > 3 else 6
 binary = os.path.join(build, "cezanne")
 scenes = sorted(n for n in os.listdir(os.path.join(root, "scenes")) if n.endswith(".toml"))
+if os.environ.get("CZ_SCENES"):  # a comma-separated subset, for a quick look
+    scenes = [n for n in scenes if n[:-5] in os.environ["CZ_SCENES"].split(",")]
 
 
 def p95(xs):
@@ -181,7 +185,7 @@ def reuse():
 
 
 def write(rows, file):
-    out = os.path.join(root, "results", "editor", file)
+    out = os.path.join("/tmp" if os.environ.get("CZ_SCENES") else os.path.join(root, "results", "editor"), file)
     os.makedirs(os.path.dirname(out), exist_ok=True)
     fields = []
     for r in rows:

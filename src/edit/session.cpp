@@ -442,9 +442,11 @@ struct EditSession::Impl {
     }
 
     // `scene` resolved at its own resolution, on the kept Embree scene where its
-    // geometry allows, with the kept placements where their inputs are unchanged:
-    // the same values as resolving, building and fitting it from scratch.
-    std::shared_ptr<const Fitted> prepare(const std::shared_ptr<const Scene>& scene, FrameTiming& t) {
+    // geometry allows, with the kept placements applied where their inputs are
+    // unchanged; t.fitsMade says how many subsets fitFull must still fit, and
+    // `keys` gets the key of each fitted subset.
+    std::shared_ptr<Fitted> prepare(const std::shared_ptr<const Scene>& scene, FrameTiming& t,
+                                    std::vector<std::string>& keys) {
         auto f = std::make_shared<Fitted>();
         f->scene = scene;
         auto t0 = std::chrono::steady_clock::now();
@@ -471,35 +473,38 @@ struct EditSession::Impl {
         f->geometry = geometry;
         t.embree = msSince(t0);
 
-        t0 = std::chrono::steady_clock::now();
         fitKeys.resize(count), fitPlacements.resize(count);
-        std::vector<std::string> keys(count);
+        keys.assign(count, std::string());
         for (size_t p = 1; p < count; ++p) {
             ResolvedProjection& rp = f->rs.projections[p];
             if (!rp.fit || geometry->embree->subsetEmpty(int(p))) continue;
             keys[p] = fitKey(f->rs, p, subsetGeneration[p]);
             if (options.reuse && keys[p] == fitKeys[p]) {
                 rp.placement = fitPlacements[p];
-                rp.fit = false;  // skipped by fitProjections below, set back after
+                rp.fit = false;  // skipped by fitProjections, set back by fitFull
                 ++t.fitsKept;
             } else {
                 ++t.fitsMade;
             }
         }
-        if (t.fitsMade > 0) fitProjections(f->rs, *geometry->embree);
-        for (size_t p = 1; p < count; ++p) {
-            if (keys[p].empty()) continue;
-            f->rs.projections[p].fit = true;
-            fitKeys[p] = std::move(keys[p]);
-            fitPlacements[p] = f->rs.projections[p].placement;
-        }
-        t.fit = msSince(t0);
-
         std::lock_guard lock(mu);
-        fitted = f;
         ++(t.embreeKept ? stats.embreeKept : stats.embreeBuilds);
         stats.fitsKept += uint64_t(t.fitsKept), stats.fitsMade += uint64_t(t.fitsMade);
         return f;
+    }
+
+    // Fits at the version's own resolution the subsets prepare could not keep,
+    // and keeps the placements for the versions after it.
+    void fitFull(Fitted& f, std::vector<std::string>& keys, int fitsToMake, FrameTiming& t) {
+        const auto t0 = std::chrono::steady_clock::now();
+        if (fitsToMake > 0) fitProjections(f.rs, *f.geometry->embree);
+        for (size_t p = 1; p < keys.size(); ++p) {
+            if (keys[p].empty()) continue;
+            f.rs.projections[p].fit = true;
+            fitKeys[p] = std::move(keys[p]);
+            fitPlacements[p] = f.rs.projections[p].placement;
+        }
+        t.fit += msSince(t0);
     }
 
     // Reshades the last final render for `job` if only materials and lights changed.
@@ -556,8 +561,9 @@ struct EditSession::Impl {
     }
 
     // Renders `job` stage by stage until done or superseded. The version is
-    // resolved and fitted once, at its own resolution: the previews show the
-    // placement the final frame has.
+    // resolved and fitted once at its own resolution, and every stage takes that
+    // placement; only a quick preview that would wait for a fit is fitted at its
+    // own (coarser) resolution instead, the full fit following it.
     void run(const Job& job) {
         if (tryReshade(job)) return;
         const ImageDesc& img = job.scene->image;
@@ -567,8 +573,17 @@ struct EditSession::Impl {
         if (options.previews && img.spp > 1) stages.push_back({img.width, img.height, 1});
         stages.push_back({img.width, img.height, img.spp});
         FrameTiming setup;
-        const std::shared_ptr<const Fitted> f = prepare(job.scene, setup);
+        std::vector<std::string> keys;
+        const std::shared_ptr<Fitted> f = prepare(job.scene, setup, keys);
         const EmbreeScene& embree = *f->geometry->embree;
+        bool fullFit = false;  // f has every placement at its own resolution
+        const auto finishFit = [&](FrameTiming& t) {
+            fitFull(*f, keys, setup.fitsMade, t);
+            fullFit = true;
+            std::lock_guard lock(mu);
+            fitted = f;
+        };
+        if (setup.fitsMade == 0 || stages[0][0] == img.width) finishFit(setup);
         for (size_t k = 0; k < stages.size(); ++k) {
             if (superseded(job.version)) return;
             const bool isFinal = k + 1 == stages.size();
@@ -579,9 +594,15 @@ struct EditSession::Impl {
             FrameTiming timing = k == 0 ? setup : FrameTiming{};
             timing.embreeKept = k == 0 ? setup.embreeKept : true;
             auto t0 = std::chrono::steady_clock::now();
+            double stageFit = 0.0;
             ResolvedScene rs;
             std::unique_ptr<Scene> resized;  // a preview's scene (rs.scene), at its resolution
-            if (stages[k][0] == f->rs.width && stages[k][1] == f->rs.height) {
+            if (stages[k][0] == img.width && stages[k][1] == img.height) {
+                if (!fullFit) {
+                    FrameTiming ft;
+                    finishFit(ft);
+                    stageFit = ft.fit;
+                }
                 rs = f->rs;
                 rs.spp = stages[k][2];
             } else {
@@ -591,8 +612,20 @@ struct EditSession::Impl {
                 rs = resolveScene(*resized);
                 for (size_t p = 0; p < rs.projections.size(); ++p)
                     rs.projections[p].placement = f->rs.projections[p].placement;
+                if (!fullFit) {  // fit here the subsets still to fit, at this resolution
+                    const auto tf = std::chrono::steady_clock::now();
+                    std::vector<bool> fit(rs.projections.size());
+                    for (size_t p = 0; p < rs.projections.size(); ++p) {
+                        fit[p] = rs.projections[p].fit;
+                        rs.projections[p].fit = f->rs.projections[p].fit;
+                    }
+                    fitProjections(rs, embree);
+                    for (size_t p = 0; p < rs.projections.size(); ++p) rs.projections[p].fit = fit[p];
+                    stageFit = msSince(tf);
+                }
             }
-            timing.resolve += msSince(t0);
+            timing.resolve += msSince(t0) - stageFit;
+            timing.fit += stageFit;
             t0 = std::chrono::steady_clock::now();
             Image image;
             std::vector<ShadePoint> inputs;
