@@ -3,6 +3,7 @@
 // round trip to the same pixels as `cezanne render`, shading reuse, 500 rapid
 // edits, clients that go away) over loopback with cpp-httplib's client.
 #include "cezanne/cli/scene_setup.h"
+#include "cezanne/edit/frame_image.h"
 #include "cezanne/edit/server.h"
 #include "cezanne/edit/session.h"
 #include "cezanne/edit/warp.h"
@@ -325,7 +326,7 @@ TEST(EditServer, MalformedAndInvalidEditsAre400AndThePictureStays) {
     ASSERT_TRUE(f);
     EXPECT_EQ(f->status, 200);
     EXPECT_EQ(f->get_header_value("X-Cezanne-Seq"), std::to_string(first->seq));
-    EXPECT_EQ(f->body, first->png);
+    EXPECT_EQ(f->body, first->png());
 }
 
 TEST(EditServer, FramesComeAsPreviewsThenFinalAsPng) {
@@ -347,6 +348,18 @@ TEST(EditServer, FramesComeAsPreviewsThenFinalAsPng) {
     const auto f = ed.session->frame(v, true, 0, std::chrono::seconds(1));
     EXPECT_EQ(f->width, 96);
     EXPECT_EQ(f->height, 64);
+    EXPECT_EQ(r->body, f->png());
+    // The same frame as raw RGB (what the page takes): width x height x 3 bytes,
+    // the pixels the PNG holds.
+    auto raw = c.Get(("/api/frame?format=rgb&seq=" + std::to_string(f->seq - 1)).c_str(), ed.auth);
+    ASSERT_TRUE(raw);
+    ASSERT_EQ(raw->status, 200);
+    EXPECT_EQ(raw->get_header_value("Content-Type"), "application/octet-stream");
+    EXPECT_EQ(raw->get_header_value("X-Cezanne-Width"), "96");
+    EXPECT_EQ(raw->get_header_value("X-Cezanne-Height"), "64");
+    ASSERT_EQ(raw->body.size(), size_t(96 * 64 * 3));
+    EXPECT_EQ(raw->body, std::string(f->rgb.begin(), f->rgb.end()));
+    EXPECT_EQ(cz::encodePng(f->rgb, 96, 64), r->body);
     // A channel view.
     r = ed.post("/api/view", {{"view", "z"}});
     ASSERT_TRUE(r);
@@ -354,7 +367,7 @@ TEST(EditServer, FramesComeAsPreviewsThenFinalAsPng) {
     const auto fz = ed.finalFrame(vz);
     ASSERT_TRUE(fz);
     EXPECT_EQ(fz->view, "z");
-    EXPECT_NE(fz->png, f->png);
+    EXPECT_NE(fz->png(), f->png());
 }
 
 TEST(EditServer, LatestWinsOnlyTheLastOfManyEditsIsRendered) {
@@ -614,5 +627,5 @@ TEST(EditServer, AnInvalidEditGetsTheMessageOfCheckAndThePictureStays) {
     ASSERT_TRUE(f);
     EXPECT_EQ(f->status, 200);
     EXPECT_EQ(f->get_header_value("X-Cezanne-Seq"), std::to_string(good->seq));
-    EXPECT_EQ(f->body, good->png);
+    EXPECT_EQ(f->body, good->png());
 }

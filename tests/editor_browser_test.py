@@ -70,13 +70,10 @@ def main():
                 time.sleep(0.05)
             raise AssertionError("timed out waiting for " + what)
 
-        # The preview's pixels, as the browser decoded them.
+        # The preview's pixels, as the page drew them.
         digest_js = """
-            const img = document.querySelector('[data-test=preview]');
-            const c = document.createElement('canvas');
-            c.width = img.naturalWidth; c.height = img.naturalHeight;
-            const g = c.getContext('2d'); g.drawImage(img, 0, 0);
-            return Array.from(g.getImageData(0, 0, c.width, c.height).data).join(',');"""
+            const c = document.querySelector('[data-test=preview]');
+            return Array.from(c.getContext('2d').getImageData(0, 0, c.width, c.height).data).join(',');"""
 
         driver.get(url)
         wait("window.cz && cz.scene && cz.frame && cz.frame.final", "the first final frame")

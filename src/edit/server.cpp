@@ -181,7 +181,15 @@ struct EditServer::Impl {
                 res.set_header("X-Cezanne-View", f->view);
                 res.set_header("X-Cezanne-Render-Ms", std::to_string(f->renderSeconds * 1000.0));
                 res.set_header("X-Cezanne-Timing", timingJson(f->timing).dump());
-                res.set_content(f->png, "image/png");
+                res.set_header("X-Cezanne-Width", std::to_string(f->width));
+                res.set_header("X-Cezanne-Height", std::to_string(f->height));
+                if (req.has_param("format") && req.get_param_value("format") == "rgb") {
+                    // Raw 8-bit RGB, row by row from the top: nothing to encode or decode.
+                    res.set_content(reinterpret_cast<const char*>(f->rgb.data()), f->rgb.size(),
+                                    "application/octet-stream");
+                } else {
+                    res.set_content(f->png(), "image/png");
+                }
             });
         });
     }

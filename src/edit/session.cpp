@@ -299,6 +299,11 @@ std::string fitKey(const ResolvedScene& rs, size_t p, uint64_t geometryGeneratio
 
 }  // namespace
 
+const std::string& EditFrame::png() const {
+    std::call_once(pngOnce_, [this] { png_ = encodePng(rgb, width, height); });
+    return png_;
+}
+
 json timingJson(const FrameTiming& t) {
     return {{"resolve_ms", t.resolve}, {"embree_ms", t.embree}, {"fit_ms", t.fit},
             {"trace_ms", t.trace},     {"encode_ms", t.encode}, {"embree_kept", t.embreeKept},
@@ -418,7 +423,7 @@ struct EditSession::Impl {
         f->view = job.view, f->width = image.width, f->height = image.height;
         f->renderSeconds = (timing.resolve + timing.embree + timing.fit + timing.trace) / 1000.0;
         const auto t0 = std::chrono::steady_clock::now();
-        f->png = encodePng(viewPixels(image, job.view, zNear, zFar, options.tol), image.width, image.height);
+        f->rgb = viewPixels(image, job.view, zNear, zFar, options.tol);
         timing.encode = msSince(t0);
         f->timing = timing;
         std::lock_guard lock(mu);

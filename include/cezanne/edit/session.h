@@ -53,7 +53,13 @@ struct EditFrame {
     int width = 0, height = 0;
     double renderSeconds = 0.0;  // render (or reshade) of this frame, encoding excluded
     FrameTiming timing;
-    std::string png;
+    std::vector<uint8_t> rgb;  // the view's 8-bit pixels, row by row from the top
+    // The picture as PNG, encoded on first request (the page takes the raw pixels).
+    const std::string& png() const;
+
+private:
+    mutable std::once_flag pngOnce_;
+    mutable std::string png_;
 };
 
 struct SessionStats {

@@ -7,7 +7,7 @@ const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 // State, visible to scripts and tests as window.cz.
 const cz = (window.cz = {
   scene: null, proj: 0, lastSeq: 0, frame: null, sent: {}, latencies: [], warpVersion: -1,
-  warpTriangles: 0, drag: null, ctrl: null, inFlight: false, queued: null, saved: null,
+  warpTriangles: 0, drag: null, ctrl: null, inFlight: false, queued: null, saved: null, shown: null,
 });
 
 async function api(method, path, body) {
@@ -46,7 +46,13 @@ async function pump() {
       if (cz.frame && cz.frame.version >= v) cz.latencies.push(latency(v, t0, post, cz.frame));
       else cz.sent[v] = { t0, post };
       showError('');
-      if (!cz.drag) await loadScene();
+      // The windows are redrawn once the picture is up (or after 300 ms): the
+      // scene's request and the redrawing do not compete with the first frame.
+      if (!cz.drag) {
+        if (!(cz.frame && cz.frame.version >= v))
+          await Promise.race([new Promise((done) => { cz.shown = { version: v, done }; }), sleep(300)]);
+        await loadScene();
+      }
     } else {
       showError(r.data ? r.data.message : 'HTTP ' + r.status);
       if (!cz.drag) await loadScene();  // back to the last good values
@@ -61,7 +67,7 @@ cz.edit = edit;
 // From sending edit `version` to the first frame that shows it, decoded on the
 // page; `post` the edit request's own round trip, `frame` that frame's facts.
 function latency(version, t0, post, frame) {
-  return { version, ms: frame.shownAt - t0, post, stage: frame.stage, final: frame.final,
+  return { version, ms: frame.shownAt - t0, post, received: frame.receivedAt - t0, stage: frame.stage, final: frame.final,
     width: frame.width, height: frame.height, timing: frame.timing };
 }
 
@@ -69,31 +75,38 @@ function latency(version, t0, post, frame) {
 async function frameLoop() {
   for (;;) {
     try {
-      const r = await fetch('/api/frame?wait=5000&seq=' + cz.lastSeq, { headers: { 'X-Cezanne-Token': token } });
+      const r = await fetch('/api/frame?format=rgb&wait=5000&seq=' + cz.lastSeq, { headers: { 'X-Cezanne-Token': token } });
       if (r.status !== 200) { await sleep(r.status === 204 ? 50 : 500); continue; }
       const seq = +r.headers.get('X-Cezanne-Seq');
       if (seq <= cz.lastSeq) continue;
       const version = +r.headers.get('X-Cezanne-Version');
       const stage = +r.headers.get('X-Cezanne-Stage');
       const final = r.headers.get('X-Cezanne-Final') === '1';
-      const url = URL.createObjectURL(await r.blob());
-      const img = $('preview');
-      const old = img.src;
-      img.src = url;
-      await img.decode();
-      if (old.startsWith('blob:')) URL.revokeObjectURL(old);
+      const received = performance.now();
+      // Raw 8-bit RGB: one read and a copy, no image decoding.
+      const w = +r.headers.get('X-Cezanne-Width'), h = +r.headers.get('X-Cezanne-Height');
+      const rgb = new Uint8Array(await r.arrayBuffer());
+      if (rgb.length !== w * h * 3) continue;
+      const canvas = $('preview');
+      if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+      const pixels = new ImageData(w, h), d = pixels.data;
+      for (let i = 0, j = 0; i < rgb.length; i += 3, j += 4) {
+        d[j] = rgb[i]; d[j + 1] = rgb[i + 1]; d[j + 2] = rgb[i + 2]; d[j + 3] = 255;
+      }
+      canvas.getContext('2d').putImageData(pixels, 0, 0);
       const now = performance.now();
       cz.lastSeq = seq;
-      cz.frame = { seq, version, stage, final, width: img.naturalWidth, height: img.naturalHeight,
+      cz.frame = { seq, version, stage, final, width: w, height: h,
         reshaded: r.headers.get('X-Cezanne-Reshaded') === '1', renderMs: +r.headers.get('X-Cezanne-Render-Ms'),
-        timing: JSON.parse(r.headers.get('X-Cezanne-Timing') || '{}'), shownAt: now };
+        timing: JSON.parse(r.headers.get('X-Cezanne-Timing') || '{}'), receivedAt: received, shownAt: now };
+      if (cz.shown && version >= cz.shown.version) { cz.shown.done(); cz.shown = null; }
       for (const v of Object.keys(cz.sent)) {
         if (+v <= version) {
           cz.latencies.push(latency(+v, cz.sent[v].t0, cz.sent[v].post, cz.frame));
           delete cz.sent[v];
         }
       }
-      $('frameInfo').textContent = `${img.naturalWidth}x${img.naturalHeight} ${final ? 'final' : 'preview'}` +
+      $('frameInfo').textContent = `${w}x${h} ${final ? 'final' : 'preview'}` +
         `${cz.frame.reshaded ? ' (reshaded)' : ''}, ${cz.frame.renderMs.toFixed(1)} ms`;
     } catch (e) {
       await sleep(500);
