@@ -153,21 +153,24 @@ def reuse():
             last = len(doc["document"]["object"]) - 1
             t0 = doc["document"]["object"][last].get("translate", [0, 0, 0])
             n0 = doc["projections"][0]["n"]
-            kinds = {
+            kinds = {k: v for k, v in {
                 "material": (lambda k: {"material.0.color": [0.3 + 0.1 * (k % 2), 0.5, 0.4]}) if mats else None,
                 "geometry": lambda k: {"object.%d.translate" % last: [t0[0] + 0.05 * ((k % 2) + 1), t0[1], t0[2]]},
                 "projection": lambda k: {"projection.0.n": [n0[0], round(n0[1] + 0.05 * ((k % 2) * 2 - 1), 6)] + n0[2:]},
-            }
+            }.items() if k in os.environ.get("CZ_REUSE_KINDS", "material,geometry,projection").split(",")}
             row = {"scene": name, "load": load()}
             for kind, make in kinds.items():
                 if make is None:
                     continue
                 ta, tb, how = [], [], []
+                parts = {"a": {"embree_ms": [], "trace_ms": []}, "b": {"embree_ms": [], "trace_ms": []}}
                 for k in range(reuse_edits):
                     s = make(k)
                     for api, out in ((a, ta), (b, tb)) if k % 2 == 0 else ((b, tb), (a, ta)):
                         ms, reshaded, timing = api.final(api.edit(s))
                         out.append(ms)
+                        for part, xs in parts["a" if api is a else "b"].items():
+                            xs.append(timing[part])
                         if api is a:
                             how.append("reshaded" if reshaded else
                                        ("embree kept" if timing["embree_kept"] else "embree built") +
@@ -177,6 +180,9 @@ def reuse():
                 row[kind + "_full_ms"] = round(rb, 2)
                 row[kind + "_speedup"] = round(rb / ra, 2) if ra > 0 else ""
                 row[kind + "_how"] = how[-1]
+                for side, name in (("a", "reuse"), ("b", "full")):
+                    for part, xs in parts[side].items():
+                        row["%s_%s_%s" % (kind, name, part)] = round(statistics.median(xs), 2)
             rows.append(row)
             print(row, flush=True)
         finally:
