@@ -105,6 +105,7 @@ def latency():
                        "server_median_ms": round(statistics.median(server), 2),
                        "server_p95_ms": round(p95(server), 2),
                        "post_median_ms": round(statistics.median(g["post"] for g in got), 2),
+                       "validate_median_ms": round(statistics.median(g["validate"] for g in got), 2),
                        "received_median_ms": round(statistics.median(g["received"] for g in got), 2),
                        "resolve_ms": med("resolve_ms"), "embree_ms": med("embree_ms"), "fit_ms": med("fit_ms"),
                        "trace_ms": med("trace_ms"), "encode_ms": med("encode_ms"),

@@ -6,6 +6,7 @@
 
 #include <httplib.h>
 
+#include <chrono>
 #include <random>
 #include <thread>
 
@@ -131,7 +132,13 @@ struct EditServer::Impl {
             guarded(res, [&] { sendJson(res, session.statusJson()); });
         });
         server.Post("/api/edit", [this](const httplib::Request& req, httplib::Response& res) {
-            guarded(res, [&] { sendJson(res, {{"version", session.edit(parseBody(req))}}); });
+            guarded(res, [&] {
+                const auto t0 = std::chrono::steady_clock::now();
+                const uint64_t version = session.edit(parseBody(req));
+                // The edit applied and validated (parsed and resolved as `cezanne check` would).
+                const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+                sendJson(res, {{"version", version}, {"validate_ms", ms}});
+            });
         });
         server.Post("/api/undo", [this](const httplib::Request&, httplib::Response& res) {
             guarded(res, [&] { sendJson(res, {{"version", session.undo()}}); });

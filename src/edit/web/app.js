@@ -43,8 +43,8 @@ async function pump() {
     if (r.ok) {
       const v = r.data.version, post = performance.now() - t0;
       // The frame may have come (and been shown) before this answer did.
-      if (cz.frame && cz.frame.version >= v) cz.latencies.push(latency(v, t0, post, cz.frame));
-      else cz.sent[v] = { t0, post };
+      if (cz.frame && cz.frame.version >= v) cz.latencies.push(latency(v, t0, post, cz.frame, r.data.validate_ms));
+      else cz.sent[v] = { t0, post, validate: r.data.validate_ms };
       showError('');
       // The windows are redrawn once the picture is up (or after 300 ms): the
       // scene's request and the redrawing do not compete with the first frame.
@@ -65,9 +65,10 @@ async function pump() {
 cz.edit = edit;
 
 // From sending edit `version` to the first frame that shows it, decoded on the
-// page; `post` the edit request's own round trip, `frame` that frame's facts.
-function latency(version, t0, post, frame) {
-  return { version, ms: frame.shownAt - t0, post, received: frame.receivedAt - t0, stage: frame.stage, final: frame.final,
+// page; `post` the edit request's own round trip (`validate` the server's part
+// of it), `frame` that frame's facts.
+function latency(version, t0, post, frame, validate) {
+  return { version, ms: frame.shownAt - t0, post, validate, received: frame.receivedAt - t0, stage: frame.stage, final: frame.final,
     width: frame.width, height: frame.height, timing: frame.timing };
 }
 
@@ -102,7 +103,7 @@ async function frameLoop() {
       if (cz.shown && version >= cz.shown.version) { cz.shown.done(); cz.shown = null; }
       for (const v of Object.keys(cz.sent)) {
         if (+v <= version) {
-          cz.latencies.push(latency(+v, cz.sent[v].t0, cz.sent[v].post, cz.frame));
+          cz.latencies.push(latency(+v, cz.sent[v].t0, cz.sent[v].post, cz.frame, cz.sent[v].validate));
           delete cz.sent[v];
         }
       }
