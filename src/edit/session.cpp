@@ -1,5 +1,6 @@
 // The editing session: document, history, validation, and the latest-wins render
-// worker with its progressive stages and shading reuse.
+// worker with its progressive stages, the Embree scene and fits it keeps across
+// edits, and shading reuse.
 #include "cezanne/edit/session.h"
 
 #include "cezanne/cli/scene_setup.h"
