@@ -6,6 +6,7 @@
 
 #include <httplib.h>
 
+#include <chrono>
 #include <random>
 #include <thread>
 
@@ -131,7 +132,13 @@ struct EditServer::Impl {
             guarded(res, [&] { sendJson(res, session.statusJson()); });
         });
         server.Post("/api/edit", [this](const httplib::Request& req, httplib::Response& res) {
-            guarded(res, [&] { sendJson(res, {{"version", session.edit(parseBody(req))}}); });
+            guarded(res, [&] {
+                const auto t0 = std::chrono::steady_clock::now();
+                const uint64_t version = session.edit(parseBody(req));
+                // The edit applied and validated (parsed and resolved as `cezanne check` would).
+                const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+                sendJson(res, {{"version", version}, {"validate_ms", ms}});
+            });
         });
         server.Post("/api/undo", [this](const httplib::Request&, httplib::Response& res) {
             guarded(res, [&] { sendJson(res, {{"version", session.undo()}}); });
@@ -180,7 +187,16 @@ struct EditServer::Impl {
                 res.set_header("X-Cezanne-Reshaded", f->reshaded ? "1" : "0");
                 res.set_header("X-Cezanne-View", f->view);
                 res.set_header("X-Cezanne-Render-Ms", std::to_string(f->renderSeconds * 1000.0));
-                res.set_content(f->png, "image/png");
+                res.set_header("X-Cezanne-Timing", timingJson(f->timing).dump());
+                res.set_header("X-Cezanne-Width", std::to_string(f->width));
+                res.set_header("X-Cezanne-Height", std::to_string(f->height));
+                if (req.has_param("format") && req.get_param_value("format") == "rgb") {
+                    // Raw 8-bit RGB, row by row from the top: nothing to encode or decode.
+                    res.set_content(reinterpret_cast<const char*>(f->rgb.data()), f->rgb.size(),
+                                    "application/octet-stream");
+                } else {
+                    res.set_content(f->png(), "image/png");
+                }
             });
         });
     }
