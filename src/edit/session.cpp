@@ -2,6 +2,7 @@
 // worker with its progressive stages, the Embree scene and fits it keeps across
 // edits, and shading reuse.
 #include "cezanne/edit/session.h"
+#include "cezanne/trace/plan_cache.h"
 
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/common/error.h"
@@ -380,10 +381,12 @@ struct EditSession::Impl {
 
     // What renders reuse across versions (the worker's alone; options.reuse false
     // keeps none of it): the Embree scene while the geometry stays, and each
-    // subset's placement while its fitKey and its geometry stay. The kernel's
-    // tile-plan cache belongs beside the fits (kept while the projection models,
-    // window and resolution stay, across geometry edits) and is handed to the
-    // tracer in renderSettings().
+    // subset's placement while its fitKey and its geometry stay. The tracer's
+    // tile plans (trace/plan_cache.h), one cache for the half-size preview and one
+    // for the full size, so the final frame plans nothing that the full-size
+    // one-sample frame before it planned; each drops itself when the projection,
+    // placement, resolution or Embree scene changes.
+    PlanCache previewPlans, fullPlans;
     std::shared_ptr<const GeometryCache> geometry;
     std::vector<uint64_t> subsetGeneration;  // by subset: a new number when its geometry changes
     uint64_t generations = 0;
@@ -469,6 +472,7 @@ struct EditSession::Impl {
             g->scene = scene;
             g->rs = std::make_unique<ResolvedScene>(f->rs);
             g->embree = std::make_unique<EmbreeScene>(*g->rs);
+            previewPlans.clear(), fullPlans.clear();  // plans read the geometry's occupancy
             subsetGeneration.resize(count, 0);
             for (size_t p = 0; p < count; ++p)
                 if (!options.reuse || !geometry ||
@@ -642,6 +646,7 @@ struct EditSession::Impl {
                 image = rasterImage(rs, embree, rset, nullptr);
             } else {
                 RenderSettings rset = renderSettings(*job.scene);
+                if (options.reuse) rset.planCache = rs.width == img.width ? &fullPlans : &previewPlans;
                 const size_t samples = size_t(rs.width) * size_t(rs.height) * size_t(rs.spp);
                 if (isFinal && samples <= kMaxShadeInputs) {  // else material edits trace again
                     inputs.resize(samples);
