@@ -111,6 +111,11 @@ Command addRenderCommand(CLI::App& app) {
             if (stats.foldPixels || stats.unrefinedPixels || stats.noInversePixels)
                 std::printf("  flags: %ld fold, %ld not refined to tol, %ld without inverse\n",
                             stats.foldPixels, stats.unrefinedPixels, stats.noInversePixels);
+            if (stats.samples && (stats.shadowRays || stats.occlusionRays || stats.mirrorRays))
+                std::printf("  straight rays per sample: %.3f shadow, %.3f occlusion, %.3f mirror\n",
+                            double(stats.shadowRays) / double(stats.samples),
+                            double(stats.occlusionRays) / double(stats.samples),
+                            double(stats.mirrorRays) / double(stats.samples));
         }
         if (mpi) printMpiReport(*mpi, mpiReport, common->quiet);
         return 0;

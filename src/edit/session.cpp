@@ -337,13 +337,18 @@ struct EditSession::Impl {
         const Shader shader(b.rs, b.embree.get());
         Image image = final->image;  // lastFinalImage may be reading the old one
         const int W = image.width, spp = b.rs.spp;
+        const uint64_t seed = renderSettings(*b.scene).seed;
         // As renderImage's shading loop: the same inputs, the same sums.
         tbb::parallel_for(0, image.height, [&](int j) {
             for (int i = 0; i < W; ++i) {
                 const ShadePoint* sp = &final->inputs[(size_t(j) * size_t(W) + size_t(i)) * size_t(spp)];
                 Vec3 colorSum(0.0);
-                for (int s = 0; s < spp; ++s)
-                    colorSum += sp[s].objectId >= 0 ? shader.shade(sp[s]) : shader.background();
+                for (int s = 0; s < spp; ++s) {
+                    const ShadeSample at{uint32_t(j) * uint32_t(W) + uint32_t(i), uint32_t(s), uint32_t(spp), seed};
+                    colorSum += sp[s].objectId >= 0        ? shader.shade(sp[s], at, nullptr)
+                                : shader.backgroundVaries() ? shader.background(sp[s].incoming)
+                                                            : shader.background();
+                }
                 const Vec3 c = colorSum / double(spp);
                 Pixel& px = image.at(i, j);
                 px.r = float(c.r), px.g = float(c.g), px.b = float(c.b);

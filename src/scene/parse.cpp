@@ -4,6 +4,7 @@
 #include "cezanne/scene/parse.h"
 #include "cezanne/scene/parse_table.h"
 
+#include "cezanne/image/render_input.h"
 #include "cezanne/scene/mesh_file.h"
 #include "cezanne/scene/shapes.h"
 
@@ -345,35 +346,146 @@ Material readMaterial(TableReader& r) {
     return m;
 }
 
+// An environment map: an EXR read through the render-input checks (size before
+// allocation, no NaN or infinity), its colour kept, negative values refused.
+std::shared_ptr<const EnvironmentImage> readEnvironmentMap(TableReader& r) {
+    const toml::node* file = r.take("map");
+    if (!file) r.fail("map", "required for an environment light, missing: expected a path to a .exr file");
+    if (!file->is_string() || file->as_string()->get().empty()) r.expected("map", *file, "a path to a .exr file");
+    const std::string name = file->as_string()->get();
+    std::filesystem::path path(name);
+    std::string ext = path.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    if (ext != ".exr") r.expected("map", *file, "a lat-long .exr file");
+    if (path.is_relative()) path = r.context().baseDir / path;
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec)) r.fail("map", "cannot read '" + path.string() + "': no such file");
+    LoadedRender img;
+    try {
+        img = readRenderInput(path, r.context().limits);
+    } catch (const InputError& e) {
+        r.fail("map", std::string(e.what()));
+    }
+    auto map = std::make_shared<EnvironmentImage>();
+    map->file = name;
+    map->width = img.image.width, map->height = img.image.height;
+    if (map->width < 1 || map->height < 1) r.fail("map", "'" + name + "' has no pixels: expected a lat-long image");
+    map->rgb.resize(size_t(map->width) * size_t(map->height) * 3);
+    for (size_t k = 0; k < img.image.pixels.size(); ++k) {
+        const Pixel& px = img.image.pixels[k];
+        if (!(px.r >= 0.0f && px.g >= 0.0f && px.b >= 0.0f)) {
+            r.fail("map", "'" + name + "' has a negative colour at pixel (" + std::to_string(k % size_t(map->width)) +
+                              ", " + std::to_string(k / size_t(map->width)) + "): expected radiance >= 0");
+        }
+        map->rgb[3 * k] = px.r, map->rgb[3 * k + 1] = px.g, map->rgb[3 * k + 2] = px.b;
+    }
+    return map;
+}
+
 Light readLight(TableReader& r) {
     Light l;
-    const std::string type = r.choice("type", {"point", "directional", "ambient"})
-                                 .value_or("point");
-    l.type = type == "directional" ? LightType::Directional
-             : type == "ambient"   ? LightType::Ambient
-                                   : LightType::Point;
-    if (l.type == LightType::Point) {
-        if (auto v = r.vec3("position")) l.position = *v;
-    } else {
-        r.ignore("position", "applies to point lights only");
-    }
-    if (l.type == LightType::Directional) {
-        if (auto v = r.vec3("direction")) {
-            if (glm::length(*v) == 0.0) r.fail("direction", "expected a non-zero vector, got [0, 0, 0]");
-            l.direction = glm::normalize(*v);
+    const std::string type =
+        r.choice("type", {"point", "directional", "ambient", "rect", "disk", "sphere", "environment"})
+            .value_or("point");
+    l.type = type == "directional"   ? LightType::Directional
+             : type == "ambient"     ? LightType::Ambient
+             : type == "rect"        ? LightType::Rect
+             : type == "disk"        ? LightType::Disk
+             : type == "sphere"      ? LightType::Sphere
+             : type == "environment" ? LightType::Environment
+                                     : LightType::Point;
+    const bool area = isAreaLight(l.type);
+    const bool env = l.type == LightType::Environment;
+    auto nonZero = [&](const char* key, Vec3 v) {
+        if (glm::length(v) == 0.0) r.fail(key, "expected a non-zero vector, got [0, 0, 0]");
+        return glm::normalize(v);
+    };
+    if (l.type == LightType::Point || area) {
+        if (auto v = r.vec3("position")) {
+            if (std::max({std::abs(v->x), std::abs(v->y), std::abs(v->z)}) > kMaxCoordinate)
+                r.fail("position", "expected coordinates of magnitude at most " + formatNumber(kMaxCoordinate));
+            l.position = *v;
         }
     } else {
-        r.ignore("direction", "applies to directional lights only");
+        r.ignore("position", "applies to point and area lights only");
+    }
+    if (l.type == LightType::Directional || l.type == LightType::Rect || l.type == LightType::Disk) {
+        if (auto v = r.vec3("direction")) l.direction = nonZero("direction", *v);
+    } else {
+        r.ignore("direction", "applies to directional, rect and disk lights only");
+    }
+    if (l.type == LightType::Rect) {
+        if (auto v = r.numbers<2>("size", "[width, height] (2 numbers > 0)", positive)) {
+            l.size = Vec2((*v)[0], (*v)[1]);
+            if (std::max(l.size.x, l.size.y) > kMaxCoordinate)
+                r.fail("size", "expected sizes of at most " + formatNumber(kMaxCoordinate));
+        }
+        if (auto v = r.vec3("up")) l.up = nonZero("up", *v);
+        if (glm::length(glm::cross(l.up, l.direction)) < 1e-9) {
+            r.fail(r.has("up") ? "up" : "direction",
+                   "up is parallel to the light's direction: expected an up that is not along it");
+        }
+    } else {
+        r.ignore("size", "applies to rect lights only");
+        r.ignore("up", "applies to rect lights only");
+    }
+    if (l.type == LightType::Disk || l.type == LightType::Sphere) {
+        if (auto v = r.number("radius", "a number > 0", [](double x) { return x > 0.0 && x <= kMaxCoordinate; }))
+            l.radius = *v;
+    } else {
+        r.ignore("radius", "applies to disk and sphere lights only");
+    }
+    const bool sampled = area || env || l.type == LightType::Ambient;
+    if (sampled) {
+        if (auto v = r.integer("samples", "an integer in [1, 1024]", [](int64_t n) { return n >= 1 && n <= 1024; }))
+            l.samples = int(*v);
+    } else {
+        r.ignore("samples", "applies to area, environment and ambient lights only");
+    }
+    if (l.type == LightType::Ambient) {
+        if (auto v = r.number("occlusion_distance", "a number >= 0 (0: no ambient occlusion)",
+                              [](double x) { return x >= 0.0 && x <= kMaxCoordinate; }))
+            l.occlusionDistance = *v;
+    } else {
+        r.ignore("occlusion_distance", "applies to ambient lights only");
+    }
+    if (env) {
+        l.map = readEnvironmentMap(r);
+        if (auto v = r.number("rotation", "a number of degrees")) l.rotation = *v;
+        if (auto v = r.boolean("visible")) l.visible = *v;
+    } else {
+        r.ignore("map", "applies to environment lights only");
+        r.ignore("rotation", "applies to environment lights only");
+        r.ignore("visible", "applies to environment lights only");
     }
     if (auto v = r.vec3("color", kColor, nonNegative)) l.color = *v;
     if (auto v = r.number("intensity", "a number >= 0", nonNegative)) l.intensity = *v;
     if (l.type == LightType::Ambient) {
-        r.ignore("shadows", "does not apply to ambient light");
+        r.ignore("shadows", "does not apply to ambient light (see occlusion_distance)");
     } else if (auto v = r.boolean("shadows")) {
         l.shadows = *v;
     }
     r.finish();
     return l;
+}
+
+// ---------------------------------------------------------------------------------
+// [render]
+
+RenderDesc readRenderTable(TableReader& r) {
+    RenderDesc d;
+    const std::string f = r.choice("filter", {"box", "gaussian", "blackman-harris"}).value_or("box");
+    d.filter = f == "gaussian" ? FilterType::Gaussian : f == "blackman-harris" ? FilterType::BlackmanHarris
+                                                                               : FilterType::Box;
+    d.filterRadius = d.filter == FilterType::Box ? 0.5 : d.filter == FilterType::Gaussian ? 1.5 : 2.0;
+    if (d.filter == FilterType::Box) {
+        r.ignore("filter_radius", "applies to the gaussian and blackman-harris filters only (the box is one pixel)");
+    } else if (auto v = r.number("filter_radius", "a number of pixels in [0.5, 8]",
+                                 [](double x) { return x >= 0.5 && x <= 8.0; })) {
+        d.filterRadius = *v;
+    }
+    r.finish();
+    return d;
 }
 
 // ---------------------------------------------------------------------------------
@@ -885,8 +997,12 @@ Scene readScene(const toml::table& root, Context& ctx) {
         projections.emplace(p.name, 0);
         scene.projections.push_back(std::move(p));
     }
+    bool environment = false;
     forEachEntry(ctx, root, "light", [&](TableReader& r, size_t) {
         scene.lights.push_back(readLight(r));
+        if (scene.lights.back().type != LightType::Environment) return;
+        if (environment) r.fail("type", "a second environment light: expected at most one per scene");
+        environment = true;
     });
     // Parts of meshes split by projection_groups follow the file's objects, so
     // those keep their indices (objectId).
@@ -908,7 +1024,11 @@ Scene readScene(const toml::table& root, Context& ctx) {
     });
     for (Object& part : parts) scene.objects.push_back(std::move(part));
 
-    static const std::set<std::string> known = {"image", "camera", "material", "light",
+    if (const toml::table* t = rootTable(root, ctx, "render")) {
+        TableReader r(ctx, *t, "render");
+        scene.render = readRenderTable(r);
+    }
+    static const std::set<std::string> known = {"image", "camera", "material", "light", "render",
                                                 "object", "projection", "limits"};
     for (auto&& [k, v] : root) {
         if (known.count(std::string(k.str()))) continue;

@@ -349,4 +349,23 @@ bool EmbreeScene::occluded(const Vec3& org, const Vec3& dir, float tnear, float 
     return ray.tfar < 0.0f;  // Embree sets tfar = -inf when occluded
 }
 
+void EmbreeScene::setShadowRay(RTCRay& ray, const Vec3& org, const Vec3& dir, float tfar) {
+    ray.org_x = float(org.x), ray.org_y = float(org.y), ray.org_z = float(org.z);
+    ray.dir_x = float(dir.x), ray.dir_y = float(dir.y), ray.dir_z = float(dir.z);
+    ray.tnear = 0.0f;
+    ray.tfar = tfar;
+    ray.time = 0.0f;
+    ray.mask = 0xFFFFFFFFu;
+    ray.id = 0;
+    ray.flags = 0;
+}
+
+void EmbreeScene::occludedBatch(RTCRay* rays, size_t count) const {
+    if (count == 0) return;
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    rtcOccluded1M(world_.scene, &ctx, rays, unsigned(count), sizeof(RTCRay));
+}
+
 }  // namespace cz

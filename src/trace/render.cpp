@@ -53,6 +53,7 @@ struct SubsetNear {
 struct TileStats {
     long subsetRays = 0, tracedRays = 0, culledRays = 0, walkedRays = 0, chords = 0, segments = 0, hits = 0;
     int maxChords = 0;
+    ShadeCounts shading;
     long fold = 0, unrefined = 0, noInverse = 0;
     double residualMax = 0.0, residualSum = 0.0;
 };
@@ -85,6 +86,19 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
     const bool ranks = crypto != nullptr && spp > 1;
     const Shader shader(rs, &scene);
     const PixelMetric metric{rs.window, W, H};
+    // Samples are placed by the pixel filter; a filter wider than the pixel reaches
+    // `pad` pixels beyond it, so the work a tile or block shares covers that much more.
+    const PixelFilter filter(rs.scene->render);
+    const double pad = filter.margin();
+    // The direction a miss looks along where the background varies: the default
+    // projection's ray at the far end of the depth range.
+    const double zBack = rs.zFar > 0.0 ? rs.zFar : rs.camera.lookAtDepth;
+    auto missDirection = [&](const Vec2& X) {
+        const Projection& model = rs.projections[0].model;
+        const Inverse a = model.inverse(X, zBack), b = model.inverse(X, 0.9 * zBack);
+        const Vec3 d = a.ok() && b.ok() ? a.p - b.p : Vec3(0.0);
+        return glm::length(d) > 0.0 ? glm::normalize(d) : Vec3(0.0, 0.0, 1.0);
+    };
     const float tfar = 1.0f + settings.ray.chordOverlap;
 
     // Depth range of each subset's warped rays: its geometry, never nearer than
@@ -161,8 +175,8 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
     // block's corner 0 (cornersOf's).
     auto inBlock = [&](const Scratch& sc, const Sample& sm) {
         const int bi0 = sc.i0 + (sm.block % blocksAcross) * B, bj0 = sc.j0 + (sm.block / blocksAcross) * B;
-        return Vec2((sm.i + sm.offset.x - bi0) / (std::min(sc.i1, bi0 + B) - bi0),
-                    (sm.j + sm.offset.y - bj0) / (std::min(sc.j1, bj0 + B) - bj0));
+        return Vec2((sm.i + sm.offset.x - bi0 + pad) / (std::min(sc.i1, bi0 + B) - bi0 + 2.0 * pad),
+                    (sm.j + sm.offset.y - bj0 + pad) / (std::min(sc.j1, bj0 + B) - bj0 + 2.0 * pad));
     };
     auto traceBatch = [&](Scratch& sc, const Sample* samples, size_t n, SampleResult* results, TileStats& ts) {
         sc.keys.assign(n, LayeredHit{});
@@ -324,11 +338,11 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
             }
     };
 
-    // The subset-screen points of the corners of pixels [a0, a1] x [b0, b1], in
-    // planTile's order.
+    // The subset-screen points of the corners of pixels [a0, a1] x [b0, b1] (with the
+    // filter's pad around them), in planTile's order.
     auto cornersOf = [&](int p, int a0, int a1, int b0, int b1) {
         std::array<Vec2, 4> c;
-        const int ci[4] = {a0, a1, a0, a1}, cj[4] = {b0, b0, b1, b1};
+        const double ci[4] = {a0 - pad, a1 + pad, a0 - pad, a1 + pad}, cj[4] = {b0 - pad, b0 - pad, b1 + pad, b1 + pad};
         for (size_t k = 0; k < 4; ++k)
             c[k] = rs.projections[size_t(p)].placement.invert(metric.screenPoint(ci[k], cj[k]));
         return c;
@@ -397,7 +411,8 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
                 // Newton from the corners' bilinear guess.
                 auto node = [&](int a, int b) {
                     return rs.projections[size_t(p)].placement.invert(
-                        metric.screenPoint(i0 + (i1 - i0) * double(a) / kGrid, j0 + (j1 - j0) * double(b) / kGrid));
+                        metric.screenPoint(i0 - pad + (i1 - i0 + 2.0 * pad) * double(a) / kGrid,
+                                           j0 - pad + (j1 - j0 + 2.0 * pad) * double(b) / kGrid));
                 };
                 auto& q = sc.nearGrid[size_t(p)];
                 bool ok = true;
@@ -442,11 +457,11 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
             for (int i = i0; i < i1; ++i)
                 for (int s = 0; s < spp; ++s, ++sm) {  // field by field: no temporary to copy
                     const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
-                    const Vec2 o = samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed);
+                    const Vec2 o = filter.offset(samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, settings.seed));
                     sm->i = i, sm->j = j, sm->offset = o;
                     sm->X = metric.screenPoint(i + o.x, j + o.y);
                     sm->block = ((j - j0) / B) * blocksAcross + (i - i0) / B;
-                    sm->inTile = Vec2((i + o.x - i0) / (i1 - i0), (j + o.y - j0) / (j1 - j0));
+                    sm->inTile = Vec2((i + o.x - i0 + pad) / (i1 - i0 + 2.0 * pad), (j + o.y - j0 + pad) / (j1 - j0 + 2.0 * pad));
                 }
         shareTile(sc, i0, i1, j0, j1);
         std::vector<SampleResult>& results = sc.results;
@@ -466,19 +481,24 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
             ranker.clear();
             for (size_t k = first; k < first + size_t(spp); ++k) {
                 const SampleResult& r = results[k];
-                Vec3 c = shader.background();
+                // A miss keeps the direction it looked along, for a varying background.
+                const Vec3 missDir = !r.hit.hit && shader.backgroundVaries() ? missDirection(samples[k].X)
+                                                                            : Vec3(0.0, 0.0, 1.0);
+                Vec3 c = shader.backgroundVaries() ? shader.background(missDir) : shader.background();
                 if (r.hit.hit) {
                     ++covered;
                     if (ranks) ranker.add(r.hit.segment.objectId, r.hit.segment.instanceId);
+                    const ShadeSample at{uint32_t(j) * uint32_t(W) + uint32_t(i), uint32_t(k - first), uint32_t(spp),
+                                         settings.seed};
                     c = settings.shade ? shader.shade({r.hit.p, r.hit.segment.normal, r.hit.direction,
-                                                       r.hit.segment.objectId})
+                                                       r.hit.segment.objectId}, at, &ts.shading)
                                        : Vec3(1.0);
                 }
                 if (settings.shadeInputs)
                     (*settings.shadeInputs)[(size_t(j) * size_t(W) + size_t(i)) * size_t(spp) + (k - first)] =
                         r.hit.hit ? ShadePoint{r.hit.p, r.hit.segment.normal, r.hit.direction,
                                                r.hit.segment.objectId}
-                                  : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), Vec3(0.0, 0.0, 1.0), -1};
+                                  : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), missDir, -1};
                 colorSum += c;
                 const double d = glm::length(samples[k].offset - Vec2(0.5));
                 if (d < bestDist) bestDist = d, center = &r;
@@ -527,6 +547,8 @@ void renderTiles(const ResolvedScene& rs, const EmbreeScene& scene, const Render
             st.noInversePixels += ts.noInverse;
             st.residualMax = std::max(st.residualMax, ts.residualMax);
             residualSum += ts.residualSum;
+            st.shadowRays += ts.shading.shadowRays, st.occlusionRays += ts.shading.occlusionRays;
+            st.mirrorRays += ts.shading.mirrorRays;
         }
         for (int tile : tiles) st.pixels += long(grid.pixels(tile));
         st.samples = st.pixels * spp;

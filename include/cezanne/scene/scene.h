@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <variant>
@@ -44,15 +45,47 @@ struct Material {
     double mirror = 0.0;        // 0..1 mirror reflection weight
 };
 
-enum class LightType { Point, Directional, Ambient };
+// Point, directional and ambient lights; the area lights (rect, disk, sphere), whose
+// soft shadows come from `samples` stratified shadow rays; and a lat-long
+// environment map, a light and the background (docs/lighting.md).
+enum class LightType { Point, Directional, Ambient, Rect, Disk, Sphere, Environment };
+
+inline bool isAreaLight(LightType t) {
+    return t == LightType::Rect || t == LightType::Disk || t == LightType::Sphere;
+}
+
+// A lat-long (equirectangular) map of linear RGB: row 0 at the top (world +y), the
+// middle column toward world -z, a quarter further right toward +x.
+struct EnvironmentImage {
+    std::string file;          // as the scene names it, for messages
+    int width = 0, height = 0;
+    std::vector<float> rgb;    // width * height * 3, row-major, finite and >= 0
+};
 
 struct Light {
     LightType type = LightType::Point;
-    Vec3 position{0.0, 0.0, 0.0};    // point lights
-    Vec3 direction{0.0, -1.0, 0.0};  // directional lights: the direction light travels
+    Vec3 position{0.0, 0.0, 0.0};    // point lights; the center of an area light
+    Vec3 direction{0.0, -1.0, 0.0};  // directional lights: the direction light travels;
+                                     // rect and disk: the direction they face (emit toward)
+    Vec3 up{0.0, 1.0, 0.0};          // rect: the direction of its height, projected
+    Vec2 size{1.0, 1.0};             // rect: width and height
+    double radius = 0.5;             // disk and sphere
+    int samples = 16;                // shadow rays (area, environment) or occlusion rays (ambient)
+    double occlusionDistance = 0.0;  // ambient: > 0 turns on ambient occlusion within it
+    double rotation = 0.0;           // environment: degrees about world +y
+    bool visible = true;             // environment: also the background
+    std::shared_ptr<const EnvironmentImage> map;  // environment
     Vec3 color{1.0, 1.0, 1.0};
     double intensity = 1.0;
     bool shadows = true;
+};
+
+// The pixel filter: each sample's offset in its pixel is drawn from it (weight 1).
+enum class FilterType { Box, Gaussian, BlackmanHarris };
+
+struct RenderDesc {
+    FilterType filter = FilterType::Box;
+    double filterRadius = 0.5;  // pixels; box: half the pixel (the default)
 };
 
 // A triangle mesh in world space. Normals are per vertex (smooth shading) when
@@ -133,6 +166,7 @@ struct Scene {
     CameraDesc camera;
     std::vector<Material> materials;
     std::vector<Light> lights;
+    RenderDesc render;                        // [render]
     std::vector<Object> objects;
     std::vector<ProjectionDesc> projections;  // never empty after loading
     std::vector<std::string> warnings;        // unknown keys and the like

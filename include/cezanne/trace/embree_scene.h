@@ -68,6 +68,11 @@ public:
 
     // Whether anything blocks org + t dir for t in [tnear, tfar] (world scene).
     bool occluded(const Vec3& org, const Vec3& dir, float tnear, float tfar) const;
+    // A coherent batch of shadow rays (one shading point's rays toward one light),
+    // traced together in the world scene; a ray comes back with tfar = -inf where
+    // it is blocked. setShadowRay fills one.
+    static void setShadowRay(RTCRay& ray, const Vec3& org, const Vec3& dir, float tfar);
+    void occludedBatch(RTCRay* rays, size_t count) const;
 
     // Subset p's top-level Embree scene (the bench's bare loops trace it too).
     RTCScene subsetScene(int p) const { return subsets_[size_t(p)].scene; }

@@ -55,6 +55,7 @@ struct RenderStats {
     long hits = 0;           // pixels with a visible point
     double residualMax = 0.0, residualMean = 0.0;  // over hit pixels
     long foldPixels = 0, unrefinedPixels = 0, noInversePixels = 0;
+    long shadowRays = 0, occlusionRays = 0, mirrorRays = 0;  // the shading's straight rays
 
     double chordsPerRay() const { return tracedRays ? double(chords) / tracedRays : 0.0; }
     double segmentsPerPixel() const { return pixels ? double(segments) / pixels : 0.0; }
