@@ -30,13 +30,15 @@ struct Rendered {
     RenderStats stats;
 };
 
-std::unique_ptr<Rendered> render(const std::string& toml, const std::filesystem::path& dir = ".") {
+std::unique_ptr<Rendered> render(const std::string& toml, const std::filesystem::path& dir = ".",
+                                 bool planTiles = true) {
     auto r = std::make_unique<Rendered>();
     r->scene = parseScene(toml, "test.toml", dir);
     r->rs = resolveScene(r->scene);
     const EmbreeScene scene(r->rs);
     RenderSettings settings;
     settings.quiet = true;
+    settings.planTiles = planTiles;
     r->image = renderImage(r->rs, scene, settings, &r->stats);
     return r;
 }
@@ -341,6 +343,51 @@ TEST(PixelFilter, EdgeSoftensWithRadius) {
     EXPECT_LT(mid, 0.5f);
     EXPECT_LT(wide->image.at(15, 1).a, 1.0f);
     EXPECT_GT(wide->image.at(17, 1).a, 0.0f);
+}
+
+// Samples a wide filter sends beyond their pixel, and beyond their tile, are
+// traced as their own rays would be: the tile's shared work (slab plans of bent
+// rays, culled subsets, Bezier starts) covers them. The same coverage as rays
+// walked one by one, on warped projections and on a scene of four subsets whose
+// tiles are culled.
+TEST(PixelFilter, SharedTileWorkCoversTheFilter) {
+    const std::string filter = "[render]\nfilter = \"gaussian\"\nfilter_radius = 3\n";
+    auto sphere = [&](const std::string& proj) {
+        return "[image]\nwidth = 64\nheight = 48\nspp = 4\n[camera]\neye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 40\n" +
+               filter +
+               "[[object]]\nshape = \"sphere\"\ncenter = [0.6, 0.3, -5]\nradius = 1.1\n"
+               "[[object]]\nshape = \"box\"\nmin = [-3, -2, -9]\nmax = [-1, 0, -7]\n"
+               "[[projection]]\n" + proj + "\n";
+    };
+    std::string culled = "[image]\nwidth = 96\nheight = 72\nspp = 4\n[camera]\neye = [0, 0, 0]\nlook_at = [0, 0, -5]\nfov = 50\n" + filter;
+    const char* where[4] = {"[-1.6, 1.0, -5]", "[1.6, 1.0, -5]", "[-1.6, -1.0, -6]", "[1.6, -1.0, -6]"};
+    const char* proj[4] = {"preset = \"perspective\"", "preset = \"perspective\"\nfit = false",
+                           "preset = \"orthographic\"\nfit = false", "preset = \"oblique\"\nfit = false"};
+    for (int k = 0; k < 4; ++k) {
+        culled += "[[object]]\nshape = \"sphere\"\ncenter = " + std::string(where[k]) + "\nradius = 0.5\n";
+        if (k > 0) culled += "projection = \"p" + std::to_string(k) + "\"\n";
+    }
+    culled += "[[projection]]\npreset = \"perspective\"\n";
+    for (int k = 1; k < 4; ++k) culled += "[[projection]]\nname = \"p" + std::to_string(k) + "\"\n" + proj[k] + "\n";
+    // Plans and walks may part on a few grazing samples (as with the box filter).
+    for (const std::string& toml :
+         {sphere("preset = \"inverse\""), sphere("n = [1, 0, -1, -1]"), sphere("preset = \"accelerated\""),
+          sphere("preset = \"perspective\"\nsurface = { kind = \"bezier\", depths = [[4, 4.5, 4.5, 4], [4.5, 5, 5, 4.5], "
+                 "[4.5, 5, 5, 4.5], [4, 4.5, 4.5, 4]] }")}) {
+        const auto a = render(toml, ".", true), b = render(toml, ".", false);
+        ASSERT_EQ(a->image.pixels.size(), b->image.pixels.size());
+        int differ = 0;
+        for (size_t k = 0; k < a->image.pixels.size(); ++k) differ += a->image.pixels[k].a != b->image.pixels[k].a;
+        EXPECT_LE(differ, 12) << toml;
+        EXPECT_LE(a->stats.residualMax, 0.05) << toml;
+        EXPECT_EQ(a->stats.unrefinedPixels, 0) << toml;
+    }
+    // Culling a subset for a whole tile must keep the samples that land beyond
+    // the tile: the same bytes as without culling.
+    const auto a = render(culled, ".", true), b = render(culled, ".", false);
+    ASSERT_EQ(a->image.pixels.size(), b->image.pixels.size());
+    EXPECT_GT(a->stats.culledRays, 0);
+    EXPECT_EQ(std::memcmp(a->image.pixels.data(), b->image.pixels.data(), a->image.pixels.size() * sizeof(Pixel)), 0);
 }
 
 TEST(PixelFilter, OneSampleIsTheCenter) {
