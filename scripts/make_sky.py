@@ -22,7 +22,7 @@ def radiance(theta, phi):
     s = (math.cos(se) * math.sin(sa), math.sin(se), -math.cos(se) * math.cos(sa))
     d = (math.sin(theta) * math.sin(phi), y, -math.sin(theta) * math.cos(phi))
     if sum(a * b for a, b in zip(s, d)) > math.cos(math.radians(2.5)):
-        c = [120.0, 110.0, 95.0]
+        c = [1500.0, 1400.0, 1200.0]
     return tuple(c)
 
 
