@@ -36,6 +36,8 @@ void addStats(const TileStats& ts, RenderStats& st, double& residualSum) {
     st.noInversePixels += ts.noInverse;
     st.residualMax = std::max(st.residualMax, ts.residualMax);
     residualSum += ts.residualSum;
+    st.shadowRays += ts.shading.shadowRays, st.occlusionRays += ts.shading.occlusionRays;
+    st.mirrorRays += ts.shading.mirrorRays;
 }
 
 }  // namespace
@@ -48,7 +50,8 @@ TileGrid tileGrid(const ResolvedScene& rs, const RenderSettings& settings) {
 RenderContext::RenderContext(const ResolvedScene& rs_, const EmbreeScene& scene_, const RenderSettings& settings_)
     : rs(rs_), scene(scene_), settings(settings_), metric{rs_.window, rs_.width, rs_.height},
       tfar(1.0f + settings_.ray.chordOverlap), P(int(rs_.projections.size())), grid(tileGrid(rs_, settings_)),
-      footprints(rs_, settings_.footprint) {
+      footprints(rs_, settings_.footprint), filter(rs_.scene->render), pad(filter.margin()),
+      zBack(rs_.zFar > 0.0 ? rs_.zFar : rs_.camera.lookAtDepth) {
     ranges.resize(size_t(P));
     bounds.resize(size_t(P));
     for (int p = 0; p < P; ++p) {
@@ -68,6 +71,13 @@ RenderContext::RenderContext(const ResolvedScene& rs_, const EmbreeScene& scene_
     blocksPerTile = blocksAcross * blocksAcross;
 }
 
+Vec3 RenderContext::missDirection(const Vec2& X) const {
+    const Projection& model = rs.projections[0].model;
+    const Inverse a = model.inverse(X, zBack), b = model.inverse(X, 0.9 * zBack);
+    const Vec3 d = a.ok() && b.ok() ? a.p - b.p : Vec3(0.0);
+    return glm::length(d) > 0.0 ? glm::normalize(d) : Vec3(0.0, 0.0, 1.0);
+}
+
 void tileSamples(const RenderContext& ctx, const TileRect& t, std::vector<Sample>& out) {
     const int spp = ctx.rs.spp, W = ctx.rs.width;
     out.resize(size_t(t.i1 - t.i0) * size_t(t.j1 - t.j0) * size_t(spp));
@@ -76,11 +86,12 @@ void tileSamples(const RenderContext& ctx, const TileRect& t, std::vector<Sample
         for (int i = t.i0; i < t.i1; ++i)
             for (int s = 0; s < spp; ++s, ++sm) {  // field by field: no temporary to copy
                 const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
-                const Vec2 o = samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, ctx.settings.seed);
+                const Vec2 o = ctx.filter.offset(samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, ctx.settings.seed));
                 sm->i = i, sm->j = j, sm->offset = o;
                 sm->X = ctx.metric.screenPoint(i + o.x, j + o.y);
                 sm->block = ((j - t.j0) / ctx.B) * ctx.blocksAcross + (i - t.i0) / ctx.B;
-                sm->inTile = Vec2((i + o.x - t.i0) / (t.i1 - t.i0), (j + o.y - t.j0) / (t.j1 - t.j0));
+                sm->inTile = Vec2((i + o.x - t.i0 + ctx.pad) / (t.i1 - t.i0 + 2.0 * ctx.pad),
+                                  (j + o.y - t.j0 + ctx.pad) / (t.j1 - t.j0 + 2.0 * ctx.pad));
             }
 }
 

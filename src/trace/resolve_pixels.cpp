@@ -18,15 +18,21 @@ void resolvePixels(const RenderContext& ctx, const Shader& shader, const TileRec
         ranker.clear();
         for (int s = 0; s < spp; ++s) {
             const SampleResult& r = results[first + size_t(s)];
+            // A miss keeps the direction it looked along, for a varying background.
+            const Vec3 missDir = !r.hit.hit && shader.backgroundVaries()
+                                     ? ctx.missDirection(samples[first + size_t(s)].X)
+                                     : Vec3(0.0, 0.0, 1.0);
             ShadePoint sp = r.hit.hit ? ShadePoint{r.hit.p, r.hit.segment.normal, r.hit.direction,
                                                    r.hit.segment.objectId}
-                                      : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), Vec3(0.0, 0.0, 1.0), -1};
+                                      : ShadePoint{Vec3(0.0), Vec3(0.0, 0.0, -1.0), missDir, -1};
             if (r.hit.hit && ctx.footprints.textured(sp.objectId))
                 ctx.footprints.fill(sp, hitUv(ctx.rs, r.hit.segment), r.projection);
-            Vec3 c = shader.background();
+            Vec3 c = shader.backgroundVaries() ? shader.background(missDir) : shader.background();
             if (r.hit.hit) {
                 if (out.crypto) ranker.add(r.hit.segment.objectId, r.hit.segment.instanceId);
-                c = set.shade ? shader.shade(sp) : Vec3(1.0);
+                const ShadeSample at{uint32_t(j) * uint32_t(ctx.rs.width) + uint32_t(i), uint32_t(s),
+                                     uint32_t(spp), set.seed};
+                c = set.shade ? shader.shade(sp, at, &ts.shading) : Vec3(1.0);
             }
             if (set.shadeInputs)
                 (*set.shadeInputs)[(size_t(j) * size_t(ctx.rs.width) + size_t(i)) * size_t(spp) + size_t(s)] = sp;

@@ -6,11 +6,12 @@
 namespace cz {
 namespace {
 
-// The subset-screen points of the corners of pixels [a0, a1] x [b0, b1], in
-// planTile's order.
+// The subset-screen points of the corners of pixels [a0, a1] x [b0, b1] (with the
+// pixel filter's pad around them), in planTile's order.
 std::array<Vec2, 4> cornersOf(const RenderContext& ctx, int p, int a0, int a1, int b0, int b1) {
     std::array<Vec2, 4> c;
-    const int ci[4] = {a0, a1, a0, a1}, cj[4] = {b0, b0, b1, b1};
+    const double pad = ctx.pad;
+    const double ci[4] = {a0 - pad, a1 + pad, a0 - pad, a1 + pad}, cj[4] = {b0 - pad, b0 - pad, b1 + pad, b1 + pad};
     for (size_t k = 0; k < 4; ++k)
         c[k] = ctx.rs.projections[size_t(p)].placement.invert(ctx.metric.screenPoint(ci[k], cj[k]));
     return c;
@@ -72,7 +73,8 @@ bool solveNearGrid(const RenderContext& ctx, const TileRect& t, int p, std::arra
     const double z0 = ctx.ranges[size_t(p)][0];
     auto node = [&](int a, int b) {
         return ctx.rs.projections[size_t(p)].placement.invert(ctx.metric.screenPoint(
-            t.i0 + (t.i1 - t.i0) * double(a) / kGrid, t.j0 + (t.j1 - t.j0) * double(b) / kGrid));
+            t.i0 - ctx.pad + (t.i1 - t.i0 + 2.0 * ctx.pad) * double(a) / kGrid,
+            t.j0 - ctx.pad + (t.j1 - t.j0 + 2.0 * ctx.pad) * double(b) / kGrid));
     };
     std::array<Vec2, 4> corner;
     for (int k = 0; k < 4; ++k) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "cezanne/trace/render.h"
+#include "cezanne/trace/sampler.h"
 #include "cezanne/trace/shade.h"
 #include "cezanne/trace/warped_ray.h"
 
@@ -26,8 +27,16 @@ struct RenderContext {
     TileGrid grid;
     int B, blocksAcross, blocksPerTile;  // the square blocks of a tile that share one plan
     Footprints footprints;               // texture lookups' footprints (docs/textures.md)
+    // Samples are placed by the pixel filter; a filter wider than the pixel reaches
+    // `pad` pixels beyond it, so the work a tile or block shares covers that much more.
+    PixelFilter filter;
+    double pad;
+    double zBack;  // where a miss looks when the background varies (missDirection)
 
     RenderContext(const ResolvedScene& rs, const EmbreeScene& scene, const RenderSettings& settings);
+    // The direction a miss at screen point X looks along, for a varying background
+    // (an environment): the default projection's ray at the far end of the depth range.
+    Vec3 missDirection(const Vec2& X) const;
     // Whether subset p is traced at all.
     bool traces(int p) const {
         return !scene.subsetEmpty(p) && (settings.subset < 0 || p == settings.subset);
@@ -55,8 +64,9 @@ void tileSamples(const RenderContext& ctx, const TileRect& t, std::vector<Sample
 inline Vec2 inBlock(const RenderContext& ctx, const TileRect& t, const Sample& sm) {
     const int B = ctx.B;
     const int bi0 = t.i0 + (sm.block % ctx.blocksAcross) * B, bj0 = t.j0 + (sm.block / ctx.blocksAcross) * B;
-    return Vec2((sm.i + sm.offset.x - bi0) / (std::min(t.i1, bi0 + B) - bi0),
-                (sm.j + sm.offset.y - bj0) / (std::min(t.j1, bj0 + B) - bj0));
+    const double pad = ctx.pad;
+    return Vec2((sm.i + sm.offset.x - bi0 + pad) / (std::min(t.i1, bi0 + B) - bi0 + 2.0 * pad),
+                (sm.j + sm.offset.y - bj0 + pad) / (std::min(t.j1, bj0 + B) - bj0 + 2.0 * pad));
 }
 
 // The front hit of a sample over every subset, and whose it is.
@@ -68,6 +78,7 @@ struct SampleResult {
 struct TileStats {
     long subsetRays = 0, tracedRays = 0, culledRays = 0, walkedRays = 0, chords = 0, segments = 0, hits = 0;
     int maxChords = 0;
+    ShadeCounts shading;
     long fold = 0, unrefined = 0, noInverse = 0;
     double residualMax = 0.0, residualSum = 0.0;
 };
