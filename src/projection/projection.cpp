@@ -342,6 +342,43 @@ Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
     return finish(c + std::exp(u) * e, z);
 }
 
+double Projection::foldDepth(const Vec2& X, double zGood, const Vec2& sGood, double zBad) const {
+    const double nan = std::nan("");
+    const double zLo = std::min(zGood, zBad), zHi = std::max(zGood, zBad);
+    if (!(zLo > 0.0) || !(zHi > zLo) || std::holds_alternative<PlaneSurface>(surface)) return nan;
+    // H and H' at (u, z): the half-line of depth z (C and n may vary with it).
+    auto at = [&](double u, double z, HalfLine::Eval& f) {
+        const double nz = nAt(z);
+        const Vec2 c = centerAt(z);
+        const double dist = glm::length(X - c);
+        if (nz == 0.0 || !(dist > 0.0)) return false;
+        f = HalfLine{surface, c, (X - c) / dist, nz, z, std::log(z), std::log(dist)}(u);
+        return std::isfinite(f.H) && std::isfinite(f.dH);
+    };
+    const Vec2 c0 = centerAt(zGood);
+    const double dist0 = glm::length(X - c0);
+    if (!(dist0 > 0.0)) return nan;
+    const double rho0 = glm::dot(sGood - c0, (X - c0) / dist0);
+    if (!(rho0 > 0.0)) return nan;
+    double u = std::log(rho0), z = zGood;
+    for (int iter = 0; iter < 24; ++iter) {
+        const double hu = 1e-6, hz = 1e-7 * z;
+        HalfLine::Eval f, fu, fz;
+        if (!at(u, z, f) || !at(u + hu, z, fu) || !at(u, z + hz, fz)) return nan;
+        // The Jacobian of (H, H') in (u, z).
+        const double a = f.dH, b = (fz.H - f.H) / hz, c = (fu.dH - f.dH) / hu, d = (fz.dH - f.dH) / hz;
+        const double det = a * d - b * c;
+        if (!(std::abs(det) > 0.0) || !std::isfinite(det)) return nan;
+        const double du = -(d * f.H - b * f.dH) / det, dz = -(a * f.dH - c * f.H) / det;
+        if (!std::isfinite(du) || !std::isfinite(dz)) return nan;
+        u += std::clamp(du, -0.5, 0.5);
+        // Kept inside the bracket: at most halfway to the end it heads for.
+        z = dz > 0.0 ? std::min(z + dz, 0.5 * (z + zHi)) : std::max(z + dz, 0.5 * (z + zLo));
+        if (std::abs(dz) <= 1e-13 * z && std::abs(du) <= 1e-9) return z > zLo && z < zHi ? z : nan;
+    }
+    return nan;
+}
+
 bool Projection::onPrincipalSheet(const Vec3& p) const {
     const Vec2 s = skew(p);
     const Vec2 c = centerAt(p.z);

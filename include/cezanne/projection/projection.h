@@ -117,6 +117,15 @@ struct Projection {
     // caller falls back to inverse(). For rays whose neighbours are already solved.
     Inverse inverseNear(const Vec2& X, double z, const Vec2& guess) const;
 
+    // Where X's curve ends at a fold between depths zGood, where its inverse is
+    // the skewed point sGood, and zBad, where the principal sheet folds before X:
+    // the depth at which the branch's top (H' = 0 on the half-line from C through
+    // X) rises to H = 0. Newton on (H, H') in (log rho, z) from sGood at zGood,
+    // with difference quotients for the second derivatives; NaN where it does not
+    // settle strictly between the two depths (the caller bisects instead). A
+    // guess: the caller checks it with inverse() on either side.
+    double foldDepth(const Vec2& X, double zGood, const Vec2& sGood, double zBad) const;
+
     // Cheaper still, where the guess is close: the point s at depth z on the
     // half-line from C through X nearest `guess`, with `miss` = T(s) - X, a
     // screen vector along the half-line, from one surface sample and no solve.

@@ -623,6 +623,7 @@ private:
         double z;
         Vec3 p;
         bool ok;
+        bool fold;     // not ok because the principal sheet folds before X here
         double logZs;  // log of the surface depth it saw (curveBetween's start); NaN unless warmStart_
     };
     struct Slab {
@@ -670,7 +671,8 @@ private:
     CurvePoint point(const Inverse& inv, double z) {
         if (inv.status == InverseStatus::Fold) out_.flags |= kFlagFold;
         anyInverse_ |= inv.ok();
-        return {z, inv.p, inv.ok(), warmStart_ && inv.ok() ? logSurfaceAt(z, inv.p) : std::nan("")};
+        return {z, inv.p, inv.ok(), inv.status == InverseStatus::Fold,
+                warmStart_ && inv.ok() ? logSurfaceAt(z, inv.p) : std::nan("")};
     }
 
 
@@ -702,6 +704,21 @@ private:
         return true;
     }
 
+    // Narrows the bracket [good, bad] of where the curve ends at a fold (bad's
+    // inverse folds): probes at 4e-10 of Projection::foldDepth's guess either
+    // side, each kept as the bisection keeps its midpoints (so a wrong guess
+    // costs two inverses and leaves a bracket as valid as before).
+    void probeFold(CurvePoint& good, CurvePoint& bad) {
+        const double zf = proj_.foldDepth(X_, good.z, proj_.skew(good.p), bad.z);
+        if (!std::isfinite(zf)) return;
+        const double toward = bad.z > good.z ? 1.0 : -1.0;
+        for (const double z : {zf * (1.0 - toward * 4e-10), zf * (1.0 + toward * 4e-10)}) {
+            if (!((z - good.z) * toward > 0.0 && (bad.z - z) * toward > 0.0)) continue;
+            const CurvePoint m = curve(z);
+            (m.ok ? good : bad) = m;
+        }
+    }
+
     // Pops slabs until one is a chord to trace (chordA_, chordB_).
     bool nextChord() {
         while (top_ > 0 || pullPlan()) {
@@ -720,6 +737,11 @@ private:
                 }
                 CurvePoint good = s.a.ok ? s.a : s.b, bad = s.a.ok ? s.b : s.a;
                 for (int k = 0; k < 48 && std::abs(good.z - bad.z) > 1e-9 * good.z; ++k) {
+                    // At a fold, Newton's guess of the end (foldDepth) and a probe
+                    // either side of it first: where both land as guessed, the
+                    // bracket is within the bisection's width at once.
+                    if (k % 4 == 0 && bad.fold) probeFold(good, bad);
+                    if (std::abs(good.z - bad.z) <= 1e-9 * good.z) break;
                     const CurvePoint m = curve(0.5 * (good.z + bad.z));
                     (m.ok ? good : bad) = m;
                 }
