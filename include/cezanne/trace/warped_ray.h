@@ -738,9 +738,10 @@ private:
                 CurvePoint good = s.a.ok ? s.a : s.b, bad = s.a.ok ? s.b : s.a;
                 for (int k = 0; k < 48 && std::abs(good.z - bad.z) > 1e-9 * good.z; ++k) {
                     // At a fold, Newton's guess of the end (foldDepth) and a probe
-                    // either side of it first: where both land as guessed, the
-                    // bracket is within the bisection's width at once.
-                    if (k % 4 == 0 && bad.fold) probeFold(good, bad);
+                    // either side of it before each step: where both land as
+                    // guessed, the bracket is within the bisection's width at once
+                    // (a guess that fails costs a few surface samples, no inverse).
+                    if (bad.fold) probeFold(good, bad);
                     if (std::abs(good.z - bad.z) <= 1e-9 * good.z) break;
                     const CurvePoint m = curve(0.5 * (good.z + bad.z));
                     (m.ok ? good : bad) = m;
