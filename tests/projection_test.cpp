@@ -150,6 +150,28 @@ TEST(Projection, CylinderFoldIsDetected) {
     EXPECT_EQ(beyond.status, InverseStatus::Fold);
 }
 
+// Where a curve ends at a fold (foldDepth): on the cylinder with n = -2 and
+// C = 0, X_x = R^2 s_x / (z^2 + s_x^2) is largest at s_x = z, so X's curve ends
+// at z = R^2 / (2 |X_x|). Newton finds it from either side of the bracket, and
+// the inverse is on the principal sheet just short of it and folds just past it.
+TEST(Projection, FoldDepthIsWhereTheCurveEnds) {
+    const double R = 2.0;
+    const Projection P = makeProjection(CylinderSurface{R}, {-2, -2, -2, -2}, {});
+    for (const Vec2 X : {Vec2(0.5, 0.3), Vec2(-0.8, -0.1), Vec2(0.25, 1.5)}) {
+        const double zf = R * R / (2.0 * std::abs(X.x));
+        const Inverse good = P.inverse(X, 0.5 * zf);
+        ASSERT_TRUE(good.ok());
+        ASSERT_EQ(P.inverse(X, 2.0 * zf).status, InverseStatus::Fold);
+        const double z = P.foldDepth(X, 0.5 * zf, good.s, 2.0 * zf);
+        EXPECT_NEAR(z, zf, 1e-10 * zf) << X.x;
+        EXPECT_TRUE(P.inverse(X, z * (1.0 - 4e-10)).ok()) << X.x;
+        EXPECT_EQ(P.inverse(X, z * (1.0 + 4e-10)).status, InverseStatus::Fold) << X.x;
+    }
+    // A plane does not fold: no guess.
+    const Projection Q = makeProjection(PlaneSurface{2.0}, {-2, -2, -2, -2}, {});
+    EXPECT_TRUE(std::isnan(Q.foldDepth({0.5, 0.3}, 1.0, {0.1, 0.1}, 2.0)));
+}
+
 // The sphere with n = -1 covers a disk of radius R: outside, no preimage.
 TEST(Projection, SphereDiskHasNoPreimageOutside) {
     const Projection P = makeProjection(SphereSurface{2.0}, {-1, -1, -1, -1}, {});
