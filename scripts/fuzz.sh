@@ -1,16 +1,17 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer harnesses (clang, ASan + UBSan) in build-fuzz/ and runs each
-# for SECONDS (default 600), two at a time under nice, seeded from fuzz/seeds/,
+# for SECONDS (default 600), one at a time under nice -n 19, seeded from fuzz/seeds/,
 # scenes/, tests/bad_input/ and fuzz/regressions/. Prints executions, cov and ft per
 # harness; exits 1 when a harness crashed (the input is in build-fuzz/artifacts/).
-#   scripts/fuzz.sh [SECONDS] [HARNESS...]     harnesses: scene obj ply exr
+#   scripts/fuzz.sh [SECONDS] [HARNESS...]     harnesses: scene obj ply exr edit
+# (edit compiles the whole library under the sanitizers the first time: minutes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_EACH=${1:-600}
 shift || true
 HARNESSES=("$@")
-[ ${#HARNESSES[@]} -gt 0 ] || HARNESSES=(scene obj ply exr)
-JOBS=${CZ_FUZZ_JOBS:-2}
+[ ${#HARNESSES[@]} -gt 0 ] || HARNESSES=(scene obj ply exr edit)
+JOBS=${CZ_FUZZ_JOBS:-1}
 B=${CZ_FUZZ_BUILD_DIR:-build-fuzz}
 
 if [ ! -f "$B/CMakeCache.txt" ]; then
@@ -18,7 +19,13 @@ if [ ! -f "$B/CMakeCache.txt" ]; then
   command -v ccache >/dev/null && launcher="-DCMAKE_CXX_COMPILER_LAUNCHER=ccache"
   CC=clang CXX=clang++ cmake -S . -B "$B" -DCZ_FUZZ=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo $launcher >/dev/null
 fi
-cmake --build "$B" -j"$(nproc)" >/dev/null
+targets=()
+for h in "${HARNESSES[@]}"; do
+  targets+=("fuzz_$h")
+  # The editor's harness needs the whole library: configured in only when asked for.
+  if [ "$h" = edit ]; then cmake -DCZ_FUZZ_EDIT=ON "$B" >/dev/null; fi
+done
+nice -n 19 cmake --build "$B" -j"$(nproc)" --target "${targets[@]}" >/dev/null
 
 # Working corpora (grown by the runs, not committed) start from the seeds.
 # Copies the files of `dirs` named *.EXT into corpus folder `to` (missing dirs skipped).
@@ -35,6 +42,7 @@ seed() {
   mkdir -p "$dir" "$B/artifacts/$h"
   case $h in
     scene) take toml "$dir" scenes tests/bad_input ;;
+    edit) take json "$dir" fuzz/seeds/edit ;;
     *) take "$h" "$dir" "fuzz/seeds/$h" tests/bad_input ;;
   esac
   if [ -d "fuzz/regressions/$h" ]; then cp -n fuzz/regressions/"$h"/* "$dir/"; fi
@@ -49,7 +57,9 @@ run() {
   # loading a valid PLY with normals and colours (fuzz/seeds/ply/quad_normals.ply).
   local leaks=1
   case $h in obj | ply) leaks=0 ;; esac
-  ASAN_OPTIONS=detect_leaks=$leaks nice -n 10 "$B/fuzz/fuzz_$h" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
+  # The outer timeout ends a run that stops making progress without libFuzzer noticing.
+  ASAN_OPTIONS=detect_leaks=$leaks timeout -k 10 $((SECONDS_EACH + 120)) nice -n 19 \
+    "$B/fuzz/fuzz_$h" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
     -detect_leaks=$leaks \
     -print_final_stats=1 -artifact_prefix="$B/artifacts/$h/" "$B/corpus/$h" >"$log" 2>&1 || true
   local last execs crashes

@@ -29,13 +29,24 @@ std::string formatNumber(double v) {
     return buf;
 }
 
-// The data window of an OpenEXR file's first header, read by hand: OpenEXR itself
-// allocates line buffers for the declared width when it opens a file (a 100 KB file
-// that declares 200000 x 200000 pixels took it more than 10 s: fuzz_exr), and each
-// attribute's declared size, which is refused when larger than the file. Returns
-// {width, height}, or {-1, -1} when the file is not an EXR or has no data window (the
-// reader then says what is wrong).
-std::array<double, 2> exrDataWindow(const std::filesystem::path& file) {
+// What an OpenEXR file's first header declares, read by hand before OpenEXR opens it.
+struct ExrDeclared {
+    double width = -1, height = -1;  // the data window; -1 when not found
+    double chunks = 0;               // blocks of pixels the file must hold (at least)
+    std::string layout;              // how the chunks were counted, for a message
+};
+
+// Lines in one scan-line block for each OpenEXR compression (its numbering):
+// none, RLE, ZIPS, ZIP, PIZ, PXR24, B44, B44A, DWAA, DWAB.
+constexpr int kLinesPerBlock[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
+
+// The first header, read by hand: OpenEXR itself allocates line buffers for the
+// declared width when it opens a file (a 100 KB file that declared 200000 x 200000
+// pixels took it more than 10 s: fuzz_exr), allocates each attribute's declared size
+// (refused here when larger than the file), and reads and rebuilds an offset table of
+// one entry a chunk (refused by readRenderInput when the file cannot hold it).
+ExrDeclared exrDeclared(const std::filesystem::path& file) {
+    ExrDeclared d;
     std::ifstream in(file, std::ios::binary);
     std::vector<char> head(1 << 16);
     in.read(head.data(), std::streamsize(head.size()));
@@ -45,10 +56,13 @@ std::array<double, 2> exrDataWindow(const std::filesystem::path& file) {
         for (int k = 3; k >= 0; --k) v = (v << 8) | uint8_t(head[at + size_t(k)]);
         return v;
     };
-    if (n < 8 || u32(0) != 20000630u) return {-1, -1};
+    if (n < 8 || u32(0) != 20000630u) return d;
+    const bool tiledFlag = (u32(4) & 0x200u) != 0;
     std::error_code ec;
     const double fileBytes = double(std::filesystem::file_size(file, ec));
-    if (ec) return {-1, -1};
+    if (ec) return d;
+    int compression = 0;
+    double tileW = 0, tileH = 0, chunkCount = -1;
     size_t at = 8;
     while (at < n && head[at] != '\0') {
         const size_t nameEnd = std::find(head.begin() + long(at), head.begin() + long(n), '\0') - head.begin();
@@ -57,22 +71,49 @@ std::array<double, 2> exrDataWindow(const std::filesystem::path& file) {
         if (typeEnd + 5 > n) break;
         const uint32_t size = u32(typeEnd + 1);
         const size_t value = typeEnd + 5;
-        if (std::string_view(&head[at], nameEnd - at) == "dataWindow" && size == 16 && value + 16 <= n) {
-            const double x0 = int32_t(u32(value)), y0 = int32_t(u32(value + 4));
-            const double x1 = int32_t(u32(value + 8)), y1 = int32_t(u32(value + 12));
-            return {x1 - x0 + 1, y1 - y0 + 1};
-        }
+        const std::string_view name(&head[at], nameEnd - at);
         // OpenEXR allocates each attribute's declared size when it opens the file: a
         // 2 KB file declaring a 1.7 GB attribute (fuzz_exr) is refused here.
         if (double(size) > fileBytes)
             throw InputError(SourceLoc{file.string(), 0}, "",
-                             "header attribute '" + std::string(&head[at], nameEnd - at) +
-                                 "' declares " + std::to_string(size) + " bytes, more than the file's " +
-                                 std::to_string(size_t(fileBytes)) + ": not a valid OpenEXR file");
-        if (size > n) break;
+                             "header attribute '" + std::string(name) + "' declares " + std::to_string(size) +
+                                 " bytes, more than the file's " + std::to_string(size_t(fileBytes)) +
+                                 ": not a valid OpenEXR file");
+        if (size > n || value + size > n) break;
+        if (name == "dataWindow" && size == 16) {
+            const double x0 = int32_t(u32(value)), y0 = int32_t(u32(value + 4));
+            const double x1 = int32_t(u32(value + 8)), y1 = int32_t(u32(value + 12));
+            d.width = x1 - x0 + 1;
+            d.height = y1 - y0 + 1;
+        } else if (name == "compression" && size == 1) {
+            compression = uint8_t(head[value]);
+        } else if (name == "tiles" && size == 9) {
+            tileW = u32(value);
+            tileH = u32(value + 4);
+        } else if (name == "chunkCount" && size == 4) {
+            chunkCount = int32_t(u32(value));
+        }
         at = value + size;
     }
-    return {-1, -1};
+    if (d.width <= 0 || d.height <= 0) return d;
+    if (tiledFlag || tileW > 0) {
+        // Tiled: at least the tiles of the full-resolution level.
+        if (tileW >= 1 && tileH >= 1) {
+            d.chunks = std::ceil(d.width / tileW) * std::ceil(d.height / tileH);
+            char buf[96];
+            std::snprintf(buf, sizeof buf, "tiles of %.0f x %.0f", tileW, tileH);
+            d.layout = buf;
+        }
+    } else if (compression >= 0 && compression < int(std::size(kLinesPerBlock))) {
+        const int lines = kLinesPerBlock[compression];
+        d.chunks = std::ceil(d.height / lines);
+        d.layout = "blocks of " + std::to_string(lines) + (lines == 1 ? " line" : " lines");
+    }
+    if (chunkCount > d.chunks) {
+        d.chunks = chunkCount;
+        d.layout = "its chunkCount";
+    }
+    return d;
 }
 
 }  // namespace
@@ -116,13 +157,24 @@ LoadedRender readRenderInput(const std::filesystem::path& exrPath, const Limits&
     // for it: a few hundred bytes can declare a 100000 x 100000 image.
     std::error_code ec;
     if (std::filesystem::is_regular_file(exrPath, ec)) {
-        const auto [w, h] = exrDataWindow(exrPath);
+        const ExrDeclared d = exrDeclared(exrPath);
+        const double w = d.width, h = d.height;
         const double bytes = w * h * (kBytesPerInputPixel + 4.0 * kPixelChannels);
         if (w > 0 && h > 0 && limits.maxMemoryBytes > 0.0 && bytes > limits.maxMemoryBytes)
             throw InputError(SourceLoc{file, 0}, "",
                              formatNumber(w) + " x " + formatNumber(h) + " pixels need about " +
                                  formatBytes(bytes) + ", more than " +
                                  memoryLimitText(limits, false) + ": expected a smaller image");
+        // Each chunk has an 8-byte entry in the offset table after the header: a file
+        // smaller than its table is cut short, and OpenEXR would read and rebuild the
+        // whole table before saying so.
+        const double fileBytes = double(std::filesystem::file_size(exrPath, ec));
+        if (!ec && d.chunks * 8.0 > fileBytes)
+            throw InputError(SourceLoc{file, 0}, "",
+                             formatNumber(w) + " x " + formatNumber(h) + " pixels in " + d.layout + " make " +
+                                 formatNumber(d.chunks) + " chunks, whose offsets alone need " +
+                                 formatBytes(d.chunks * 8.0) + ", more than the file's " +
+                                 formatBytes(fileBytes) + ": expected a whole OpenEXR file");
     }
     LoadedRender render = readRender(exrPath);
     checkRenderPixels(render, file);

@@ -2,7 +2,11 @@
 // merged into one triangle mesh with smooth normals.
 #include "cezanne/scene/mesh_file.h"
 
+#include "cezanne/scene/ply_reader.h"
+
+#include <assimp/BaseImporter.h>
 #include <assimp/Importer.hpp>
+#include <assimp/importerdesc.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
@@ -41,112 +45,81 @@ void repairNormals(TriangleMesh& mesh) {
     }
 }
 
-// A PLY header's element counts against the bytes that follow it: a 200-byte file
-// that declares 4e9 vertices made assimp reserve for them all (std::bad_alloc, or
-// minutes and gigabytes before "File corrupted"). `head` is the file's start (at
-// least its header), `totalBytes` the whole file's size. Returns the refusal, or "".
-std::string plyCountRefusal(std::string_view head, double totalBytes, bool named) {
-    // assimp takes a file for PLY by its name or by a "ply" at its start ("plyply\n..."
-    // sent its reader into an endless loop: fuzz_ply), so both are held to the format.
-    if (!named && head.substr(0, 3) != "ply") return "";
-    if (head.substr(0, 4) != "ply\n" && head.substr(0, 5) != "ply\r\n")
-        return "expected a PLY file to start with a line 'ply'";
-    // The header is checked whole, line by line, before assimp reads it: a header cut
-    // short inside a property line made assimp's binary reader crash (fuzz_ply).
-    // end_header on a line of its own: glued to a property name ("...indicesend_header")
-    // it sent assimp's ASCII reader into an endless loop (fuzz_ply).
-    size_t end = std::string_view::npos;
-    for (size_t at = head.find("\nend_header"); at != std::string_view::npos;
-         at = head.find("\nend_header", at + 1)) {
-        const size_t after = at + 11;
-        if (after == head.size() || head[after] == '\n' ||
-            (head[after] == '\r' && after + 1 < head.size() && head[after + 1] == '\n')) {
-            end = at + 1;
-            break;
-        }
+// PLY files are read by cezanne's own reader (ply_reader.h): assimp's crashed, hung
+// and over-allocated on malformed ones (fuzz_ply). What it read is handed to assimp as
+// the scene of this loader, so that the checks, post-processing (triangulation,
+// smooth normals) and conversion after it are the ones every mesh file gets.
+class PlyMeshImporter final : public Assimp::BaseImporter {
+public:
+    static constexpr const char* kExtension = "czply";  // the hint that picks this loader
+    explicit PlyMeshImporter(PlyMesh mesh) : mesh_(std::move(mesh)) {}
+    bool CanRead(const std::string& file, Assimp::IOSystem*, bool) const override {
+        return file.size() > 6 && file.compare(file.size() - 6, 6, ".czply") == 0;
     }
-    if (end == std::string_view::npos)
-        return "expected a PLY header that ends in an 'end_header' line within its first " +
-               std::to_string(head.size()) + " bytes";
-    const size_t newline = head.find('\n', end);
-    const size_t dataStart = newline == std::string_view::npos ? head.size() : newline + 1;
-    const double dataBytes = totalBytes - double(dataStart);
-    std::istringstream header{std::string(head.substr(0, end))};
-    bool binary = false, haveFormat = false, haveElement = false;
-    double minBytes = 0.0;                    // the least the elements can take
-    double count = 0.0, perElement = 0.0;     // the element being declared
-    auto sizeOf = [](const std::string& t) -> double {
-        if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-        if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-        if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" ||
-            t == "float32")
-            return 4;
-        if (t == "double" || t == "float64") return 8;
-        return 0;  // not a PLY type
-    };
-    auto close = [&]() { minBytes += count * perElement; };
-    std::string line;
-    int lineNo = 0;
-    std::getline(header, line);  // "ply"
-    ++lineNo;
-    while (std::getline(header, line)) {
-        ++lineNo;
-        if (!line.empty() && line.back() == '\r') line.pop_back();
-        std::istringstream words(line);
-        std::string w, extra;
-        words >> w;
-        const std::string where = "PLY header line " + std::to_string(lineNo) + ": ";
-        if (w.empty() || w == "comment" || w == "obj_info") continue;
-        if (w == "format") {
-            words >> w;
-            if (w != "ascii" && w != "binary_little_endian" && w != "binary_big_endian")
-                return where + "expected format ascii | binary_little_endian | binary_big_endian";
-            binary = w != "ascii";
-            haveFormat = true;
-        } else if (w == "element") {
-            close();
-            std::string name;
-            words >> name >> count;
-            if (!words || !(count >= 0.0) || (words >> extra))
-                return where + "expected 'element NAME COUNT'";
-            perElement = 0.0;
-            haveElement = true;
-        } else if (w == "property") {
-            if (!haveElement) return where + "a property before any element";
-            std::string type, name;
-            words >> type;
-            double size = 0.0;
-            if (type == "list") {
-                std::string countType, itemType;
-                words >> countType >> itemType;
-                size = sizeOf(countType);
-                if (size == 0.0 || sizeOf(itemType) == 0.0)
-                    return where + "expected 'property list COUNT_TYPE ITEM_TYPE NAME' with PLY types";
-            } else {
-                size = sizeOf(type);
-                if (size == 0.0) return where + "expected 'property TYPE NAME' with a PLY type";
-            }
-            words >> name;
-            // One plain name and nothing after it: a garbled line made assimp allocate
-            // 26 GB (fuzz_ply).
-            const bool plain = !name.empty() && std::all_of(name.begin(), name.end(), [](char ch) {
-                return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-' || ch == '.';
-            });
-            if (!words || !plain || (words >> extra))
-                return where + "expected one property name (letters, digits, _) and nothing after it";
-            // A list takes at least its count; a scalar its size, or "0 " in ASCII.
-            perElement += binary ? size : 2.0;
-        } else {
-            return where + "expected format, element, property, comment or end_header";
-        }
+    const aiImporterDesc* GetInfo() const override {
+        static const aiImporterDesc desc = {"cezanne PLY", "", "", "", 0, 0, 0, 0, 0, kExtension};
+        return &desc;
     }
-    close();
-    if (!haveFormat) return "expected a PLY header with a format line";
-    if (minBytes <= dataBytes) return "";
-    std::ostringstream msg;
-    msg << "its header declares elements that need at least " << minBytes << " bytes, but "
-        << dataBytes << " bytes follow it: expected counts that match the data";
-    return msg.str();
+
+protected:
+    void InternReadFile(const std::string&, aiScene* scene, Assimp::IOSystem*) override {
+        auto* am = new aiMesh();
+        scene->mNumMeshes = 1;
+        scene->mMeshes = new aiMesh*[1]{am};
+        scene->mNumMaterials = 1;
+        scene->mMaterials = new aiMaterial*[1]{new aiMaterial()};
+        const aiString materialName("DefaultMaterial");
+        scene->mMaterials[0]->AddProperty(&materialName, AI_MATKEY_NAME);
+        scene->mRootNode = new aiNode();
+        scene->mRootNode->mNumMeshes = 1;
+        scene->mRootNode->mMeshes = new unsigned[1]{0};
+        const size_t nv = mesh_.positions.size() / 3;
+        am->mNumVertices = unsigned(nv);
+        am->mVertices = new aiVector3D[nv];
+        for (size_t v = 0; v < nv; ++v)
+            am->mVertices[v] = {mesh_.positions[3 * v], mesh_.positions[3 * v + 1], mesh_.positions[3 * v + 2]};
+        if (!mesh_.normals.empty()) {
+            am->mNormals = new aiVector3D[nv];
+            for (size_t v = 0; v < nv; ++v)
+                am->mNormals[v] = {mesh_.normals[3 * v], mesh_.normals[3 * v + 1], mesh_.normals[3 * v + 2]};
+        }
+        if (!mesh_.uvs.empty()) {
+            am->mNumUVComponents[0] = 2;
+            am->mTextureCoords[0] = new aiVector3D[nv];
+            for (size_t v = 0; v < nv; ++v) am->mTextureCoords[0][v] = {mesh_.uvs[2 * v], mesh_.uvs[2 * v + 1], 0.0f};
+        }
+        const size_t nf = mesh_.faceStart.size() - 1;
+        am->mNumFaces = unsigned(nf);
+        am->mFaces = new aiFace[nf];
+        for (size_t f = 0; f < nf; ++f) {
+            const uint32_t* first = mesh_.indices.data() + mesh_.faceStart[f];
+            aiFace& face = am->mFaces[f];
+            face.mNumIndices = mesh_.faceStart[f + 1] - mesh_.faceStart[f];
+            face.mIndices = new unsigned[face.mNumIndices];
+            std::copy(first, first + face.mNumIndices, face.mIndices);
+        }
+        mesh_ = PlyMesh{};  // the copy in the scene is the one kept
+    }
+
+private:
+    PlyMesh mesh_;
+};
+
+// Reads PLY `bytes` with cezanne's reader and makes the result `importer`'s scene
+// (nullptr where assimp failed). A refusal is an InputError naming `name`.
+const aiScene* importPly(Assimp::Importer& importer, std::string_view bytes, const std::string& name,
+                         const SourceLoc& loc, const std::string& key) {
+    PlyMesh mesh;
+    try {
+        mesh = readPly(bytes);
+    } catch (const PlyError& e) {
+        throw InputError(loc, key, "'" + name + "': " + e.what());
+    }
+    if (mesh.faceStart.size() < 2)
+        throw InputError(loc, key, "expected at least one triangle, '" + name + "' has none");
+    importer.RegisterLoader(new PlyMeshImporter(std::move(mesh)));  // the importer owns it
+    static const char kNothing = 0;  // the loader has the mesh; assimp wants bytes
+    return importer.ReadFileFromMemory(&kNothing, 1, 0, PlyMeshImporter::kExtension);
 }
 
 // The merged triangle mesh of an assimp scene.
@@ -208,12 +181,18 @@ void configure(Assimp::Importer& importer, bool keepGroups) {
     if (keepGroups) importer.SetPropertyBool(AI_CONFIG_PP_PTV_KEEP_HIERARCHY, true);
 }
 
+constexpr double kMaxTriangulationWork = 1e8;
+
 // What the importer read, checked before assimp's post-processing runs on it: a face
 // index past the vertices would be read out of bounds there, and a mesh whose
 // primitive types disagree with its faces trips an assertion that aborts the
 // process (Debian's assimp keeps them; found by fuzz_ply). Fixes the primitive
 // types; returns the refusal, or "".
 std::string checkImported(aiScene* scene) {
+    // assimp triangulates a polygon in time that grows with the square of its size: a
+    // 20000-vertex face took 6 s (under ASan). The squares of the sizes of the
+    // polygons past quads are held to kMaxTriangulationWork.
+    double work = 0.0;
     for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
         aiMesh* am = scene->mMeshes[m];
         if (am == nullptr || (am->mNumVertices > 0 && am->mVertices == nullptr) ||
@@ -229,6 +208,14 @@ std::string checkImported(aiScene* scene) {
                     return "mesh " + std::to_string(m) + ", face " + std::to_string(f) +
                            " names vertex " + std::to_string(face.mIndices[k]) + " of " +
                            std::to_string(am->mNumVertices);
+            }
+            if (face.mNumIndices > 4) {
+                work += double(face.mNumIndices) * double(face.mNumIndices);
+                if (work > kMaxTriangulationWork)
+                    return "mesh " + std::to_string(m) + ", face " + std::to_string(f) + " has " +
+                           std::to_string(face.mNumIndices) +
+                           " vertices, and the polygons so far would take too long to triangulate "
+                           "(their squared sizes add up to more than 1e8): expected smaller polygons";
             }
             types |= face.mNumIndices == 1   ? aiPrimitiveType_POINT
                      : face.mNumIndices == 2 ? aiPrimitiveType_LINE
@@ -278,14 +265,13 @@ TriangleMesh finishImport(Assimp::Importer& importer, const aiScene* scene, cons
 
 TriangleMesh loadMeshMemory(const void* data, size_t size, const std::string& hint,
                             const std::string& name, const SourceLoc& loc, const std::string& key) {
-    const std::string why =
-        plyCountRefusal(std::string_view(static_cast<const char*>(data), size), double(size),
-                        hint == "ply" || hint == "PLY");
-    if (!why.empty()) throw InputError(loc, key, "'" + name + "': " + why);
+    const std::string_view bytes(static_cast<const char*>(data), size);
     Assimp::Importer importer;
     configure(importer, false);
     // Read without post-processing, checked, then post-processed (postProcess).
-    const aiScene* scene = importer.ReadFileFromMemory(data, size, 0, hint.c_str());
+    const aiScene* scene = looksLikePly(bytes, hint == "ply" || hint == "PLY")
+                               ? importPly(importer, bytes, name, loc, key)
+                               : importer.ReadFileFromMemory(data, size, 0, hint.c_str());
     return finishImport(importer, scene, name, loc, key, nullptr);
 }
 
@@ -299,23 +285,31 @@ TriangleMesh loadMeshFile(const std::filesystem::path& file, const SourceLoc& lo
     if (std::filesystem::is_directory(file, ec)) {
         throw InputError(loc, key, "expected a mesh file, '" + name + "' is a directory");
     }
+    // A device or pipe has no size to check and may never end (/dev/zero, a FIFO).
+    if (!std::filesystem::is_regular_file(file, ec)) {
+        throw InputError(loc, key, "expected a regular mesh file, '" + name + "' is a device, pipe or socket");
+    }
     std::ifstream in(file, std::ios::binary);
     if (!in.good()) {
         throw InputError(loc, key, "expected a readable mesh file, '" + name + "' cannot be read");
     }
-    // The PLY counts are checked on the header before assimp reserves for them.
-    std::string head(64 << 10, '\0');
+    // A PLY file is read whole by cezanne's reader (its size was checked against
+    // max_file_mb before); other formats by assimp.
+    std::string head(4, '\0');
     in.read(head.data(), std::streamsize(head.size()));
     head.resize(size_t(in.gcount()));
-    const auto total = std::filesystem::file_size(file, ec);
     std::string ext = file.extension().string();
     for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
-    const std::string why = ec ? "" : plyCountRefusal(head, double(total), ext == ".ply");
-    if (!why.empty()) throw InputError(loc, key, "'" + name + "': " + why);
-
     Assimp::Importer importer;
     configure(importer, groups != nullptr);
-    const aiScene* scene = importer.ReadFile(name, 0);
+    const aiScene* scene = nullptr;
+    if (looksLikePly(head, ext == ".ply")) {
+        std::ostringstream all;
+        all << head << in.rdbuf();
+        scene = importPly(importer, all.view(), name, loc, key);
+    } else {
+        scene = importer.ReadFile(name, 0);
+    }
     return finishImport(importer, scene, name, loc, key, groups);
 }
 
