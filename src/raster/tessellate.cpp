@@ -4,6 +4,7 @@
 #include "cezanne/common/error.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <string>
 #include <unordered_map>
 
@@ -11,6 +12,13 @@ namespace cz {
 namespace {
 
 constexpr uint32_t kNone = ~0u;
+
+// --tol as the user wrote it ("1e-09", not std::to_string's "0.000000").
+std::string formatTol(double tol) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", tol);
+    return buf;
+}
 
 uint64_t edgeKey(uint32_t a, uint32_t b) {
     const uint32_t lo = std::min(a, b), hi = std::max(a, b);
@@ -182,7 +190,7 @@ private:
                                 out_.vertices[v[2]].onSheet;
                 (on ? out_.triangles : out_.offSheet).push_back({v, base});
                 if (out_.triangles.size() + out_.offSheet.size() > set_.maxTriangles)
-                    throw InputError("--tol " + std::to_string(set_.tol) +
+                    throw InputError("--tol " + formatTol(set_.tol) +
                                      ": the tessellation of one object copy passes " +
                                      std::to_string(set_.maxTriangles) +
                                      " triangles (the memory limit, max_memory_gb, allows no "
