@@ -14,11 +14,19 @@ option(CZ_BUILD_BENCH "Build the Google Benchmark micro-benchmarks" ON)
 option(CZ_BUILD_PYTHON "Build the Python module cezanne where pybind11 is found" ON)
 option(CZ_MPI "Build `render --mpi` when MPI (Open MPI) is found" ON)
 option(CZ_FUZZ "Build only the libFuzzer harnesses of fuzz/ (clang; see docs/fuzzing.md)" OFF)
+option(CZ_FUZZ_EDIT "With clang and CZ_SANITIZE: also build the editor's harness fuzz_edit, which needs the whole library (docs/fuzzing.md)" OFF)
 
 add_compile_options(-Wall -Wextra)
 if(CZ_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(CZ_FUZZ_EDIT)
+  if(NOT CZ_SANITIZE OR NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "CZ_FUZZ_EDIT needs clang (CXX=clang++) and -DCZ_SANITIZE=ON")
+  endif()
+  # Coverage for libFuzzer in every source; the fuzzer's main only in fuzz_edit.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 find_package(embree 3 REQUIRED)
@@ -92,6 +100,12 @@ target_link_libraries(cezanne_core PUBLIC PkgConfig::HTTPLIB)
 add_executable(cezanne src/cli/main.cpp)
 target_link_libraries(cezanne PRIVATE cezanne_core)
 add_dependencies(cezanne cezanne_oiio)
+
+if(CZ_FUZZ_EDIT)
+  add_executable(fuzz_edit fuzz/fuzz_edit.cpp)
+  target_link_libraries(fuzz_edit PRIVATE cezanne_core)
+  target_link_options(fuzz_edit PRIVATE -fsanitize=fuzzer)
+endif()
 
 # The Python module (python/): build/python/cezanne/ holds the package, its
 # extension linked against the same core library (which must then be

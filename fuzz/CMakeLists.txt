@@ -46,41 +46,11 @@ cz_fuzzer(fuzz_ply fuzz_mesh.cpp)
 target_compile_definitions(fuzz_ply PRIVATE CZ_MESH_HINT="ply")
 cz_fuzzer(fuzz_exr fuzz_exr.cpp)
 
-# The editor's harness drives an EditSession, which needs the whole library (its
-# worker renders): built only with -DCZ_FUZZ_EDIT=ON (scripts/fuzz.sh sets it when
-# asked for `edit`), since it compiles every source under the sanitizers.
-if(CZ_FUZZ_EDIT)
-  file(GLOB_RECURSE CZ_FUZZ_ALL CONFIGURE_DEPENDS ${CZ_ROOT}/src/*.cpp)
-  list(FILTER CZ_FUZZ_ALL EXCLUDE REGEX ".*/src/cli/main\\.cpp$")
-  list(FILTER CZ_FUZZ_ALL EXCLUDE REGEX ".*/src/oiio/.*")
-  file(GLOB CZ_FUZZ_WEB CONFIGURE_DEPENDS ${CZ_ROOT}/src/edit/web/*)
-  list(JOIN CZ_FUZZ_WEB "|" CZ_FUZZ_WEB_JOINED)
-  set(CZ_FUZZ_WEB_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/web_assets.cpp)
-  add_custom_command(OUTPUT ${CZ_FUZZ_WEB_CPP}
-    COMMAND ${CMAKE_COMMAND} -DOUT=${CZ_FUZZ_WEB_CPP} -DFILES=${CZ_FUZZ_WEB_JOINED}
-            -P ${CZ_ROOT}/cmake/embed_web.cmake
-    DEPENDS ${CZ_FUZZ_WEB} ${CZ_ROOT}/cmake/embed_web.cmake VERBATIM)
-  add_library(cezanne_fuzz_full STATIC ${CZ_FUZZ_ALL} ${CZ_FUZZ_WEB_CPP})
-  target_include_directories(cezanne_fuzz_full PUBLIC ${CZ_ROOT}/include)
-  target_compile_options(cezanne_fuzz_full PUBLIC ${CZ_FUZZ_SANITIZE} -fsanitize=fuzzer-no-link)
-  target_link_options(cezanne_fuzz_full PUBLIC ${CZ_FUZZ_SANITIZE})
-  target_link_libraries(cezanne_fuzz_full PUBLIC
-    embree TBB::tbb glm::glm tomlplusplus::tomlplusplus CLI11::CLI11 assimp::assimp
-    OpenEXR::OpenEXR PNG::PNG Threads::Threads nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
-    ${CMAKE_DL_LIBS})
-  add_executable(fuzz_edit fuzz_edit.cpp)
-  target_link_libraries(fuzz_edit PRIVATE cezanne_fuzz_full)
-  target_link_options(fuzz_edit PRIVATE -fsanitize=fuzzer)
-endif()
-
 # The regression inputs (fuzz/regressions/<harness>/) run through the same harness
 # once each, without fuzzing: a crash found once stays fixed.
 enable_testing()
-foreach(h scene obj ply exr edit)
+foreach(h scene obj ply exr)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${h})
-    if(h STREQUAL "edit" AND NOT CZ_FUZZ_EDIT)
-      continue()
-    endif()
     add_test(NAME fuzz_regressions_${h}
              COMMAND fuzz_${h} -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${h})
   endif()

@@ -4,7 +4,8 @@
 # scenes/, tests/bad_input/ and fuzz/regressions/. Prints executions, cov and ft per
 # harness; exits 1 when a harness crashed (the input is in build-fuzz/artifacts/).
 #   scripts/fuzz.sh [SECONDS] [HARNESS...]     harnesses: scene obj ply exr edit
-# (edit compiles the whole library under the sanitizers the first time: minutes).
+# fuzz_edit needs the whole library: it is built in the clang sanitizer build
+# (build-asan/, -DCZ_SANITIZE=ON -DCZ_FUZZ_EDIT=ON; the first build takes a while).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_EACH=${1:-600}
@@ -13,19 +14,26 @@ HARNESSES=("$@")
 [ ${#HARNESSES[@]} -gt 0 ] || HARNESSES=(scene obj ply exr edit)
 JOBS=${CZ_FUZZ_JOBS:-1}
 B=${CZ_FUZZ_BUILD_DIR:-build-fuzz}
+EB=${CZ_FUZZ_EDIT_BUILD_DIR:-build-asan}
 
+launcher=""
+command -v ccache >/dev/null && launcher="-DCMAKE_CXX_COMPILER_LAUNCHER=ccache"
 if [ ! -f "$B/CMakeCache.txt" ]; then
-  launcher=""
-  command -v ccache >/dev/null && launcher="-DCMAKE_CXX_COMPILER_LAUNCHER=ccache"
   CC=clang CXX=clang++ cmake -S . -B "$B" -DCZ_FUZZ=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo $launcher >/dev/null
 fi
 targets=()
 for h in "${HARNESSES[@]}"; do
-  targets+=("fuzz_$h")
-  # The editor's harness needs the whole library: configured in only when asked for.
-  if [ "$h" = edit ]; then cmake -DCZ_FUZZ_EDIT=ON "$B" >/dev/null; fi
+  if [ "$h" = edit ]; then
+    if ! grep -q '^CZ_FUZZ_EDIT:BOOL=ON' "$EB/CMakeCache.txt" 2>/dev/null; then
+      CC=clang CXX=clang++ cmake -S . -B "$EB" -DCZ_SANITIZE=ON -DCZ_FUZZ_EDIT=ON -DCZ_BUILD_PYTHON=OFF \
+        -DCZ_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo $launcher >/dev/null
+    fi
+    nice -n 19 cmake --build "$EB" -j"$(nproc)" --target fuzz_edit >/dev/null
+  else
+    targets+=("fuzz_$h")
+  fi
 done
-nice -n 19 cmake --build "$B" -j"$(nproc)" --target "${targets[@]}" >/dev/null
+[ ${#targets[@]} -eq 0 ] || nice -n 19 cmake --build "$B" -j"$(nproc)" --target "${targets[@]}" >/dev/null
 
 # Working corpora (grown by the runs, not committed) start from the seeds.
 # Copies the files of `dirs` named *.EXT into corpus folder `to` (missing dirs skipped).
@@ -55,11 +63,14 @@ run() {
   # 24 GiB machine each (the harnesses set the scene's memory limit below it).
   # Leaks are not checked in the mesh harnesses: Debian's assimp leaks about 1.4 KB
   # loading a valid PLY with normals and colours (fuzz/seeds/ply/quad_normals.ply).
-  local leaks=1
+  local leaks=1 bin=$B/fuzz/fuzz_$h
   case $h in obj | ply) leaks=0 ;; esac
+  # The sanitizer build reports UB and goes on; a harness must stop at it.
+  [ "$h" = edit ] && bin=$EB/fuzz_edit
   # The outer timeout ends a run that stops making progress without libFuzzer noticing.
-  ASAN_OPTIONS=detect_leaks=$leaks timeout -k 10 $((SECONDS_EACH + 120)) nice -n 19 \
-    "$B/fuzz/fuzz_$h" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
+  ASAN_OPTIONS=detect_leaks=$leaks UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
+    timeout -k 10 $((SECONDS_EACH + 120)) nice -n 19 \
+    "$bin" -max_total_time="$SECONDS_EACH" -timeout=10 -rss_limit_mb=2048 \
     -detect_leaks=$leaks \
     -print_final_stats=1 -artifact_prefix="$B/artifacts/$h/" "$B/corpus/$h" >"$log" 2>&1 || true
   local last execs crashes
