@@ -4,12 +4,14 @@ class by its name, with the count tried and the count the binary now handles (ex
 code, one matching message line, outputs untouched), as tests/bad_input_test.cpp
 judges them.
 
-    scripts/input_classes.py [--tests build/cezanne_tests] [--write docs/limits.md]
+    scripts/input_classes.py [--tests build/cezanne_tests] [--before OLD/cezanne]
+                             [--write docs/limits.md]
 
 Without --tests it only counts the cases (handled is then left blank). With --write
 it replaces the table between the "input-classes" markers of that file.
 """
 import argparse
+import os
 import pathlib
 import re
 import subprocess
@@ -58,52 +60,68 @@ def classify(name):
     return "other"
 
 
-def failed_cases(tests):
-    """Names of the cases the bad-input test reports failing."""
-    r = subprocess.run([tests, "--gtest_filter=BadInput.*"], capture_output=True, text=True)
+def failed_cases(tests, binary=None):
+    """Names of the cases the bad-input test reports failing (run against `binary`)."""
+    env = dict(os.environ)
+    if binary:
+        env["CZ_BAD_INPUT_BINARY"] = str(pathlib.Path(binary).resolve())
+    r = subprocess.run([tests, "--gtest_filter=BadInput.*"], capture_output=True, text=True, env=env)
     return set(re.findall(r"cases\.txt:\d+ (\S+)", r.stdout + r.stderr)), r.returncode
 
 
-def table(cases, failed):
+def table(cases, failed, before=None, before_name=""):
     counts = {}
     for _, name in cases:
-        c = counts.setdefault(classify(name), [0, 0])
+        c = counts.setdefault(classify(name), [0, 0, 0])
         c[0] += 1
         if failed is not None and name not in failed:
             c[1] += 1
-    rows = ["| class | what | tried | handled |", "|---|---|---|---|"]
+        if before is not None and name not in before:
+            c[2] += 1
+    head = "| class | what | tried | handled |"
+    rule = "|---|---|---|---|"
+    if before is not None:
+        head += f" handled by {before_name} |"
+        rule += "---|"
+    rows = [head, rule]
     order = [c for c, _, _ in CLASSES] + ["other"]
     what = {c: w for c, w, _ in CLASSES}
-    total = [0, 0]
+    total = [0, 0, 0]
+
+    def row(cls, text, n):
+        r = f"| {cls} | {text} | {n[0]} | {n[1] if failed is not None else ''} |"
+        return r + (f" {n[2]} |" if before is not None else "")
+
     for cls in order:
-        if cls not in counts:
-            continue
-        tried, ok = counts[cls]
-        total[0] += tried
-        total[1] += ok
-        rows.append(f"| {cls} | {what.get(cls, '')} | {tried} | {ok if failed is not None else ''} |")
-    rows.append(f"| all | | {total[0]} | {total[1] if failed is not None else ''} |")
+        if cls in counts:
+            total = [t + c for t, c in zip(total, counts[cls])]
+            rows.append(row(cls, what.get(cls, ""), counts[cls]))
+    rows.append(row("all", "", total))
     return "\n".join(rows)
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tests", help="the cezanne_tests binary, to count what is handled")
+    ap.add_argument("--before", help="another cezanne binary (an earlier build): a column of what it handles")
+    ap.add_argument("--before-name", default="the earlier build", help="that column's name")
     ap.add_argument("--write", help="a Markdown file whose input-classes table to replace")
     a = ap.parse_args()
     cases = read_cases()
-    failed = None
+    failed = before = None
     if a.tests:
         failed, rc = failed_cases(a.tests)
         if rc != 0 and not failed:
             sys.exit(f"{a.tests} failed without naming a case (rc {rc})")
-    out = table(cases, failed)
+        if a.before:
+            before, _ = failed_cases(a.tests, a.before)
+    out = table(cases, failed, before, a.before_name)
     print(out)
     if a.write:
         p = pathlib.Path(a.write)
         text = p.read_text()
-        new, n = re.subn(r"(<!-- input-classes -->\n).*?(\n<!-- /input-classes -->)",
-                         lambda m: m.group(1) + out + m.group(2), text, flags=re.S)
+        new, n = re.subn(r"(<!-- input-classes -->\n)(?:.*?\n)?(<!-- /input-classes -->)",
+                         lambda m: m.group(1) + out + "\n" + m.group(2), text, flags=re.S)
         if n != 1:
             sys.exit(f"{p}: expected one <!-- input-classes --> ... <!-- /input-classes --> block")
         p.write_text(new)

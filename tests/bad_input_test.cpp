@@ -5,10 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -93,7 +95,9 @@ int runCezanne(const std::vector<std::string>& args, const fs::path& cwd, std::s
     // Everything the child needs is made before fork: between fork and exec it may only
     // make async-signal-safe calls (other threads run cases too).
     std::vector<std::string> copy = args;
-    std::string bin = CZ_BINARY;
+    // CZ_BAD_INPUT_BINARY runs the corpus against another build (scripts/input_classes.py).
+    const char* other = std::getenv("CZ_BAD_INPUT_BINARY");
+    std::string bin = other && *other ? other : CZ_BINARY;
     std::vector<char*> argv{bin.data()};
     for (std::string& a : copy) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -108,8 +112,16 @@ int runCezanne(const std::vector<std::string>& args, const fs::path& cwd, std::s
         execv(bin.c_str(), argv.data());
         _exit(127);
     }
+    // A case that hangs is killed after two minutes (it fails with 128 + SIGKILL).
     int status = 0;
-    waitpid(pid, &status, 0);
+    for (int waited = 0; waitpid(pid, &status, WNOHANG) == 0; ++waited) {
+        if (waited == 120 * 20) {
+            kill(pid, SIGKILL);
+            waitpid(pid, &status, 0);
+            break;
+        }
+        usleep(50000);
+    }
     err = readFile(errFile);
     fs::remove(errFile);
     if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);

@@ -40,6 +40,53 @@ struct ExrDeclared {
 // none, RLE, ZIPS, ZIP, PIZ, PXR24, B44, B44A, DWAA, DWAB.
 constexpr int kLinesPerBlock[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
 
+// The bytes OpenEXR reads for a value of `type` that starts at `v` (`size` bytes are
+// there): fixed for most types, the channel list up to its end, a preview by its
+// dimensions; -1 for types it reads by their declared size (string, floatvector,
+// unknown types).
+long exrValueBytes(std::string_view type, const char* v, uint32_t size) {
+    static const std::pair<std::string_view, long> kFixed[] = {
+        {"box2i", 16}, {"box2f", 16}, {"chromaticities", 32}, {"compression", 1}, {"double", 8},
+        {"envmap", 1}, {"float", 4}, {"int", 4}, {"keycode", 28}, {"lineOrder", 1}, {"m33f", 36},
+        {"m33d", 72}, {"m44f", 64}, {"m44d", 128}, {"rational", 8}, {"tiledesc", 9}, {"timecode", 8},
+        {"v2i", 8}, {"v2f", 8}, {"v2d", 16}, {"v3i", 12}, {"v3f", 12}, {"v3d", 24}, {"deepImageState", 1}};
+    for (const auto& [t, bytes] : kFixed)
+        if (type == t) return bytes;
+    auto u32 = [&](size_t at) {
+        uint32_t x = 0;
+        for (int k = 3; k >= 0; --k) x = (x << 8) | uint8_t(v[at + size_t(k)]);
+        return x;
+    };
+    if (type == "chlist") {
+        // Each channel: a name of at most 255 characters and its end, 16 bytes; then
+        // an empty name.
+        size_t at = 0;
+        while (at < size && v[at] != '\0') {
+            const size_t end = size_t(std::find(v + at, v + size, '\0') - v);
+            if (end >= size || end - at > 255) return long(size) + 1;  // runs past the value
+            at = end + 1 + 16;
+        }
+        return long(at + 1);
+    }
+    if (type == "preview") {  // width, height, then 4 bytes a pixel
+        if (size < 8) return 8;
+        const double want = 8.0 + 4.0 * double(u32(0)) * double(u32(4));
+        return want > double(size) ? long(size) + 1 : long(want);
+    }
+    if (type == "floatvector") return long(size - size % 4);
+    if (type == "stringvector") {
+        // Strings of 4-byte length each, to the declared end.
+        size_t at = 0;
+        while (at + 4 <= size) {
+            const uint32_t len = u32(at);
+            if (len > size - at - 4) return long(size) + 1;
+            at += 4 + len;
+        }
+        return long(at) == long(size) ? long(size) : long(size) + 1;
+    }
+    return -1;
+}
+
 // The first header, read by hand: OpenEXR itself allocates line buffers for the
 // declared width when it opens a file (a 100 KB file that declared 200000 x 200000
 // pixels took it more than 10 s: fuzz_exr), allocates each attribute's declared size
@@ -80,6 +127,16 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
                                  " bytes, more than the file's " + std::to_string(size_t(fileBytes)) +
                                  ": not a valid OpenEXR file");
         if (size > n || value + size > n) break;
+        // OpenEXR reads a value of a known type by its type, not by the declared size:
+        // where the two disagree, its reading and this one part ways (a mutated
+        // chlist size hid a huge attribute from this check: fuzz_exr).
+        const std::string_view type(&head[nameEnd + 1], typeEnd - nameEnd - 1);
+        const long expected = exrValueBytes(type, &head[value], size);
+        if (expected >= 0 && expected != long(size))
+            throw InputError(SourceLoc{file.string(), 0}, "",
+                             "header attribute '" + std::string(name) + "' of type " + std::string(type) +
+                                 " declares " + std::to_string(size) + " bytes but holds " +
+                                 std::to_string(expected) + ": not a valid OpenEXR file");
         if (name == "dataWindow" && size == 16) {
             const double x0 = int32_t(u32(value)), y0 = int32_t(u32(value + 4));
             const double x1 = int32_t(u32(value + 8)), y1 = int32_t(u32(value + 12));
