@@ -55,3 +55,23 @@ foreach(h scene obj ply exr)
              COMMAND fuzz_${h} -runs=0 ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${h})
   endif()
 endforeach()
+
+# The unit tests of the input code, against the same sanitized library: a quick
+# ASan/UBSan run of what reads input (docs/testing.md), for when the whole
+# suite's sanitizer build is too slow to wait for. Tests that run the cezanne
+# binary run the release build's (CZ_ASAN_TESTS_BINARY).
+find_package(GTest QUIET)
+if(GTest_FOUND)
+  set(CZ_ASAN_TESTS_BINARY ${CZ_ROOT}/build/cezanne CACHE FILEPATH "the cezanne binary the input tests run")
+  add_executable(cezanne_input_tests
+    ${CZ_ROOT}/src/cli/validators.cpp
+    ${CZ_ROOT}/tests/parse_test.cpp ${CZ_ROOT}/tests/ply_reader_test.cpp
+    ${CZ_ROOT}/tests/fuzz_regressions_test.cpp ${CZ_ROOT}/tests/shapes_test.cpp
+    ${CZ_ROOT}/tests/projection_test.cpp ${CZ_ROOT}/tests/limits_test.cpp
+    ${CZ_ROOT}/tests/output_files_test.cpp ${CZ_ROOT}/tests/cryptomatte_test.cpp)
+  target_link_libraries(cezanne_input_tests PRIVATE cezanne_fuzz_core CLI11::CLI11 GTest::gtest GTest::gtest_main)
+  target_compile_definitions(cezanne_input_tests PRIVATE
+    CZ_SOURCE_DIR="${CZ_ROOT}" CZ_BINARY="${CZ_ASAN_TESTS_BINARY}")
+  include(GoogleTest)
+  gtest_discover_tests(cezanne_input_tests DISCOVERY_TIMEOUT 120)
+endif()

@@ -5,7 +5,8 @@
 # harness; exits 1 when a harness crashed (the input is in build-fuzz/artifacts/).
 #   scripts/fuzz.sh [SECONDS] [HARNESS...]     harnesses: scene obj ply exr edit
 # fuzz_edit needs the whole library: it is built in the clang sanitizer build
-# (build-asan/, -DCZ_SANITIZE=ON -DCZ_FUZZ_EDIT=ON; the first build takes a while).
+# (build-asan/, -DCZ_SANITIZE=ON -DCZ_FUZZ_EDIT=ON; the first build takes a while),
+# or with CZ_FUZZ_EDIT_RELEASE=1 against the release library of build/ (weaker).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_EACH=${1:-600}
@@ -23,7 +24,16 @@ if [ ! -f "$B/CMakeCache.txt" ]; then
 fi
 targets=()
 for h in "${HARNESSES[@]}"; do
-  if [ "$h" = edit ]; then
+  if [ "$h" = edit ] && [ "${CZ_FUZZ_EDIT_RELEASE:-0}" = 1 ]; then
+    # Quicker and weaker: only the harness (and the JSON parser it instantiates) is
+    # instrumented, linked against the release library of build/ as the cezanne
+    # binary is; the session's own code gets no coverage and no ASan checks.
+    mkdir -p "$B/edit-release"
+    libs=$(sed 's/.*-o cezanne //; s#libcezanne_core.a#build/libcezanne_core.a#' build/CMakeFiles/cezanne.dir/link.txt)
+    # shellcheck disable=SC2086
+    nice -n 19 clang++ -std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -Iinclude \
+      -I/usr/include/OpenEXR -I/usr/include/Imath fuzz/fuzz_edit.cpp -o "$B/edit-release/fuzz_edit" $libs -lpthread
+  elif [ "$h" = edit ]; then
     if ! grep -q '^CZ_FUZZ_EDIT:BOOL=ON' "$EB/CMakeCache.txt" 2>/dev/null; then
       CC=clang CXX=clang++ cmake -S . -B "$EB" -DCZ_SANITIZE=ON -DCZ_FUZZ_EDIT=ON -DCZ_BUILD_PYTHON=OFF \
         -DCZ_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo $launcher >/dev/null
@@ -67,6 +77,7 @@ run() {
   case $h in obj | ply) leaks=0 ;; esac
   # The sanitizer build reports UB and goes on; a harness must stop at it.
   [ "$h" = edit ] && bin=$EB/fuzz_edit
+  [ "$h" = edit ] && [ "${CZ_FUZZ_EDIT_RELEASE:-0}" = 1 ] && bin=$B/edit-release/fuzz_edit
   # The outer timeout ends a run that stops making progress without libFuzzer noticing.
   ASAN_OPTIONS=detect_leaks=$leaks UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \
     timeout -k 10 $((SECONDS_EACH + 120)) nice -n 19 \

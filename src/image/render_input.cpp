@@ -126,7 +126,15 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
                              "header attribute '" + std::string(name) + "' declares " + std::to_string(size) +
                                  " bytes, more than the file's " + std::to_string(size_t(fileBytes)) +
                                  ": not a valid OpenEXR file");
-        if (size > n || value + size > n) break;
+        // A value that runs past the end of the file would be read from what follows
+        // the header by OpenEXR (a chlist running off the end sent it reading a 1 GB
+        // attribute from the pixels: fuzz_exr).
+        if (double(value) + double(size) > fileBytes)
+            throw InputError(SourceLoc{file.string(), 0}, "",
+                             "header attribute '" + std::string(name) + "' runs past the end of the file (" +
+                                 std::to_string(size) + " bytes from byte " + std::to_string(value) + " of " +
+                                 std::to_string(size_t(fileBytes)) + "): not a valid OpenEXR file");
+        if (value + size > n) break;  // past the first 64 KiB: OpenEXR checks the rest
         // OpenEXR reads a value of a known type by its type, not by the declared size:
         // where the two disagree, its reading and this one part ways (a mutated
         // chlist size hid a huge attribute from this check: fuzz_exr).
