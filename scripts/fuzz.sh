@@ -71,10 +71,10 @@ run() {
   local h=$1 log=$B/fuzz_$1.log t0=$SECONDS
   # -timeout: an input that takes 10 s is a hang; -rss_limit_mb: 2 GiB of the
   # 24 GiB machine each (the harnesses set the scene's memory limit below it).
-  # Leaks are not checked in the mesh harnesses: Debian's assimp leaks about 1.4 KB
-  # loading a valid PLY with normals and colours (fuzz/seeds/ply/quad_normals.ply).
+  # Leaks are not checked in fuzz_obj: Debian's assimp has leaked (about 1.4 KB on a
+  # PLY with normals and colours when it still read PLY); cezanne's PLY reader is.
   local leaks=1 bin=$B/fuzz/fuzz_$h
-  case $h in obj | ply) leaks=0 ;; esac
+  case $h in obj) leaks=0 ;; esac
   # The sanitizer build reports UB and goes on; a harness must stop at it.
   [ "$h" = edit ] && bin=$EB/fuzz_edit
   [ "$h" = edit ] && [ "${CZ_FUZZ_EDIT_RELEASE:-0}" = 1 ] && bin=$B/edit-release/fuzz_edit
