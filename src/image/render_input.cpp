@@ -34,7 +34,15 @@ struct ExrDeclared {
     double width = -1, height = -1;  // the data window; -1 when not found
     double chunks = 0;               // blocks of pixels the file must hold (at least)
     std::string layout;              // how the chunks were counted, for a message
+    double bytesPerPixel = 0;        // of the channels, uncompressed
+    int compression = -1;
 };
+
+// The most a compression can shrink pixel data (none, RLE's 128-byte runs in 2 bytes,
+// deflate's 1032:1), by OpenEXR's numbering; 0 where there is no simple bound.
+constexpr double kMaxCompressionRatio[] = {1, 64, 1032, 1032, 0, 0, 0, 0, 0, 0};
+constexpr const char* kCompressionNames[] = {"no", "RLE", "ZIPS", "ZIP", "PIZ", "PXR24",
+                                             "B44", "B44A", "DWAA", "DWAB"};
 
 // Lines in one scan-line block for each OpenEXR compression (its numbering):
 // none, RLE, ZIPS, ZIP, PIZ, PXR24, B44, B44A, DWAA, DWAB.
@@ -152,6 +160,15 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
             d.height = y1 - y0 + 1;
         } else if (name == "compression" && size == 1) {
             compression = uint8_t(head[value]);
+        } else if (name == "channels") {
+            // name, pixel type (0 uint, 1 half, 2 float), linear, 3 reserved, x and
+            // y sampling; exrValueBytes has checked that the list ends in the value.
+            for (size_t c = value; c < value + size && head[c] != '\0';) {
+                c = size_t(std::find(head.begin() + long(c), head.begin() + long(value + size), '\0') - head.begin()) + 1;
+                const uint32_t type = u32(c), xs = u32(c + 8), ys = u32(c + 12);
+                if (xs > 0 && ys > 0) d.bytesPerPixel += (type == 1 ? 2.0 : 4.0) / (double(xs) * double(ys));
+                c += 16;
+            }
         } else if (name == "tiles" && size == 9) {
             tileW = u32(value);
             tileH = u32(value + 4);
@@ -174,6 +191,7 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
         d.chunks = std::ceil(d.height / lines);
         d.layout = "blocks of " + std::to_string(lines) + (lines == 1 ? " line" : " lines");
     }
+    d.compression = compression;
     if (chunkCount > d.chunks) {
         d.chunks = chunkCount;
         d.layout = "its chunkCount";
@@ -240,6 +258,18 @@ LoadedRender readRenderInput(const std::filesystem::path& exrPath, const Limits&
                                  formatNumber(d.chunks) + " chunks, whose offsets alone need " +
                                  formatBytes(d.chunks * 8.0) + ", more than the file's " +
                                  formatBytes(fileBytes) + ": expected a whole OpenEXR file");
+        // Pixel data cannot shrink more than its compression allows: a 2 KB file that
+        // declared 65512 x 12 pixels of 16 channels in ZIP took OpenEXR 30 s to read
+        // under ASan (fuzz_exr), and 8 s to paint in release.
+        const double raw = w * h * d.bytesPerPixel;
+        if (w > 0 && h > 0 && d.compression >= 0 && d.compression < int(std::size(kMaxCompressionRatio)) &&
+            kMaxCompressionRatio[d.compression] > 0 && !ec && raw > kMaxCompressionRatio[d.compression] * fileBytes)
+            throw InputError(SourceLoc{file, 0}, "",
+                             formatNumber(w) + " x " + formatNumber(h) + " pixels of " + formatNumber(d.bytesPerPixel) +
+                                 " bytes are " + formatBytes(raw) + ", more than a file of " +
+                                 formatBytes(fileBytes) + " can hold with " +
+                                 kCompressionNames[d.compression] + " compression (at most " +
+                                 formatNumber(kMaxCompressionRatio[d.compression]) + ":1): expected a whole OpenEXR file");
     }
     LoadedRender render = readRender(exrPath);
     checkRenderPixels(render, file);
