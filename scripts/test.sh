@@ -14,7 +14,9 @@ if [ "$FUZZ_SECONDS" != 0 ] && command -v clang++ >/dev/null &&
   # A brief run explores at random: what it finds is reported here, not failed on
   # (the crashers found before are fixed and replayed by the suite's
   # fuzz_regressions tests; docs/fuzzing.md lists what is still open).
-  bash scripts/fuzz.sh "$FUZZ_SECONDS" ||
+  # fuzz_edit is left to the long runs: it needs the whole library built under the
+  # sanitizers, longer than the brief runs themselves.
+  bash scripts/fuzz.sh "$FUZZ_SECONDS" scene obj ply exr ||
     echo "test: the brief fuzz runs found new inputs (above); they are not regressions" >&2
 else
   echo "test: clang with libFuzzer not found, fuzz harnesses skipped" >&2

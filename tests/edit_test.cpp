@@ -298,6 +298,12 @@ TEST(EditServer, MalformedAndInvalidEditsAre400AndThePictureStays) {
         EXPECT_EQ(r->status, 400) << b.substr(0, 40) << ": " << r->body;
         EXPECT_TRUE(json::parse(r->body).contains("error"));
     }
+    // A body of nested brackets is refused by its depth, before the JSON parser.
+    auto deep = c.Post("/api/edit", ed.auth, std::string(100000, '[') + std::string(100000, ']'), "application/json");
+    ASSERT_TRUE(deep);
+    EXPECT_EQ(deep->status, 400);
+    EXPECT_NE(json::parse(deep->body)["error"].get<std::string>().find("nested 100000 deep"), std::string::npos)
+        << deep->body;
     // Invalid scenes: the parser's own message, naming file, key and what was expected.
     auto r = ed.post("/api/edit", {{"set", {{"projection.1.surface", {{"kind", "plane"}, {"distance", -1}}}}}});
     ASSERT_TRUE(r);

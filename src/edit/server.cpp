@@ -6,6 +6,7 @@
 
 #include <httplib.h>
 
+#include <algorithm>
 #include <chrono>
 #include <random>
 #include <thread>
@@ -44,8 +45,34 @@ void sendError(httplib::Response& res, int status, const std::string& message) {
     sendJson(res, {{"error", message}, {"message", "cezanne: error: " + message}}, status);
 }
 
+// The deepest nesting of arrays and objects in a JSON text (strings skipped), read
+// before the parser, which would spend seconds and hundreds of MB on a body of
+// nested brackets.
+int jsonDepth(const std::string& body) {
+    int depth = 0, deepest = 0;
+    bool inString = false;
+    for (size_t k = 0; k < body.size(); ++k) {
+        const char c = body[k];
+        if (inString) {
+            if (c == '\\') ++k;
+            else if (c == '"') inString = false;
+        } else if (c == '"') {
+            inString = true;
+        } else if (c == '[' || c == '{') {
+            deepest = std::max(deepest, ++depth);
+        } else if (c == ']' || c == '}') {
+            --depth;
+        }
+    }
+    return deepest;
+}
+constexpr int kMaxJsonDepth = 32;  // an edit is a few levels deep
+
 json parseBody(const httplib::Request& req) {
     if (req.body.empty()) return json::object();
+    if (const int d = jsonDepth(req.body); d > kMaxJsonDepth)
+        throw EditRefused{400, "request body: nested " + std::to_string(d) + " deep: expected at most " +
+                                   std::to_string(kMaxJsonDepth) + " levels of arrays and objects"};
     try {
         return json::parse(req.body);
     } catch (const json::exception& e) {

@@ -29,13 +29,79 @@ std::string formatNumber(double v) {
     return buf;
 }
 
-// The data window of an OpenEXR file's first header, read by hand: OpenEXR itself
-// allocates line buffers for the declared width when it opens a file (a 100 KB file
-// that declares 200000 x 200000 pixels took it more than 10 s: fuzz_exr), and each
-// attribute's declared size, which is refused when larger than the file. Returns
-// {width, height}, or {-1, -1} when the file is not an EXR or has no data window (the
-// reader then says what is wrong).
-std::array<double, 2> exrDataWindow(const std::filesystem::path& file) {
+// What an OpenEXR file's first header declares, read by hand before OpenEXR opens it.
+struct ExrDeclared {
+    double width = -1, height = -1;  // the data window; -1 when not found
+    double chunks = 0;               // blocks of pixels the file must hold (at least)
+    std::string layout;              // how the chunks were counted, for a message
+    double bytesPerPixel = 0;        // of the channels, uncompressed
+    int compression = -1;
+};
+
+// The most a compression can shrink pixel data (none, RLE's 128-byte runs in 2 bytes,
+// deflate's 1032:1), by OpenEXR's numbering; 0 where there is no simple bound.
+constexpr double kMaxCompressionRatio[] = {1, 64, 1032, 1032, 0, 0, 0, 0, 0, 0};
+constexpr const char* kCompressionNames[] = {"no", "RLE", "ZIPS", "ZIP", "PIZ", "PXR24",
+                                             "B44", "B44A", "DWAA", "DWAB"};
+
+// Lines in one scan-line block for each OpenEXR compression (its numbering):
+// none, RLE, ZIPS, ZIP, PIZ, PXR24, B44, B44A, DWAA, DWAB.
+constexpr int kLinesPerBlock[] = {1, 1, 1, 16, 32, 16, 32, 32, 32, 256};
+
+// The bytes OpenEXR reads for a value of `type` that starts at `v` (`size` bytes are
+// there): fixed for most types, the channel list up to its end, a preview by its
+// dimensions; -1 for types it reads by their declared size (string, floatvector,
+// unknown types).
+long exrValueBytes(std::string_view type, const char* v, uint32_t size) {
+    static const std::pair<std::string_view, long> kFixed[] = {
+        {"box2i", 16}, {"box2f", 16}, {"chromaticities", 32}, {"compression", 1}, {"double", 8},
+        {"envmap", 1}, {"float", 4}, {"int", 4}, {"keycode", 28}, {"lineOrder", 1}, {"m33f", 36},
+        {"m33d", 72}, {"m44f", 64}, {"m44d", 128}, {"rational", 8}, {"tiledesc", 9}, {"timecode", 8},
+        {"v2i", 8}, {"v2f", 8}, {"v2d", 16}, {"v3i", 12}, {"v3f", 12}, {"v3d", 24}, {"deepImageState", 1}};
+    for (const auto& [t, bytes] : kFixed)
+        if (type == t) return bytes;
+    auto u32 = [&](size_t at) {
+        uint32_t x = 0;
+        for (int k = 3; k >= 0; --k) x = (x << 8) | uint8_t(v[at + size_t(k)]);
+        return x;
+    };
+    if (type == "chlist") {
+        // Each channel: a name of at most 255 characters and its end, 16 bytes; then
+        // an empty name.
+        size_t at = 0;
+        while (at < size && v[at] != '\0') {
+            const size_t end = size_t(std::find(v + at, v + size, '\0') - v);
+            if (end >= size || end - at > 255) return long(size) + 1;  // runs past the value
+            at = end + 1 + 16;
+        }
+        return long(at + 1);
+    }
+    if (type == "preview") {  // width, height, then 4 bytes a pixel
+        if (size < 8) return 8;
+        const double want = 8.0 + 4.0 * double(u32(0)) * double(u32(4));
+        return want > double(size) ? long(size) + 1 : long(want);
+    }
+    if (type == "floatvector") return long(size - size % 4);
+    if (type == "stringvector") {
+        // Strings of 4-byte length each, to the declared end.
+        size_t at = 0;
+        while (at + 4 <= size) {
+            const uint32_t len = u32(at);
+            if (len > size - at - 4) return long(size) + 1;
+            at += 4 + len;
+        }
+        return long(at) == long(size) ? long(size) : long(size) + 1;
+    }
+    return -1;
+}
+
+// The first header, read by hand: OpenEXR itself allocates line buffers for the
+// declared width when it opens a file (a 100 KB file that declared 200000 x 200000
+// pixels took it more than 10 s: fuzz_exr), allocates each attribute's declared size
+// (refused here when larger than the file), and reads and rebuilds an offset table of
+// one entry a chunk (refused by readRenderInput when the file cannot hold it).
+ExrDeclared exrDeclared(const std::filesystem::path& file) {
+    ExrDeclared d;
     std::ifstream in(file, std::ios::binary);
     std::vector<char> head(1 << 16);
     in.read(head.data(), std::streamsize(head.size()));
@@ -45,10 +111,13 @@ std::array<double, 2> exrDataWindow(const std::filesystem::path& file) {
         for (int k = 3; k >= 0; --k) v = (v << 8) | uint8_t(head[at + size_t(k)]);
         return v;
     };
-    if (n < 8 || u32(0) != 20000630u) return {-1, -1};
+    if (n < 8 || u32(0) != 20000630u) return d;
+    const bool tiledFlag = (u32(4) & 0x200u) != 0;
     std::error_code ec;
     const double fileBytes = double(std::filesystem::file_size(file, ec));
-    if (ec) return {-1, -1};
+    if (ec) return d;
+    int compression = 0;
+    double tileW = 0, tileH = 0, chunkCount = -1;
     size_t at = 8;
     while (at < n && head[at] != '\0') {
         const size_t nameEnd = std::find(head.begin() + long(at), head.begin() + long(n), '\0') - head.begin();
@@ -57,22 +126,77 @@ std::array<double, 2> exrDataWindow(const std::filesystem::path& file) {
         if (typeEnd + 5 > n) break;
         const uint32_t size = u32(typeEnd + 1);
         const size_t value = typeEnd + 5;
-        if (std::string_view(&head[at], nameEnd - at) == "dataWindow" && size == 16 && value + 16 <= n) {
-            const double x0 = int32_t(u32(value)), y0 = int32_t(u32(value + 4));
-            const double x1 = int32_t(u32(value + 8)), y1 = int32_t(u32(value + 12));
-            return {x1 - x0 + 1, y1 - y0 + 1};
-        }
+        const std::string_view name(&head[at], nameEnd - at);
         // OpenEXR allocates each attribute's declared size when it opens the file: a
         // 2 KB file declaring a 1.7 GB attribute (fuzz_exr) is refused here.
         if (double(size) > fileBytes)
             throw InputError(SourceLoc{file.string(), 0}, "",
-                             "header attribute '" + std::string(&head[at], nameEnd - at) +
-                                 "' declares " + std::to_string(size) + " bytes, more than the file's " +
-                                 std::to_string(size_t(fileBytes)) + ": not a valid OpenEXR file");
-        if (size > n) break;
+                             "header attribute '" + std::string(name) + "' declares " + std::to_string(size) +
+                                 " bytes, more than the file's " + std::to_string(size_t(fileBytes)) +
+                                 ": not a valid OpenEXR file");
+        // A value that runs past the end of the file would be read from what follows
+        // the header by OpenEXR (a chlist running off the end sent it reading a 1 GB
+        // attribute from the pixels: fuzz_exr).
+        if (double(value) + double(size) > fileBytes)
+            throw InputError(SourceLoc{file.string(), 0}, "",
+                             "header attribute '" + std::string(name) + "' runs past the end of the file (" +
+                                 std::to_string(size) + " bytes from byte " + std::to_string(value) + " of " +
+                                 std::to_string(size_t(fileBytes)) + "): not a valid OpenEXR file");
+        if (value + size > n) break;  // past the first 64 KiB: OpenEXR checks the rest
+        // OpenEXR reads a value of a known type by its type, not by the declared size:
+        // where the two disagree, its reading and this one part ways (a mutated
+        // chlist size hid a huge attribute from this check: fuzz_exr).
+        const std::string_view type(&head[nameEnd + 1], typeEnd - nameEnd - 1);
+        const long expected = exrValueBytes(type, &head[value], size);
+        if (expected >= 0 && expected != long(size))
+            throw InputError(SourceLoc{file.string(), 0}, "",
+                             "header attribute '" + std::string(name) + "' of type " + std::string(type) +
+                                 " declares " + std::to_string(size) + " bytes but holds " +
+                                 std::to_string(expected) + ": not a valid OpenEXR file");
+        if (name == "dataWindow" && size == 16) {
+            const double x0 = int32_t(u32(value)), y0 = int32_t(u32(value + 4));
+            const double x1 = int32_t(u32(value + 8)), y1 = int32_t(u32(value + 12));
+            d.width = x1 - x0 + 1;
+            d.height = y1 - y0 + 1;
+        } else if (name == "compression" && size == 1) {
+            compression = uint8_t(head[value]);
+        } else if (name == "channels") {
+            // name, pixel type (0 uint, 1 half, 2 float), linear, 3 reserved, x and
+            // y sampling; exrValueBytes has checked that the list ends in the value.
+            for (size_t c = value; c < value + size && head[c] != '\0';) {
+                c = size_t(std::find(head.begin() + long(c), head.begin() + long(value + size), '\0') - head.begin()) + 1;
+                const uint32_t type = u32(c), xs = u32(c + 8), ys = u32(c + 12);
+                if (xs > 0 && ys > 0) d.bytesPerPixel += (type == 1 ? 2.0 : 4.0) / (double(xs) * double(ys));
+                c += 16;
+            }
+        } else if (name == "tiles" && size == 9) {
+            tileW = u32(value);
+            tileH = u32(value + 4);
+        } else if (name == "chunkCount" && size == 4) {
+            chunkCount = int32_t(u32(value));
+        }
         at = value + size;
     }
-    return {-1, -1};
+    if (d.width <= 0 || d.height <= 0) return d;
+    if (tiledFlag || tileW > 0) {
+        // Tiled: at least the tiles of the full-resolution level.
+        if (tileW >= 1 && tileH >= 1) {
+            d.chunks = std::ceil(d.width / tileW) * std::ceil(d.height / tileH);
+            char buf[96];
+            std::snprintf(buf, sizeof buf, "tiles of %.0f x %.0f", tileW, tileH);
+            d.layout = buf;
+        }
+    } else if (compression >= 0 && compression < int(std::size(kLinesPerBlock))) {
+        const int lines = kLinesPerBlock[compression];
+        d.chunks = std::ceil(d.height / lines);
+        d.layout = "blocks of " + std::to_string(lines) + (lines == 1 ? " line" : " lines");
+    }
+    d.compression = compression;
+    if (chunkCount > d.chunks) {
+        d.chunks = chunkCount;
+        d.layout = "its chunkCount";
+    }
+    return d;
 }
 
 }  // namespace
@@ -116,13 +240,36 @@ LoadedRender readRenderInput(const std::filesystem::path& exrPath, const Limits&
     // for it: a few hundred bytes can declare a 100000 x 100000 image.
     std::error_code ec;
     if (std::filesystem::is_regular_file(exrPath, ec)) {
-        const auto [w, h] = exrDataWindow(exrPath);
+        const ExrDeclared d = exrDeclared(exrPath);
+        const double w = d.width, h = d.height;
         const double bytes = w * h * (kBytesPerInputPixel + 4.0 * kPixelChannels);
         if (w > 0 && h > 0 && limits.maxMemoryBytes > 0.0 && bytes > limits.maxMemoryBytes)
             throw InputError(SourceLoc{file, 0}, "",
                              formatNumber(w) + " x " + formatNumber(h) + " pixels need about " +
                                  formatBytes(bytes) + ", more than " +
                                  memoryLimitText(limits, false) + ": expected a smaller image");
+        // Each chunk has an 8-byte entry in the offset table after the header: a file
+        // smaller than its table is cut short, and OpenEXR would read and rebuild the
+        // whole table before saying so.
+        const double fileBytes = double(std::filesystem::file_size(exrPath, ec));
+        if (!ec && d.chunks * 8.0 > fileBytes)
+            throw InputError(SourceLoc{file, 0}, "",
+                             formatNumber(w) + " x " + formatNumber(h) + " pixels in " + d.layout + " make " +
+                                 formatNumber(d.chunks) + " chunks, whose offsets alone need " +
+                                 formatBytes(d.chunks * 8.0) + ", more than the file's " +
+                                 formatBytes(fileBytes) + ": expected a whole OpenEXR file");
+        // Pixel data cannot shrink more than its compression allows: a 2 KB file that
+        // declared 65512 x 12 pixels of 16 channels in ZIP took OpenEXR 30 s to read
+        // under ASan (fuzz_exr), and 8 s to paint in release.
+        const double raw = w * h * d.bytesPerPixel;
+        if (w > 0 && h > 0 && d.compression >= 0 && d.compression < int(std::size(kMaxCompressionRatio)) &&
+            kMaxCompressionRatio[d.compression] > 0 && !ec && raw > kMaxCompressionRatio[d.compression] * fileBytes)
+            throw InputError(SourceLoc{file, 0}, "",
+                             formatNumber(w) + " x " + formatNumber(h) + " pixels of " + formatNumber(d.bytesPerPixel) +
+                                 " bytes are " + formatBytes(raw) + ", more than a file of " +
+                                 formatBytes(fileBytes) + " can hold with " +
+                                 kCompressionNames[d.compression] + " compression (at most " +
+                                 formatNumber(kMaxCompressionRatio[d.compression]) + ":1): expected a whole OpenEXR file");
     }
     LoadedRender render = readRender(exrPath);
     checkRenderPixels(render, file);
