@@ -23,6 +23,20 @@ bool countMemory(void* ptr, ssize_t bytes, bool /*post*/) {
 
 constexpr int kTile = 16;
 
+// Lane k of a packet: a ray from the eye along d over [tnear, tfar], no hit yet.
+template <class RayHitN>
+void setLane(RayHitN& rh, int k, const Vec3& d, float tnear, float tfar) {
+    rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0.0f;
+    rh.ray.dir_x[k] = float(d.x), rh.ray.dir_y[k] = float(d.y), rh.ray.dir_z[k] = float(d.z);
+    rh.ray.tnear[k] = tnear, rh.ray.tfar[k] = tfar;
+    rh.ray.time[k] = 0.0f;
+    rh.ray.mask[k] = 0xFFFFFFFFu;
+    rh.ray.id[k] = unsigned(k);
+    rh.ray.flags[k] = 0;
+    rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+}
+
 template <int N> struct Packet;
 template <> struct Packet<4> {
     using Type = RTCRayHit4;
@@ -166,16 +180,7 @@ BareTrace BareEmbreeScene::trace(int packet, double z0, double z1, bool keepIds,
                         const bool in = i < W && j < H;
                         valid[k] = in ? -1 : 0;
                         const Vec3 d = in ? dirs_[size_t(j) * W + i] : Vec3(0, 0, 1);
-                        rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0.0f;
-                        rh.ray.dir_x[k] = float(d.x), rh.ray.dir_y[k] = float(d.y);
-                        rh.ray.dir_z[k] = float(d.z);
-                        rh.ray.tnear[k] = tnear, rh.ray.tfar[k] = tfar;
-                        rh.ray.time[k] = 0.0f;
-                        rh.ray.mask[k] = 0xFFFFFFFFu;
-                        rh.ray.id[k] = unsigned(k);
-                        rh.ray.flags[k] = 0;
-                        rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-                        rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+                        setLane(rh, k, d, tnear, tfar);
                     }
                     P::intersect(valid, target, &ctx, &rh);
                     for (int k = 0; k < N; ++k)
@@ -255,16 +260,7 @@ BareTrace traceBareGBuffer(const ResolvedScene& rs, const EmbreeScene& scene, do
                     const Inverse inv = proj.inverse(X[k], 1.0);
                     valid[k] = in && inv.ok() ? -1 : 0;
                     dir[k] = valid[k] ? inv.p : Vec3(0, 0, 1);
-                    rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0.0f;
-                    rh.ray.dir_x[k] = float(dir[k].x), rh.ray.dir_y[k] = float(dir[k].y);
-                    rh.ray.dir_z[k] = float(dir[k].z);
-                    rh.ray.tnear[k] = tnear, rh.ray.tfar[k] = tfar;
-                    rh.ray.time[k] = 0.0f;
-                    rh.ray.mask[k] = 0xFFFFFFFFu;
-                    rh.ray.id[k] = unsigned(k);
-                    rh.ray.flags[k] = 0;
-                    rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-                    rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+                    setLane(rh, k, dir[k], tnear, tfar);
                 }
                 P::intersect(valid, target, &ctx, &rh);
                 for (int k = 0; k < N; ++k) {
