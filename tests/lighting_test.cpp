@@ -10,6 +10,7 @@
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/render.h"
 #include "cezanne/trace/sampler.h"
+#include "render_toml.h"
 #include "cezanne/trace/shade.h"
 
 #include <gtest/gtest.h>
@@ -23,24 +24,13 @@ using namespace cz;
 
 namespace {
 
-struct Rendered {
-    Scene scene;
-    ResolvedScene rs;
-    Image image;
-    RenderStats stats;
-};
+using Rendered = RenderedToml;
 
 std::unique_ptr<Rendered> render(const std::string& toml, const std::filesystem::path& dir = ".",
                                  bool planTiles = true) {
-    auto r = std::make_unique<Rendered>();
-    r->scene = parseScene(toml, "test.toml", dir);
-    r->rs = resolveScene(r->scene);
-    const EmbreeScene scene(r->rs);
     RenderSettings settings;
-    settings.quiet = true;
     settings.planTiles = planTiles;
-    r->image = renderImage(r->rs, scene, settings, &r->stats);
-    return r;
+    return renderToml(toml, settings, dir);
 }
 
 double lum(const Pixel& p) { return (double(p.r) + p.g + p.b) / 3.0; }

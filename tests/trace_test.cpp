@@ -6,6 +6,7 @@
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/render.h"
 #include "cezanne/trace/sampler.h"
+#include "render_toml.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -18,27 +19,16 @@ using namespace cz;
 
 namespace {
 
-struct Rendered {
-    Scene scene;
-    ResolvedScene rs;
-    Image image;
-    RenderStats stats;
-};
+using Rendered = RenderedToml;
 
 std::unique_ptr<Rendered> render(const std::string& toml, double tol = 0.05, bool planTiles = true,
                                  bool chordStreams = true, bool occupancy = true) {
-    auto r = std::make_unique<Rendered>();
-    r->scene = parseScene(toml, "test.toml", ".");
-    r->rs = resolveScene(r->scene);
-    const EmbreeScene scene(r->rs);
     RenderSettings settings;
     settings.ray.tol = tol;
-    settings.quiet = true;
     settings.planTiles = planTiles;
     settings.chordStreams = chordStreams;
     settings.occupancy = occupancy;
-    r->image = renderImage(r->rs, scene, settings, &r->stats);
-    return r;
+    return renderToml(toml, settings);
 }
 
 std::string sphereScene(const std::string& projection, int w = 64, int h = 48) {

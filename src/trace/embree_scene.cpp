@@ -366,7 +366,11 @@ void EmbreeScene::occludedBatch(RTCRay* rays, size_t count) const {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    rtcOccluded1M(world_.scene, &ctx, rays, unsigned(count), sizeof(RTCRay));
+    // One ray at a time: with rtcOccluded1M (and with rtcOccluded16 packets) a
+    // process that had rendered a sphere light's scene before could spin for minutes
+    // in a later scene's batch (Embree 3.13; AreaLight tests in one process). Not
+    // understood yet; the single-ray path is unaffected.
+    for (size_t k = 0; k < count; ++k) rtcOccluded1(world_.scene, &ctx, &rays[k]);
 }
 
 }  // namespace cz
