@@ -365,12 +365,11 @@ void EmbreeScene::occludedBatch(RTCRay* rays, size_t count) const {
     if (count == 0) return;
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
-    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    // One ray at a time: with rtcOccluded1M (and with rtcOccluded16 packets) a
-    // process that had rendered a sphere light's scene before could spin for minutes
-    // in a later scene's batch (Embree 3.13; AreaLight tests in one process). Not
-    // understood yet; the single-ray path is unaffected.
-    for (size_t k = 0; k < count; ++k) rtcOccluded1(world_.scene, &ctx, &rays[k]);
+    // No RTC_INTERSECT_CONTEXT_FLAG_COHERENT: with it, Embree 3.13's stream path
+    // could spin for minutes in a process that had traced a sphere light's scene
+    // before (AreaLight tests run in one process); the default (incoherent) stream
+    // path does not.
+    rtcOccluded1M(world_.scene, &ctx, rays, unsigned(count), sizeof(RTCRay));
 }
 
 }  // namespace cz

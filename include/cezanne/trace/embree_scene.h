@@ -71,7 +71,7 @@ public:
     // Whether anything blocks org + t dir for t in [tnear, tfar] (world scene).
     bool occluded(const Vec3& org, const Vec3& dir, float tnear, float tfar) const;
     // A batch of shadow rays (one shading point's rays toward one light), traced
-    // in the world scene (ray by ray: embree_scene.cpp says why); a ray comes back with tfar = -inf where
+    // together in the world scene as one stream; a ray comes back with tfar = -inf where
     // it is blocked. setShadowRay fills one.
     static void setShadowRay(RTCRay& ray, const Vec3& org, const Vec3& dir, float tfar);
     void occludedBatch(RTCRay* rays, size_t count) const;
