@@ -1,5 +1,6 @@
 // libcezanne_oiio.so: the OpenImageIO entry points of OiioApi (make_kernel,
-// convolve, compare, textures), loaded by oiio() only by the commands that need them.
+// convolve, compare, texture images and the TextureSystem reference), loaded by
+// oiio() only by the commands that need them.
 #include "cezanne/image/oiio_plugin.h"
 
 #include <OpenImageIO/imagebuf.h>
@@ -7,6 +8,7 @@
 
 #include <OpenImageIO/texture.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -73,7 +75,8 @@ bool compareRgb(const float* a, const float* b, int width, int height, int threa
     return true;
 }
 
-// Textures: one shared TextureSystem, the textures it reads made once a process.
+// The TextureSystem reference: one shared TextureSystem, the textures it reads made
+// once a process.
 struct Textures {
     std::mutex mutex;
     OIIO::TextureSystem* system = nullptr;
@@ -92,9 +95,9 @@ float srgbToLinear(float c) {
     return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
 }
 
-bool textureOpen(const std::string& path, double maxBytes, void** handle, std::string* error) {
-    Textures& tx = textures();
-    std::lock_guard<std::mutex> lock(tx.mutex);
+// The image at `path` as linear RGB (OiioApi::textureImage).
+bool textureImage(const std::string& path, double maxBytes, bool decode, cz::TextureImage* image,
+                  std::string* error) {
     OIIO::ImageBuf in(path);
     if (!in.init_spec(path, 0, 0)) {
         *error = in.geterror();
@@ -102,21 +105,21 @@ bool textureOpen(const std::string& path, double maxBytes, void** handle, std::s
         return false;
     }
     {
-        // Decoding holds the file's channels and RGB in floats, then its mip-map. The
-        // limit is the caller's: checked again for a path opened before.
+        // Decoding holds the file's channels in floats twice (the buffer and its
+        // copy) and RGB; then cezanne's mip-map takes RGB and four floats a texel, a
+        // third more for the coarser levels.
         const OIIO::ImageSpec& head = in.spec();
-        const double bytes = double(head.width) * double(head.height) * (double(head.nchannels) + 6.0) * 4.0;
+        const double perPixel = std::max(2.0 * head.nchannels + 3.0, 3.0 + 4.0 * 4.0 / 3.0) * 4.0;
+        const double bytes = double(head.width) * double(head.height) * perPixel;
         if (maxBytes > 0.0 && bytes > maxBytes) {
             *error = "is " + std::to_string(head.width) + " x " + std::to_string(head.height) + " x " +
                      std::to_string(head.nchannels) + ", about " + std::to_string(int64_t(bytes / 1048576.0)) +
                      " MiB to decode, more than the memory limit allows (max_memory_gb in [limits])";
             return false;
         }
+        image->width = head.width, image->height = head.height;
     }
-    if (auto it = tx.byPath.find(path); it != tx.byPath.end()) {
-        *handle = it->second;
-        return true;
-    }
+    if (!decode) return true;
     if (!in.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
         *error = in.geterror();
         if (error->empty()) *error = "cannot be decoded";
@@ -130,7 +133,6 @@ bool textureOpen(const std::string& path, double maxBytes, void** handle, std::s
     // RGB (grey repeated), linear: 8- and 16-bit images are sRGB-encoded.
     const bool encoded = spec.format.basetype == OIIO::TypeDesc::UINT8 || spec.format.basetype == OIIO::TypeDesc::UINT16 ||
                          spec.get_string_attribute("oiio:ColorSpace") == "sRGB";
-    const OIIO::ImageSpec rgbSpec(spec.width, spec.height, 3, OIIO::TypeDesc::FLOAT);
     // Every channel, then RGB: the first three, or the first (grey) three times.
     const size_t count = size_t(spec.width) * size_t(spec.height), nc = size_t(spec.nchannels);
     std::vector<float> all(count * nc);
@@ -139,14 +141,31 @@ bool textureOpen(const std::string& path, double maxBytes, void** handle, std::s
         *error = "cannot be decoded: " + in.geterror();
         return false;
     }
-    std::vector<float> pixels(count * 3);
+    std::vector<float>& pixels = image->rgb;
+    pixels.assign(count * 3, 0.0f);
     for (size_t k = 0; k < count; ++k)
         for (size_t c = 0; c < 3; ++c) pixels[3 * k + c] = all[k * nc + (nc >= 3 ? c : 0)];
     for (float& v : pixels) {
         if (!std::isfinite(v)) v = 0.0f;
         if (encoded) v = srgbToLinear(std::max(0.0f, v));
     }
-    const OIIO::ImageBuf rgb(rgbSpec, pixels.data());
+    image->width = spec.width, image->height = spec.height;
+    return true;
+}
+
+// The TextureSystem reference (OiioApi::textureOpen).
+bool textureOpen(const std::string& path, double maxBytes, void** handle, std::string* error) {
+    Textures& tx = textures();
+    std::lock_guard<std::mutex> lock(tx.mutex);
+    cz::TextureImage image;
+    if (!textureImage(path, maxBytes, false, &image, error)) return false;
+    if (auto it = tx.byPath.find(path); it != tx.byPath.end()) {
+        *handle = it->second;
+        return true;
+    }
+    if (!textureImage(path, maxBytes, true, &image, error)) return false;
+    const OIIO::ImageSpec rgbSpec(image.width, image.height, 3, OIIO::TypeDesc::FLOAT);
+    const OIIO::ImageBuf rgb(rgbSpec, image.rgb.data());
     static int serial = 0;
     const std::string made = (std::filesystem::temp_directory_path() /
                               ("cezanne-texture-" + std::to_string(::getpid()) + "-" + std::to_string(serial++) + ".exr"))
@@ -195,7 +214,8 @@ void textureLookup(void* handle, float s, float t, float dsdx, float dtdx, float
         if (!std::isfinite(rgb[k])) rgb[k] = 0.0f;
 }
 
-const cz::OiioApi kApi = {cz::kOiioApiVersion, gaussianKernel, convolve, compareRgb, textureOpen, textureLookup};
+const cz::OiioApi kApi = {cz::kOiioApiVersion, gaussianKernel, convolve, compareRgb, textureImage, textureOpen,
+                          textureLookup};
 
 }  // namespace
 
