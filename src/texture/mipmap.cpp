@@ -120,7 +120,9 @@ Vec3 MipMap::filtered(const Vec2& uv, const Vec2& duvdx, const Vec2& duvdy) cons
     else if (!(major > 1e-6)) c = bilinear4(top, s, t, 1.0f, zero);  // no footprint: a point sample, finest level
     if (!(major < 1e30 && major > 1e-6)) return Vec3(c[0], c[1], c[2]);
     const double minor = std::max(std::sqrt(std::max(mean - d, 0.0)), major / kMaxProbes);
-    const int n = std::clamp(int(std::ceil(major / minor - 1e-3)), 1, kMaxProbes);
+    // Probes a minor axis apart cover the major axis; one where it is under 1.5
+    // minor axes long.
+    const int n = std::clamp(int(major / minor + 0.5), 1, kMaxProbes);
     // The probes' spacing along the major axis (an eigenvector of the larger
     // eigenvalue: whichever of the two forms is better conditioned), in texture units.
     float stepS = 0.0f, stepT = 0.0f;
