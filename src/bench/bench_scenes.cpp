@@ -1,5 +1,5 @@
 // The bench scenes (TOML text parsed like a user's file, plus the torus knot made
-// in memory) and the eight projections of the sweep.
+// in memory) and the nine projections of the sweep.
 #include "cezanne/bench/bench_scenes.h"
 
 #include "cezanne/common/error.h"
@@ -290,6 +290,15 @@ const std::vector<BenchProjection>& benchProjections() {
                                                          {1.2, 1.0, 1.0, 1.2}}};
         bez.surface = s;
         v.push_back({"bezier", bez, true});
+        // Everything bent at once on the same Bezier surface: the n blend, the
+        // curved C, and a skew about the depth of look_at (pivot 1 L).
+        ProjectionDesc bezBent = bez;
+        bezBent.name = "bezier-bent";
+        bezBent.n = blend.n;
+        bezBent.center = curved.center;
+        bezBent.skew = Vec3(0.2, 0.1, 1.0);
+        bezBent.skewPivot = 1.0;
+        v.push_back({"bezier-bent", bezBent, true});
         return v;
     }();
     return list;
@@ -368,10 +377,12 @@ Scene makeBenchScene(const std::string& name, int width, int height, long knotTr
 
 ProjectionDesc projectionFor(const Scene& scene, const BenchProjection& proj) {
     ProjectionDesc d = proj.desc;
-    if (proj.bezierRelative && d.surface && d.surface->depths) {
+    if (proj.bezierRelative) {
         const double L = glm::length(scene.camera.lookAt - scene.camera.eye);
-        for (auto& row : *d.surface->depths)
-            for (double& v : row) v *= L;
+        if (d.surface && d.surface->depths)
+            for (auto& row : *d.surface->depths)
+                for (double& v : row) v *= L;
+        if (d.skewPivot) *d.skewPivot *= L;
     }
     return d;
 }

@@ -1,7 +1,7 @@
 // The scenes and projections of `cezanne bench`, made in code so that nothing
 // large is committed: a still life (scenes/perspective.toml's), a grid of exact
 // spheres, a workshop-like room of boxes, and a torus knot of >= 1M triangles
-// tessellated in memory; and the eight projections the sweep runs on each.
+// tessellated in memory; and the nine projections the sweep runs on each.
 #pragma once
 
 #include "cezanne/scene/scene.h"
@@ -12,8 +12,8 @@
 namespace cz {
 
 // One projection of the sweep, as the user would write it; `desc.name` is its
-// short name in the CSVs. Bezier depths are relative to L (the look_at depth) and
-// scaled when the scene is made.
+// short name in the CSVs. With `bezierRelative`, Bezier depths and the skew pivot
+// are relative to L (the look_at depth) and scaled when the scene is made.
 struct BenchProjection {
     std::string name;
     ProjectionDesc desc;
@@ -23,7 +23,9 @@ struct BenchProjection {
 // perspective, spherical, inverse, n-blend (n = [1, 0, -1, -1]), curved-C
 // (C = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]), sphere-n-blend and sphere-curved-C
 // (the same on the spherical preset's sphere: bent rays on a curved surface) and
-// bezier (n = -1, C = 0 on a Bezier surface whose middle is nearer than its rim).
+// bezier (n = -1, C = 0 on a Bezier surface whose middle is nearer than its rim)
+// and bezier-bent (the n blend, the curved C and a skew K = (0.2, 0.1, 1) about
+// 1 L, all on that Bezier surface).
 const std::vector<BenchProjection>& benchProjections();
 
 // still-life, sphere-grid, workshop, knot.
@@ -35,7 +37,7 @@ const std::vector<std::string>& benchSceneNames();
 Scene makeBenchScene(const std::string& name, int width, int height,
                      long knotTriangles = 1'000'000);
 
-// `proj` as scene.projections[index], Bezier depths scaled by the scene's L.
+// `proj` as scene.projections[index], Bezier depths and skew pivot scaled by the scene's L.
 ProjectionDesc projectionFor(const Scene& scene, const BenchProjection& proj);
 
 // A (p, q) torus knot tube around the z axis in the x-y plane: the curve
