@@ -145,6 +145,14 @@ public:
             if (std::find(benchSceneNames().begin(), benchSceneNames().end(), s) ==
                 benchSceneNames().end())
                 throw InputError("bench: --scenes: unknown scene '" + s + "'");
+        for (const std::string& p : o.projections)
+            if (std::none_of(benchProjections().begin(), benchProjections().end(),
+                             [&](const BenchProjection& b) { return b.name == p; }))
+                throw InputError("bench: --projections: unknown projection '" + p + "'");
+        for (const BenchProjection& b : benchProjections())
+            if (o.projections.empty() || b.name == "perspective" ||
+                std::find(o.projections.begin(), o.projections.end(), b.name) != o.projections.end())
+                projections_.push_back(b);
     }
 
     void run() {
@@ -233,7 +241,7 @@ private:
             const long tris = sceneTriangles(w->scene), spheres = sceneSpheres(w->scene);
             say("sweep: %s (%ld triangles, %ld spheres, %dx%d, Embree build %.2f s)\n", name.c_str(),
                 tris, spheres, mode_.width, mode_.height, w->buildSeconds);
-            for (const BenchProjection& proj : benchProjections()) {
+            for (const BenchProjection& proj : projections_) {
                 w->setProjections({projectionFor(w->scene, proj)});
                 auto head = [&](const char* method, double tol) {
                     csv << name << proj.name << method << tol << w->rs.width << w->rs.height
@@ -350,7 +358,7 @@ private:
         for (const std::string& name : scenes_) {
             auto w = world(name, mode_.width, mode_.height);
             double base = 0, baseVis = 0;
-            for (const BenchProjection& proj : benchProjections()) {
+            for (const BenchProjection& proj : projections_) {
                 w->setProjections({projectionFor(w->scene, proj)});
                 const TraceRun shaded = traceRun(mode_, *w, mode_.baselineTol, true, mode_.repeats, mode_.budget);
                 const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, mode_.budget);
@@ -569,6 +577,7 @@ private:
     const BenchOptions& opt_;
     Mode mode_;
     std::vector<std::string> scenes_;
+    std::vector<BenchProjection> projections_;  // the sweep's and the baseline's, perspective first
 };
 
 }  // namespace

@@ -17,7 +17,7 @@ Command addBenchCommand(CLI::App& app) {
         bool noChordStreams = false;
         bool noOccupancy = false;
         int planBlock = 0;
-        std::vector<std::string> sections, scenes;
+        std::vector<std::string> sections, scenes, projections;
         int width = 0, height = 0;
         long knot = 0;
     };
@@ -44,6 +44,9 @@ Command addBenchCommand(CLI::App& app) {
     sub->add_option("--scenes", opt->scenes,
                     "only these: still-life sphere-grid workshop knot (default: all)")
         ->delimiter(',');
+    sub->add_option("--projections", opt->projections,
+                    "sweep and baseline: only these projections, with perspective, the baseline's base (default: all)")
+        ->delimiter(',');
     sub->add_option("--width", opt->width, "sweep image width (default 320, quick 160)")
         ->check(positiveInt());
     sub->add_option("--height", opt->height, "sweep image height (default 240, quick 120)")
@@ -63,6 +66,7 @@ Command addBenchCommand(CLI::App& app) {
         o.quiet = common->quiet;
         o.sections = opt->sections;
         o.scenes = opt->scenes;
+        o.projections = opt->projections;
         o.width = opt->width;
         o.height = opt->height;
         o.knotTriangles = opt->knot;

@@ -27,6 +27,7 @@ struct BenchOptions {
     bool quiet = false;      // no line per run
     std::vector<std::string> sections;  // empty: all (sweep baseline embree pixels triangles subsets)
     std::vector<std::string> scenes;    // empty: all bench scenes
+    std::vector<std::string> projections;  // sweep and baseline: only these (and perspective); empty: all
     int width = 0, height = 0;          // 0: by mode (full 320x240, quick 160x120)
     long knotTriangles = 0;             // the knot scene's mesh; 0: full 1M, quick 200k
     bool tilePlans = true;              // false: every warped ray plans its own slabs
