@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <functional>
 #include <thread>
+#include <time.h>
 
 namespace cz {
 namespace {
@@ -74,6 +75,13 @@ int threadsNow() {
     return int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
 }
 
+// CPU seconds of the whole process so far (every thread, user and system).
+double processCpuSeconds() {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
 double secondsSince(std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
@@ -81,14 +89,21 @@ double secondsSince(std::chrono::steady_clock::time_point t) {
 // Runs `f` (which returns its own seconds) at least `minRuns` times, and again
 // (up to 50) while the runs so far took less than `budget` seconds; the best
 // time. A budget rides out the machine's bursts of noise on short renders.
-double bestOf(int minRuns, double budget, const std::function<double()>& f) {
-    double best = kInf, total = 0.0;
+//
+// `cpu`, where given: the least CPU time of the process (every thread, user and
+// system) over the same runs. It counts only the time the process ran, so on a
+// machine shared with other jobs it is steadier than the wall time.
+double bestOf(int minRuns, double budget, const std::function<double()>& f, double* cpu = nullptr) {
+    double best = kInf, total = 0.0, bestCpu = kInf;
     for (int run = 0; run < std::max(minRuns, 50); ++run) {
         if (run >= minRuns && total >= budget) break;
+        const double c0 = processCpuSeconds();
         const double s = f();
+        bestCpu = std::min(bestCpu, processCpuSeconds() - c0);
         best = std::min(best, s);
         total += s;
     }
+    if (cpu) *cpu = bestCpu;
     return best;
 }
 
@@ -97,6 +112,7 @@ struct Run {
     Image image;  // of the first run
     Stats stats;
     double seconds = 0.0;  // the best run's
+    double cpu = 0.0;      // the least CPU time of a run (bestOf)
 };
 using TraceRun = Run<RenderStats>;
 using RasterRun = Run<RasterStats>;
@@ -111,7 +127,7 @@ Run<Stats> timedRun(int minRuns, double budget, Render&& render) {
         Image img = render(st);
         if (!have) r.image = std::move(img), r.stats = st, have = true;
         return st.seconds;
-    });
+    }, &r.cpu);
     return r;
 }
 
@@ -354,25 +370,30 @@ private:
         Csv csv(opt_.out / "baseline.csv",
                 {"scene", "projection", "width", "height", "spp", "threads", "tol_px", "seconds",
                  "ratio_to_perspective", "seconds_visibility", "ratio_visibility",
-                 "chords_per_ray", "segments_per_pixel", "straight_rays", "walked_fraction"});
+                 "chords_per_ray", "segments_per_pixel", "straight_rays", "walked_fraction",
+                 "cpu_seconds", "cpu_ratio_to_perspective", "cpu_seconds_visibility", "cpu_ratio_visibility"});
         for (const std::string& name : scenes_) {
             auto w = world(name, mode_.width, mode_.height);
-            double base = 0, baseVis = 0;
+            double base = 0, baseVis = 0, baseCpu = 0, baseCpuVis = 0;
             for (const BenchProjection& proj : projections_) {
                 w->setProjections({projectionFor(w->scene, proj)});
                 const TraceRun shaded = traceRun(mode_, *w, mode_.baselineTol, true, mode_.repeats, mode_.budget);
                 const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, mode_.budget);
-                if (proj.name == "perspective") base = shaded.seconds, baseVis = vis.seconds;
+                if (proj.name == "perspective")
+                    base = shaded.seconds, baseVis = vis.seconds, baseCpu = shaded.cpu, baseCpuVis = vis.cpu;
                 csv << name << proj.name << w->rs.width << w->rs.height << w->rs.spp << threadsNow()
                     << mode_.baselineTol << shaded.seconds << shaded.seconds / base << vis.seconds
                     << vis.seconds / baseVis << shaded.stats.chordsPerRay()
                     << shaded.stats.segmentsPerPixel()
                     << std::string(w->rs.projections[0].model.raysAreStraight() ? "yes" : "no")
-                    << double(shaded.stats.walkedRays) / double(std::max(1L, shaded.stats.subsetRays));
+                    << double(shaded.stats.walkedRays) / double(std::max(1L, shaded.stats.subsetRays))
+                    << shaded.cpu << shaded.cpu / baseCpu << vis.cpu << vis.cpu / baseCpuVis;
                 csv.end();
-                say("baseline: %-11s %-11s %.4f s (x%.2f), visibility %.4f s (x%.2f), %.2f chords/ray\n",
+                say("baseline: %-11s %-11s %.4f s (x%.2f), visibility %.4f s (x%.2f), %.2f chords/ray; "
+                    "CPU %.4f s (x%.2f), visibility %.4f s (x%.2f)\n",
                     name.c_str(), proj.name.c_str(), shaded.seconds, shaded.seconds / base,
-                    vis.seconds, vis.seconds / baseVis, shaded.stats.chordsPerRay());
+                    vis.seconds, vis.seconds / baseVis, shaded.stats.chordsPerRay(), shaded.cpu,
+                    shaded.cpu / baseCpu, vis.cpu, vis.cpu / baseCpuVis);
             }
         }
     }
@@ -386,7 +407,9 @@ private:
                  "cezanne_throughput_over_best_bare16", "bare16_mrays_per_s",
                  "cezanne_mrays_per_s", "id_agreement", "native_ray16", "bare_scene_bytes",
                  "cezanne_scene_bytes", "bare16_gbuffer_s", "cezanne_throughput_over_bare16_gbuffer",
-                 "gbuffer_id_agreement", "gbuffer_depth_rel_diff_max"});
+                 "gbuffer_id_agreement", "gbuffer_depth_rel_diff_max", "cezanne_visibility_cpu_s",
+                 "best_bare16_cpu_s", "bare16_gbuffer_cpu_s", "cpu_cezanne_over_best_bare16",
+                 "cpu_cezanne_over_bare16_gbuffer"});
         for (const std::string& name : scenes_) {
             auto w = world(name, mode_.embreeWidth, mode_.embreeHeight);
             const TraceRun vis = traceRun(mode_, *w, mode_.baselineTol, false, mode_.repeats, mode_.budget);
@@ -396,18 +419,19 @@ private:
             const double z0 = std::max(range[0], w->rs.nearClip), z1 = range[1];
             BareTrace ids;
             long hitsFlat = -1, hitsTwoLevel = -1;
-            auto bareBest = [&](int packet, RTCScene over = nullptr) {
+            auto bareBest = [&](int packet, RTCScene over = nullptr, double* cpu = nullptr) {
                 return bestOf(mode_.repeats, mode_.budget, [&] {
                     BareTrace t = bare.trace(packet, z0, z1, packet == 16 && ids.ids.empty(), over);
                     if (packet == 16) (over ? hitsTwoLevel : hitsFlat) = t.hits;
                     if (!t.ids.empty()) ids = std::move(t);
                     return t.seconds;
-                });
+                }, cpu);
             };
-            const double b16 = bareBest(16), b8 = bareBest(8), b1 = bareBest(1);
+            double cpu16 = 0, cpu16two = 0;
+            const double b16 = bareBest(16, nullptr, &cpu16), b8 = bareBest(8), b1 = bareBest(1);
             // The same packets over cezanne's own two-level scene: the layout the
             // renderer traces, so the faster of the two is the limit to compare with.
-            const double b16two = bareBest(16, w->embree->subsetScene(0));
+            const double b16two = bareBest(16, w->embree->subsetScene(0), &cpu16two);
             if (hitsTwoLevel != hitsFlat)
                 throw RenderError("bench: the flat and two-level bare loops disagree on " + name);
             const double bestBare = std::min(b16, b16two);
@@ -427,9 +451,11 @@ private:
             const double agree = double(same) / double(img.pixels.size());
             // The bare loop that writes cezanne's G-buffer, and how close its pixels are.
             Image gbuf;
+            double cpuG = 0;
             const double bG = bestOf(mode_.repeats, mode_.budget, [&] {
                 return traceBareGBuffer(w->rs, *w->embree, z0, z1, gbuf).seconds;
-            });
+            }, &cpuG);
+            const double cpuBare = std::min(cpu16, cpu16two);
             long sameG = 0;
             double depthDiff = 0.0;
             for (size_t k = 0; k < img.pixels.size(); ++k) {
@@ -446,11 +472,15 @@ private:
                 << b16two << b16 / vis.seconds << bestBare / vis.seconds << mrays / b16 << mrays / vis.seconds
                 << agree
                 << std::string(bare.nativePacket16() ? "yes" : "no") << bare.memoryBytes()
-                << w->embree->memoryBytes() << bG << bG / vis.seconds << agreeG << depthDiff;
+                << w->embree->memoryBytes() << bG << bG / vis.seconds << agreeG << depthDiff << vis.cpu
+                << cpuBare << cpuG << cpuBare / vis.cpu << cpuG / vis.cpu;
             csv.end();
             say("embree: %-11s bare16 writing the G-buffer %.4f s (cezanne at %.2fx of it), ids agree %.5f, "
                 "depth within %.1e\n",
                 name.c_str(), bG, bG / vis.seconds, agreeG, depthDiff);
+            say("embree: %-11s CPU: cezanne visibility %.4f s, bare16 %.4f s (cezanne at %.2fx), "
+                "bare16 writing the G-buffer %.4f s (cezanne at %.2fx)\n",
+                name.c_str(), vis.cpu, cpuBare, cpuBare / vis.cpu, cpuG, cpuG / vis.cpu);
             say("embree: %-11s cezanne visibility %.4f s, bare16 %.4f s (cezanne at %.2fx of bare), "
                 "over the two-level scene %.4f s, bare8 %.4f, bare1 %.4f, through EmbreeScene %.4f s, "
                 "ids agree %.5f\n",
