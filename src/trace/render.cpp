@@ -82,16 +82,26 @@ void tileSamples(const RenderContext& ctx, const TileRect& t, std::vector<Sample
     const int spp = ctx.rs.spp, W = ctx.rs.width;
     out.resize(size_t(t.i1 - t.i0) * size_t(t.j1 - t.j0) * size_t(spp));
     Sample* sm = out.data();
-    for (int j = t.j0; j < t.j1; ++j)
-        for (int i = t.i0; i < t.i1; ++i)
-            for (int s = 0; s < spp; ++s, ++sm) {  // field by field: no temporary to copy
-                const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
-                const Vec2 o = ctx.filter.offset(samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, ctx.settings.seed));
-                sm->i = i, sm->j = j, sm->offset = o;
-                sm->X = ctx.metric.screenPoint(i + o.x, j + o.y);
-                sm->block = ((j - t.j0) / ctx.B) * ctx.blocksAcross + (i - t.i0) / ctx.B;
-                sm->inTile = Vec2((i + o.x - t.i0 + ctx.pad) / (t.i1 - t.i0 + 2.0 * ctx.pad),
-                                  (j + o.y - t.j0 + ctx.pad) / (t.j1 - t.j0 + 2.0 * ctx.pad));
+    const double w = t.i1 - t.i0 + 2.0 * ctx.pad, h = t.j1 - t.j0 + 2.0 * ctx.pad;
+    // Pixels in kQuad x kQuad squares, the squares in rows: Embree packs a stream's
+    // consecutive rays into packets, and a square's rays stay closer together than
+    // a row's.
+    for (int qj = t.j0; qj < t.j1; qj += kQuad)
+        for (int qi = t.i0; qi < t.i1; qi += kQuad)
+            for (int j = qj; j < std::min(t.j1, qj + kQuad); ++j) {
+                const int blockRow = ((j - t.j0) / ctx.B) * ctx.blocksAcross;
+                for (int i = qi; i < std::min(t.i1, qi + kQuad); ++i) {
+                    const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
+                    const int block = blockRow + (i - t.i0) / ctx.B;
+                    for (int s = 0; s < spp; ++s, ++sm) {  // field by field: no temporary to copy
+                        const Vec2 o = ctx.filter.offset(
+                            samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, ctx.settings.seed));
+                        sm->i = i, sm->j = j, sm->offset = o;
+                        sm->X = ctx.metric.screenPoint(i + o.x, j + o.y);
+                        sm->block = block;
+                        sm->inTile = Vec2((i + o.x - t.i0 + ctx.pad) / w, (j + o.y - t.j0 + ctx.pad) / h);
+                    }
+                }
             }
 }
 

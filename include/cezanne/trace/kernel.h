@@ -56,7 +56,11 @@ struct Sample {
     Vec2 inTile;  // where in the tile, [0, 1]^2
 };
 
-// A tile's samples, pixel by pixel in rows from the top left, spp a pixel.
+// A tile's samples, spp a pixel, a pixel's consecutive: the pixels in squares of
+// kQuad x kQuad (clipped at the tile's edge), the squares in rows from the top
+// left, and the pixels of a square in rows. Which samples a batch holds, and in
+// what order, decides nothing but speed.
+constexpr int kQuad = 4;
 void tileSamples(const RenderContext& ctx, const TileRect& t, std::vector<Sample>& out);
 
 // Where a sample is in its block of the tile's plans, [0, 1]^2 from the block's
