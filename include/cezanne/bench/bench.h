@@ -8,8 +8,10 @@
 //                    ray, segments per pixel, triangles, error against the reference
 //   crosscheck.csv   the reference (render at tol 0.001) against raster at its
 //                    finest tol
-//   baseline.csv     each projection's time over perspective's (tol 0.05)
+//   baseline.csv     each projection's time over perspective's (tol 0.05), wall
+//                    clock and process CPU
 //   embree.csv       cezanne's visibility against bare rtcIntersect16/8/1 loops
+//                    (wall clock, and CPU against the bare16 ones)
 //   scaling_pixels.csv, scaling_triangles.csv, scaling_subsets.csv
 //   machine.csv      CPU, threads, Embree version, resolution of each section
 #pragma once
