@@ -8,8 +8,10 @@
 //                    ray, segments per pixel, triangles, error against the reference
 //   crosscheck.csv   the reference (render at tol 0.001) against raster at its
 //                    finest tol
-//   baseline.csv     each projection's time over perspective's (tol 0.05)
+//   baseline.csv     each projection's time over perspective's (tol 0.05), wall
+//                    clock and process CPU
 //   embree.csv       cezanne's visibility against bare rtcIntersect16/8/1 loops
+//                    (wall clock, and CPU against the bare16 ones)
 //   scaling_pixels.csv, scaling_triangles.csv, scaling_subsets.csv
 //   machine.csv      CPU, threads, Embree version, resolution of each section
 #pragma once
@@ -27,6 +29,7 @@ struct BenchOptions {
     bool quiet = false;      // no line per run
     std::vector<std::string> sections;  // empty: all (sweep baseline embree pixels triangles subsets)
     std::vector<std::string> scenes;    // empty: all bench scenes
+    std::vector<std::string> projections;  // sweep and baseline: only these (and perspective); empty: all
     int width = 0, height = 0;          // 0: by mode (full 320x240, quick 160x120)
     long knotTriangles = 0;             // the knot scene's mesh; 0: full 1M, quick 200k
     bool tilePlans = true;              // false: every warped ray plans its own slabs
