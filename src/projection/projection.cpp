@@ -292,6 +292,7 @@ Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
     };
     const double uFar = std::min(kUMax, std::log(1e12 * (dist + z + glm::length(c))));
     double hi = kInf, fold = kInf, u = lo;
+    double foldSlope = 0.0;  // H' at `fold`
     bool converged = false;
     for (double step = 2.0; hi == kInf && fold == kInf; step *= 2.0) {
         // H still below 0 a trillion scene scales out: nothing there can be seen
@@ -303,24 +304,46 @@ Inverse Projection::solveAlongHalfLine(const Vec2& X, const Vec2& c, double nz,
             // Left the monotone branch, or a Newton step below the resolution of u
             // at the root: lo (on the branch) is then the root to rounding.
             if (std::abs(flo.H) <= 1e-12) u = lo, converged = true, hi = lo;
-            else fold = u;
+            else fold = u, foldSlope = f.dH;
         } else if (std::abs(f.H) <= 1e-14) converged = true, hi = u;
         else if (f.H > 0.0) hi = u;
         else lo = u, flo = f;
     }
-    // The branch folds before the root: find its top by bisection on the sign of
-    // H'; if H reaches 0 first, that brackets the root, else X is beyond the fold.
+    // The branch folds before the root: find its top, where H' = 0, in the
+    // bracket [lo, fold]; if H reaches 0 first, that brackets the root, else X is
+    // beyond the fold. Regula falsi on H' (linear in u near the top) with the
+    // Illinois rule, so the bracket closes from both sides; a halving where fold
+    // is off the branch without H' <= 0 there (H fell, a jump past a valley).
+    // Where H' is a straight line it lands on the top in one step, where the
+    // bisection took ~42 (1e-13 from a bracket of 0.4).
+    double loSlope = flo.dH;
+    int lastMoved = 0;  // +1: lo moved last, -1: fold did
     while (hi == kInf) {
-        if (fold - lo <= 1e-13 * std::max(1.0, std::abs(lo))) {
+        const double width = fold - lo, minWidth = 1e-13 * std::max(1.0, std::abs(lo));
+        if (width <= minWidth) {
             if (std::abs(flo.H) > 1e-12) return {InverseStatus::Fold, {}, {}};
             u = lo, converged = true, hi = lo;  // lo is the root to rounding
             break;
         }
-        const double m = 0.5 * (lo + fold);
+        double m = 0.5 * (lo + fold);
+        if (foldSlope <= 0.0 && loSlope > 0.0) {
+            m = lo + width * (loSlope / (loSlope - foldSlope));
+            // At least a quarter of the closing width inside: the last step
+            // closes the bracket over the top instead of creeping up to it.
+            m = std::clamp(m, lo + 0.25 * minWidth, fold - 0.25 * minWidth);
+        }
         const Eval f = eval(m);
-        if (!(f.dH > 0.0) || f.H <= flo.H) fold = m;
-        else if (f.H >= 0.0) hi = m;
-        else lo = m, flo = f;
+        if (!(f.dH > 0.0) || f.H <= flo.H) {
+            fold = m, foldSlope = f.dH;
+            if (lastMoved < 0) loSlope *= 0.5;
+            lastMoved = -1;
+        } else if (f.H >= 0.0) {
+            hi = m;
+        } else {
+            lo = m, flo = f, loSlope = f.dH;
+            if (lastMoved > 0) foldSlope *= 0.5;
+            lastMoved = 1;
+        }
     }
     // The root in [lo, hi]: Newton, kept inside the bracket, else bisection.
     if (!converged) {
