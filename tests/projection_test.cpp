@@ -172,6 +172,42 @@ TEST(Projection, FoldDepthIsWhereTheCurveEnds) {
     EXPECT_TRUE(std::isnan(Q.foldDepth({0.5, 0.3}, 1.0, {0.1, 0.1}, 2.0)));
 }
 
+// The radial inverse (a sphere with C = 0, a cylinder with C_x = 0: one equation
+// in t = r / z) agrees with the half-line search, which it replaces there: the
+// same status and the same point, for n with and without a fold, on a grid of
+// screen points and depths. The search is reached by moving C off the axis by
+// 1e-12 (the sphere) or by a C_x of 1e-12 (the cylinder). Points within 1e-6 of
+// the fold (by foldDepth) are left out, where the two may round either way.
+TEST(Projection, RadialInverseAgreesWithTheSearch) {
+    int compared = 0, folds = 0;
+    for (const Surface& surface : {Surface(SphereSurface{1.5}), Surface(CylinderSurface{1.5})}) {
+        // The cylinder's problem stays radial with C_y != 0.
+        const Vec2 c = std::holds_alternative<SphereSurface>(surface) ? Vec2(0.0) : Vec2(0.0, 0.2);
+        for (double n : {-3.0, -2.0, -1.5, -0.5, 0.5, 2.0, -2.0 + 1e-9}) {
+            const Projection R = makeProjection(surface, {n, n, n, n}, {c, c, c, c});
+            const Vec2 off = c + Vec2(1e-12, 0.0);
+            const Projection S = makeProjection(surface, {n, n, n, n}, {off, off, off, off});
+            for (double x : {-1.3, -0.4, 0.0, 0.05, 0.7, 2.0})
+                for (double y : {-0.9, 0.1, 0.6})
+                    for (double z : {0.3, 1.0, 2.5, 7.0}) {
+                        const Vec2 X(x, y);
+                        // Away from the fold's depth for this X (where there is one).
+                        const double zf = R.foldDepth(X, 1e-6, Vec2(0.0), 1e6);
+                        if (std::isfinite(zf) && std::abs(z - zf) <= 1e-6 * zf) continue;
+                        const Inverse a = R.inverse(X, z), b = S.inverse(X, z);
+                        ++compared;
+                        ASSERT_EQ(a.status, b.status) << n << " " << x << " " << y << " " << z;
+                        folds += a.status == InverseStatus::Fold;
+                        if (!a.ok()) continue;
+                        EXPECT_LE(glm::length(a.p - b.p), 1e-9 * (1.0 + glm::length(a.p))) << n << " " << x << " " << y << " " << z;
+                        EXPECT_LE(glm::length(R.forward(a.p) - X), 1e-12 * (1.0 + glm::length(X)));
+                    }
+        }
+    }
+    EXPECT_GT(compared, 900);
+    EXPECT_GT(folds, 50);  // both statuses were compared
+}
+
 // The sphere with n = -1 covers a disk of radius R: outside, no preimage.
 TEST(Projection, SphereDiskHasNoPreimageOutside) {
     const Projection P = makeProjection(SphereSurface{2.0}, {-1, -1, -1, -1}, {});

@@ -10,14 +10,19 @@ namespace {
 constexpr double kLogGMax = 700.0;  // exp(700) ~ 1e304: finite
 
 // log z where g = (z / zs)^n needs it: not for n = 0 or +-1.
-inline double logZFor(double nz, double z) { return nz == 0.0 || nz == 1.0 || nz == -1.0 ? 0.0 : std::log(z); }
+inline double logZFor(double nz, double z) {
+    return nz == 0.0 || nz == 1.0 || nz == -1.0 || nz == 2.0 || nz == -2.0 ? 0.0 : std::log(z);
+}
 
 // g = (z / zs)^n, as exp of the clamped log g (logZ = logZFor(nz, z)); n = +-1
-// as a plain ratio (the common case, and exact), within the same clamp.
+// as a plain ratio (the common case, and exact), n = +-2 as its square (the
+// fold's n: no log and exp in every T of its chord tests), within the same clamp.
 inline double scaleFactor(double nz, double z, double logZ, double zs) {
     constexpr double kGMax = 1.0142320547350045e304, kGMin = 9.8596765437597708e-305;  // e^+-700
     if (nz == -1.0) return std::clamp(zs / z, kGMin, kGMax);
     if (nz == 1.0) return std::clamp(z / zs, kGMin, kGMax);
+    if (nz == -2.0) return std::clamp((zs / z) * (zs / z), kGMin, kGMax);
+    if (nz == 2.0) return std::clamp((z / zs) * (z / zs), kGMin, kGMax);
     return std::exp(std::clamp(nz * (logZ - std::log(zs)), -kLogGMax, kLogGMax));
 }
 inline double scaleFactor(double nz, double z, double zs) { return scaleFactor(nz, z, logZFor(nz, z), zs); }
@@ -57,6 +62,57 @@ struct HalfLine {
         return {u + nz * (logZ - std::log(ss.zs)) - logDist, foldAt(surface, nz, s, c, z, ss)};
     }
 };
+
+// The radial problem of a sphere surface with C = 0 and a cylinder with C_x = 0
+// (projection.h): the principal root t >= 0 of phi(t) = t (1 + t^2)^(n/2) = w,
+// given log w. phi' = (1 + t^2)^(n/2 - 1) (1 + (1 + n) t^2) > 0 up to the top
+// t_f^2 = -1 / (1 + n) where n < -1 (the fold; for n >= -1 there is none). In
+// v = log t it is psi(v) = v + (n/2) log(1 + t^2) - log w = 0, with psi' =
+// (1 + (1 + n) t^2) / (1 + t^2) (H' of the half-line) and psi'' = 2 n t^2 /
+// (1 + t^2)^2: concave for n < 0, so Newton from below the root climbs to it
+// without passing it, and convex for n > 0, so Newton from above comes down.
+struct RadialRoot {
+    InverseStatus status;
+    double t;
+};
+// n = -2 (w itself, no log): t / (1 + t^2) = w, a quadratic, folding at w = 1/2 (t = 1).
+RadialRoot radialRootSquare(double w) {
+    const double q = 1.0 - 4.0 * w * w;
+    if (!(q > 0.0)) return {InverseStatus::Fold, 0.0};
+    return {InverseStatus::Ok, 2.0 * w / (1.0 + std::sqrt(q))};
+}
+RadialRoot radialRoot(double n, double logW) {
+    if (n == -2.0) return radialRootSquare(std::exp(logW));
+    struct Psi {
+        double f, df;
+    };
+    auto psi = [&](double v) {
+        const double t2 = std::exp(2.0 * v);
+        return Psi{v + 0.5 * n * std::log1p(t2) - logW, (1.0 + (1.0 + n) * t2) / (1.0 + t2)};
+    };
+    // Start at v = log w: psi = (n/2) log(1 + w^2) there, below the root for
+    // n < 0 and above it for n > 0 (phi(t) < t for n < 0, and w < phi(t_f) < t_f).
+    double v = logW, vTop = kInf;
+    if (n < -1.0) {
+        const double t2 = -1.0 / (1.0 + n);
+        vTop = 0.5 * std::log(t2);
+        const double top = psi(vTop).f;
+        if (!(top > 0.0)) return {InverseStatus::Fold, 0.0};
+        // Near the top psi is a parabola: from its root on the rising side where
+        // that is closer (Newton alone crawls there, the root being nearly double).
+        const double bend = -n * t2 / ((1.0 + t2) * (1.0 + t2));  // -psi''(vTop) / 2
+        v = std::max(v, vTop - std::sqrt(top / bend));
+    }
+    for (int iter = 0; iter < 100; ++iter) {
+        const Psi f = psi(v);
+        if (!(f.df > 0.0)) return {InverseStatus::Fold, 0.0};
+        double next = v - f.f / f.df;
+        if (!(next < vTop)) next = 0.5 * (v + vTop);  // never over the top
+        if (!(std::abs(next - v) > 1e-15 * std::max(1.0, std::abs(v)))) break;
+        v = next;
+    }
+    return {InverseStatus::Ok, std::exp(v)};
+}
 
 }  // namespace
 
@@ -166,7 +222,42 @@ Inverse Projection::inverse(const Vec2& X, double z) const {
             return finish({sx, c.y + d.y / g}, z);
         }
     }
+    if (radialAt(c)) return radialInverse(X, c, nz, z);
     return solveAlongHalfLine(X, c, nz, z);
+}
+
+bool Projection::radialAt(const Vec2& c) const {
+    return (std::holds_alternative<SphereSurface>(surface) && c == Vec2(0.0)) ||
+           (std::holds_alternative<CylinderSurface>(surface) && c.x == 0.0);
+}
+
+double Projection::radialLogW(const Vec2& X, double nz, double z) const {
+    // The sphere's radial coordinate is |s| (s along X, C = 0), the cylinder's
+    // |s_x|: |X|, or |X_x|, = g r = z^(1 + n) R^-n phi(r / z), as zs = R / sqrt(1 + t^2).
+    if (const auto* sp = std::get_if<SphereSurface>(&surface))
+        return std::log(glm::length(X)) + nz * std::log(sp->radius) - (1.0 + nz) * std::log(z);
+    return std::log(std::abs(X.x)) + nz * std::log(std::get<CylinderSurface>(surface).radius) -
+           (1.0 + nz) * std::log(z);
+}
+
+Inverse Projection::radialInverse(const Vec2& X, const Vec2& c, double nz, double z) const {
+    const bool sphere = std::holds_alternative<SphereSurface>(surface);
+    const double radius = sphere ? std::get<SphereSurface>(surface).radius : std::get<CylinderSurface>(surface).radius;
+    double t = 0.0;  // on the cylinder's axis plane (X_x = 0): s_x = 0
+    if (sphere || X.x != 0.0) {
+        // w = |X| (or |X_x|) z / R^2 for n = -2.
+        const RadialRoot r = nz == -2.0 ? radialRootSquare((sphere ? glm::length(X) : std::abs(X.x)) * z / (radius * radius))
+                                        : radialRoot(nz, radialLogW(X, nz, z));
+        if (r.status != InverseStatus::Ok) return {r.status, {}, {}};
+        t = r.t;
+    }
+    // s - C = (X - C) / g, with g that of the surface depth R / sqrt(1 + t^2).
+    const Vec2 d = X - c;
+    const Vec2 s = c + d / scaleFactor(nz, z, radius / std::sqrt(1.0 + t * t));
+    // As far out as the half-line's search goes (solveAlongHalfLine's uFar).
+    if (!isFinite(s) || !(glm::length(s - c) <= 1e12 * (glm::length(d) + z + glm::length(c))))
+        return {InverseStatus::NoPreimage, {}, {}};
+    return finish(s, z);
 }
 
 Projection::PlaneTerms Projection::planeTerms(double z) const {
@@ -181,7 +272,7 @@ Inverse Projection::inverseNear(const Vec2& X, double z, const Vec2& guess) cons
     const Vec2 c = centerAt(z);
     const Vec2 d = X - c;
     const double dist = glm::length(d);
-    if (nz == 0.0 || !(dist > 0.0)) return inverse(X, z);  // closed forms
+    if (nz == 0.0 || !(dist > 0.0) || radialAt(c)) return inverse(X, z);  // closed forms
     const Vec2 e = d / dist;
     const double rho0 = glm::dot(guess - c, e);
     if (!(rho0 > 0.0)) return refused;
@@ -190,7 +281,8 @@ Inverse Projection::inverseNear(const Vec2& X, double z, const Vec2& guess) cons
     double u = u0;
     for (int iter = 0; iter < 6; ++iter) {
         const HalfLine::Eval f = eval(u);
-        if (!(f.dH > 0.25) || std::abs(u - u0) > 0.02) return refused;
+        if (!(f.dH > 0.25)) return refused;
+        if (std::abs(u - u0) > 0.02) return refused;
         if (std::abs(f.H) <= 1e-12) return finish(c + std::exp(u) * e, z);
         u -= f.H / f.dH;
     }
@@ -369,6 +461,16 @@ double Projection::foldDepth(const Vec2& X, double zGood, const Vec2& sGood, dou
     const double nan = std::nan("");
     const double zLo = std::min(zGood, zBad), zHi = std::max(zGood, zBad);
     if (!(zLo > 0.0) || !(zHi > zLo) || std::holds_alternative<PlaneSurface>(surface)) return nan;
+    // The radial problem with n and C constant: w(z) rises as z^-(1 + n) to
+    // phi's top phi(t_f) there, t_f^2 = -1 / (1 + n).
+    if (nConstant() && centerConstant() && radialAt(C[0])) {
+        const double nz = n[0];
+        if (!(nz < -1.0)) return nan;
+        const double t2 = -1.0 / (1.0 + nz), logTop = 0.5 * std::log(t2) + 0.5 * nz * std::log1p(t2);
+        // log w(z) = log w(1) - (1 + n) log z.
+        const double zf = std::exp((radialLogW(X, nz, 1.0) - logTop) / (1.0 + nz));
+        return zf > zLo && zf < zHi ? zf : nan;
+    }
     // H and H' at (u, z): the half-line of depth z (C and n may vary with it).
     auto at = [&](double u, double z, HalfLine::Eval& f) {
         const double nz = nAt(z);
@@ -430,6 +532,11 @@ Vec3 Projection::rayTangent(const Vec3& p) const {
     if (std::abs(det) > 0.0 && std::isfinite(det)) v -= glm::inverse(J) * dTdz;
     const Vec3 t(v.x, v.y, 1.0);
     return isFinite(t) ? glm::normalize(t) : glm::normalize(Vec3(p.x, p.y, p.z));
+}
+
+bool Projection::inverseClosed() const {
+    if (std::holds_alternative<PlaneSurface>(surface) || (nConstant() && n[0] == 0.0)) return true;
+    return centerConstant() && radialAt(C[0]);
 }
 
 bool Projection::nConstant() const { return n[0] == n[1] && n[1] == n[2] && n[2] == n[3]; }

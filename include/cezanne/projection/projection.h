@@ -188,11 +188,24 @@ struct Projection {
     // Whether n(z), C(z) are constant, and the warped rays are straight lines
     // (docs/projection.md): n = 0 on any surface; n = -1 with C = 0 on any surface; a plane
     // with n = -1 and constant C. Skew keeps straight rays straight.
+    // Whether T_z^-1 takes no search from a start at any depth: a plane; n = 0; a
+    // sphere with C = 0 or a cylinder with C_x = 0 throughout (the radial problem
+    // below). Then a guess from a neighbouring solution does not help.
+    bool inverseClosed() const;
+
     bool nConstant() const;
     bool centerConstant() const;
     bool raysAreStraight() const;
 
 private:
+    // Where the problem is radial: a sphere with C = 0 (g depends on |s| alone, s
+    // along X), a cylinder with C_x = 0 (g depends on s_x alone). Then T_z^-1 is
+    // one equation in t = r / z, r = |s| or |s_x|: t (1 + t^2)^(n/2) = w, w =
+    // |X| or |X_x| times R^n z^-(1 + n), solved in closed form or by a Newton that
+    // cannot pass the fold (projection.cpp); log w by radialLogW.
+    bool radialAt(const Vec2& c) const;
+    double radialLogW(const Vec2& X, double nz, double z) const;
+    Inverse radialInverse(const Vec2& X, const Vec2& c, double nz, double z) const;
     Inverse solveAlongHalfLine(const Vec2& X, const Vec2& C, double n, double z) const;
     Inverse finish(const Vec2& s, double z) const;
     // pointNear's point at distance rho from C along the unit e, |X - C| = dist.

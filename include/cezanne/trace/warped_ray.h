@@ -513,7 +513,7 @@ public:
                     const WarpedRaySettings& set, Near near, const Inverse* atZ0 = nullptr)
         : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
           straight_(proj.raysAreStraight()),
-          warmStart_(!straight_ && !std::holds_alternative<PlaneSurface>(proj.surface)) {
+          warmStart_(!straight_ && !proj.inverseClosed()) {
         if (!(z1 > z0)) {
             out_.flags |= kFlagNoInverse;
             state_ = State::Done;
@@ -549,7 +549,7 @@ public:
                     const PixelMetric& metric, const WarpedRaySettings& set, Near near)
         : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
           straight_(proj.raysAreStraight()),
-          warmStart_(!straight_ && !std::holds_alternative<PlaneSurface>(proj.surface)),
+          warmStart_(!straight_ && !proj.inverseClosed()),
           plan_(rest), planLeft_(rest ? restCount : 0) {
         anyInverse_ = true;
         out_.chords = out_.rays = chords;
@@ -816,7 +816,7 @@ private:
     const WarpedRaySettings& set_;
     Near near_;
     bool straight_;
-    bool warmStart_ = false;  // inverses are numeric: start them from known points
+    bool warmStart_ = false;  // inverses are numeric (not inverseClosed()): start them from known points
     WarpedRayHit out_;
     bool anyInverse_ = false;
     State state_ = State::Search;
