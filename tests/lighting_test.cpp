@@ -2,7 +2,9 @@
 // their size and shrink to a point light's shadow, shadow rays stay within their
 // budget, ambient occlusion darkens a corner, an environment lights a white sphere
 // as the analytic integral says, the filters' offsets follow their densities and
-// soften an edge with the radius, and all of it is the same at 1 and 2 threads.
+// soften an edge with the radius, and all of it is the same at 1 and 2 threads;
+// shadow streams return (mixed octants on a dirty stack, and the light scenes in
+// the order that once stalled a coherent stream) under a watchdog.
 #include "cezanne/common/error.h"
 #include "cezanne/image/exr.h"
 #include "cezanne/scene/parse.h"
@@ -16,9 +18,15 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <mutex>
+#include <thread>
 
 using namespace cz;
 
@@ -413,6 +421,85 @@ TEST(Lighting, SameImageAtOneAndTwoThreads) {
               0);
     for (const Pixel& p : one->image.pixels) ASSERT_TRUE(std::isfinite(p.r) && std::isfinite(p.g) && std::isfinite(p.b));
     EXPECT_EQ(one->stats.shadowRays, two->stats.shadowRays);
+}
+
+namespace {
+
+// Aborts the process when its scope lasts longer than `seconds`: a thread spinning
+// inside Embree cannot be stopped, and a test that hangs would hide the fault.
+class Watchdog {
+public:
+    Watchdog(const char* what, int seconds)
+        : thread_([this, what, seconds] {
+              std::unique_lock<std::mutex> lock(mutex_);
+              if (!wake_.wait_for(lock, std::chrono::seconds(seconds), [this] { return done_; })) {
+                  std::fprintf(stderr, "%s: still running after %d s: a shadow stream stalled\n", what, seconds);
+                  std::abort();
+              }
+          }) {}
+    ~Watchdog() {
+        {
+            std::lock_guard<std::mutex> lock(mutex_);
+            done_ = true;
+        }
+        wake_.notify_one();
+        thread_.join();
+    }
+
+private:
+    std::mutex mutex_;
+    std::condition_variable wake_;
+    bool done_ = false;
+    std::thread thread_;  // last: it starts once the rest is built
+};
+
+// Leaves non-zero bytes on the stack below the caller, as earlier calls do: Embree
+// 3.13's AVX-512 coherent occlusion path read such bytes as ray-mask bits.
+__attribute__((noinline)) void dirtyStack() {
+    volatile unsigned char junk[1 << 18];
+    for (size_t k = 0; k < sizeof junk; ++k) junk[k] = 0xff;
+}
+
+}  // namespace
+
+TEST(ShadowStream, MixedOctantsOnADirtyStackReturn) {
+    // A wall in front of the eye; 16 rays fanning up and down (two octants), some
+    // blocked by it, some passing over it. With the coherent hint, Embree 3.13.5
+    // (AVX-512) never returned from this batch.
+    const auto r = render(
+        "[image]\nwidth = 4\nheight = 4\n[camera]\neye = [0, 0, 5]\nlook_at = [0, 0, 0]\nfov = 40\n"
+        "[[object]]\nshape = \"box\"\nmin = [-1, -1, -0.1]\nmax = [1, 0.2, 0]\n");
+    const EmbreeScene scene(r->rs);
+    const Vec3 org = r->rs.camera.toEye(Vec3(0.0, 0.0, 5.0));
+    RTCRay rays[16];
+    bool expected[16];
+    int blocked = 0;
+    for (int k = 0; k < 16; ++k) {
+        const Vec3 to = r->rs.camera.toEye(Vec3(0.05 * (k % 4), -0.6 + 0.1 * k, 0.0));
+        const Vec3 dir = glm::normalize(to - org);
+        EmbreeScene::setShadowRay(rays[k], org, dir, 10.0f);
+        expected[k] = scene.occluded(org, dir, 0.0f, 10.0f);
+        blocked += expected[k];
+    }
+    ASSERT_GT(blocked, 0);
+    ASSERT_LT(blocked, 16);
+    {
+        Watchdog dog("ShadowStream.MixedOctantsOnADirtyStackReturn", 120);
+        dirtyStack();
+        scene.occludedBatch(rays, 16);
+    }
+    for (int k = 0; k < 16; ++k) EXPECT_EQ(rays[k].tfar < 0.0f, expected[k]) << "ray " << k;
+}
+
+TEST(ShadowStream, LightScenesInTheOrderThatStalled) {
+    // One process: a disk's and a ball's soft shadows, then a rect light's (the
+    // order in which a coherent stream once spun for minutes).
+    Watchdog dog("ShadowStream.LightScenesInTheOrderThatStalled", 120);
+    EXPECT_GE(penumbraWidth("[[light]]\ntype = \"disk\"\nposition = [-2, 3, 0]\nradius = 0.75\n"), 4);
+    EXPECT_GE(penumbraWidth("[[light]]\ntype = \"sphere\"\nposition = [-2, 3, 0]\nradius = 0.75\n"), 4);
+    const auto rect = render(shadowScene(rectLight(1.0, 16), 16));
+    EXPECT_GE(rect->stats.shadowRays, 16L * rect->stats.samples * 9 / 10);
+    EXPECT_LE(rect->stats.shadowRays, 16L * rect->stats.samples);
 }
 
 TEST(Lighting, BadKeysAreOneClearError) {

@@ -365,10 +365,12 @@ void EmbreeScene::occludedBatch(RTCRay* rays, size_t count) const {
     if (count == 0) return;
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
-    // No RTC_INTERSECT_CONTEXT_FLAG_COHERENT: with it, Embree 3.13's stream path
-    // could spin for minutes in a process that had traced a sphere light's scene
-    // before (AreaLight tests run in one process); the default (incoherent) stream
-    // path does not.
+    // No RTC_INTERSECT_CONTEXT_FLAG_COHERENT. With it, Embree 3.13.5 as built for
+    // AVX-512 can loop forever on a stream whose rays lie in more than one octant:
+    // its 16-lane coherent occlusion packet stores its lane mask in 16 bits of a
+    // 64-bit stack slot and reads all 64 back, so stale bytes become lanes that never
+    // finish (docs/lighting.md has the evidence and a reproduction). The hint made
+    // the shadows no faster here anyway.
     rtcOccluded1M(world_.scene, &ctx, rays, unsigned(count), sizeof(RTCRay));
 }
 
