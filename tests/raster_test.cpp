@@ -1,7 +1,9 @@
 // Unit tests of the forward mapping (docs/projection.md): the tessellator is crack-free and
 // meets tol, a perspective sphere has its analytic silhouette, near_clip cuts
 // geometry open, what lies beyond a fold is dropped, the image does not depend on
-// the thread count, and `cezanne raster` writes the render's channels.
+// the thread count, `cezanne raster` writes the render's channels, and a --tol
+// too small for the image is refused from its estimate before any tessellation.
+#include "cezanne/common/error.h"
 #include "cezanne/image/exr.h"
 #include "cezanne/raster/raster.h"
 #include "cezanne/raster/tessellate.h"
@@ -389,4 +391,50 @@ TEST(Raster, CommandWritesTheRenderChannels) {
     EXPECT_TRUE(WIFEXITED(status));
     EXPECT_EQ(WEXITSTATUS(status), 2);
     std::filesystem::remove_all(dir);
+}
+
+namespace {
+
+// A ball of 1 filling much of a small image, under inverse perspective: its edges
+// bend, so the tessellation grows as --tol shrinks.
+std::string ballScene(const std::string& limits = "") {
+    return limits + header(16, 12, "eye = [0, 0, 5]\nlook_at = [0, 0, 0]") +
+           "[[projection]]\npreset = \"inverse\"\n[[object]]\nshape = \"sphere\"\n";
+}
+
+}  // namespace
+
+TEST(RasterLimits, TheEstimateFollowsTheTessellation) {
+    // It errs high (splits come in powers of 4 per root), never far low.
+    for (const double tol : {0.05, 0.0125, 0.003}) {
+        const auto d = raster(ballScene(), tol);
+        EXPECT_GE(d->stats.estimatedTriangles, 0.9 * double(d->stats.triangles)) << tol;
+        EXPECT_LE(d->stats.estimatedTriangles, 5.0 * double(d->stats.triangles + d->stats.culledTriangles)) << tol;
+    }
+}
+
+TEST(RasterLimits, ATinyTolIsRefusedBeforeTessellating) {
+    try {
+        raster(ballScene(), 1e-9);
+        ADD_FAILURE() << "accepted --tol 1e-9";
+    } catch (const InputError& e) {
+        const std::string what = e.what();
+        EXPECT_EQ(what.rfind("--tol 1e-09: its tessellation would make about ", 0), 0u) << what;
+        EXPECT_NE(what.find("allowed for a 16 x 12 image (max_triangles_per_pixel = 16"), std::string::npos) << what;
+        // The bound it names is a tolerance that passes.
+        const size_t at = what.find("expected --tol >= ");
+        ASSERT_NE(at, std::string::npos) << what;
+        const double least = std::strtod(what.c_str() + at + 18, nullptr);
+        EXPECT_GT(least, 1e-9);
+        EXPECT_NO_THROW(raster(ballScene(), least));
+    }
+}
+
+TEST(RasterLimits, LimitsTableRaisesTheTriangleBudget) {
+    // Refused at 16 triangles a pixel (at least 1e5 added in all), drawn at 2000.
+    const double tol = 7e-5;
+    EXPECT_THROW(raster(ballScene(), tol), InputError);
+    const auto d = raster(ballScene("[limits]\nmax_triangles_per_pixel = 2000\n"), tol);
+    EXPECT_GT(d->stats.estimatedTriangles, 100000 + 16 * 16 * 12);  // what the default refused
+    EXPECT_GT(d->stats.triangles, 16 * 16 * 12);
 }

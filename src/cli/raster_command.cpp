@@ -63,8 +63,8 @@ Command addRasterCommand(CLI::App& app) {
         if (!common->quiet) {
             std::printf("%s: %dx%d, %d spp, %.3f s (tessellation %.3f s)\n", out.string().c_str(),
                         rs.width, rs.height, rs.spp, stats.seconds, stats.tessellateSeconds);
-            std::printf("  %ld triangles after tessellation (tol %.4g px), %ld vertices\n",
-                        stats.triangles, opt->tol, stats.vertices);
+            std::printf("  %ld triangles after tessellation (tol %.4g px; about %.3g estimated before), %ld vertices\n",
+                        stats.triangles, opt->tol, stats.estimatedTriangles, stats.vertices);
             if (stats.culledTriangles)
                 std::printf("  %ld triangles left out off the image\n", stats.culledTriangles);
             if (stats.offSheetTriangles)

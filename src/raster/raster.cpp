@@ -2,6 +2,8 @@
 // screen triangles into tiles, z-buffer each tile, then shade the visible samples.
 #include "cezanne/raster/raster.h"
 
+#include "cezanne/common/error.h"
+#include "cezanne/common/limits.h"
 #include "cezanne/common/progress.h"
 #include "cezanne/composite/composite.h"
 #include "cezanne/image/cryptomatte.h"
@@ -10,10 +12,13 @@
 #include "cezanne/trace/sampler.h"
 #include "cezanne/trace/shade.h"
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <optional>
 
 namespace cz {
@@ -88,6 +93,43 @@ struct Surfel {
     Vec3 p{0.0}, n{0.0}, color{0.0};
 };
 
+// What --tol may add in any image, however small: about a second of tessellation.
+constexpr double kMinSplitTriangles = 1e5;
+
+// Refuses a --tol whose tessellation, estimated, would make more triangles than
+// max_triangles_per_pixel allows beyond the unsplit ones, or than the memory limit
+// leaves after the image.
+void checkTessellationBudget(const TriangleEstimate& estimate, double tol, const ResolvedScene& rs,
+                             const Limits& lim) {
+    const double pixels = double(rs.width) * double(rs.height);
+    const double byPixels = estimate.roots() + std::max(kMinSplitTriangles, lim.maxTrianglesPerPixel * pixels);
+    const double image = pixels * (kBytesPerPixel + kBytesPerSample * rs.spp);
+    const double byMemory = lim.maxMemoryBytes > 0.0
+                                ? std::max(0.0, lim.maxMemoryBytes - image) / kBytesPerTessellatedTriangle
+                                : kInf;
+    const double cap = std::min(byPixels, byMemory);
+    const double n = estimate.triangles(tol);
+    if (n <= cap) return;
+    char head[160], tail[64];
+    std::snprintf(head, sizeof head, "--tol %g: its tessellation would make about %.3g triangles", tol, n);
+    // 0.5% up, so that the 3 digits printed do not round below the bound.
+    std::snprintf(tail, sizeof tail, ": expected --tol >= %.3g", 1.005 * estimate.smallestTol(cap));
+    std::string why;
+    if (byPixels <= byMemory) {
+        char what[256];
+        std::snprintf(what, sizeof what,
+                      ", more than the %.3g allowed for a %d x %d image (max_triangles_per_pixel = %g "
+                      "beyond the %.3g unsplit ones, at least %.3g in all; a scene may raise it in [limits])",
+                      byPixels, rs.width, rs.height, lim.maxTrianglesPerPixel, estimate.roots(),
+                      kMinSplitTriangles);
+        why = what;
+    } else {
+        why = " (" + formatBytes(n * kBytesPerTessellatedTriangle) + "), more than " +
+              memoryLimitText(lim) + " leaves after the image";
+    }
+    throw InputError(head + why + tail);
+}
+
 }  // namespace
 
 Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const RasterSettings& settings,
@@ -134,6 +176,23 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
         const ResolvedProjection& rp = rs.projections[size_t(projection)];
         return ScreenMap{&rp.model, rp.placement, rs.window, W, H};
     };
+    // What the --tol will cost, from every copy's unsplit triangles, refused before
+    // any of it is made (docs/limits.md).
+    const TriangleEstimate estimate = tbb::parallel_reduce(
+        tbb::blocked_range<size_t>(0, jobs.size()), TriangleEstimate{},
+        [&](const tbb::blocked_range<size_t>& range, TriangleEstimate acc) {
+            for (size_t k = range.begin(); k != range.end(); ++k) {
+                const Job& job = jobs[k];
+                acc.add(rootErrors(eyeSpaceMesh(sc.objects[size_t(job.objectId)], job.instanceId, rs.camera),
+                                   mapOf(job.projection), ts));
+            }
+            return acc;
+        },
+        [](TriangleEstimate a, const TriangleEstimate& b) {
+            a.merge(b);
+            return a;
+        });
+    checkTessellationBudget(estimate, ts.tol, rs, lim);
     tbb::parallel_for(size_t(0), jobs.size(), [&](size_t k) {
         Job& job = jobs[k];
         const Object& obj = sc.objects[size_t(job.objectId)];
@@ -394,6 +453,7 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
             st.culledTriangles += job.mesh.culled;
         }
         for (const TileStats& t : tileStats) st.hits += t.hits, st.foldPixels += t.fold;
+        st.estimatedTriangles = estimate.triangles(ts.tol);
         st.pixels = long(W) * H;
         st.tessellateSeconds = tessellated;
         st.seconds =

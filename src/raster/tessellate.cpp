@@ -47,6 +47,28 @@ public:
         return std::move(out_);
     }
 
+    // The worst edge error of each root triangle (tessellate.h): the roots run()
+    // would split, with the edges' first decisions; nothing is split further.
+    std::vector<double> rootErrors() {
+        std::vector<double> worst;
+        for (uint32_t t = 0; t < base_.triangles.size(); ++t) {
+            uint32_t poly[4];
+            const int count = clip(t, poly);
+            if (count == 0) continue;
+            const std::array<uint32_t, 3> roots[2] = {{poly[0], poly[1], poly[2]}, {poly[0], poly[2], poly[3]}};
+            for (int r = 0; r < (count == 4 ? 2 : 1); ++r) {
+                const auto& v = roots[r];
+                const Edge* e[3] = {&decide(v[0], v[1]), &decide(v[1], v[2]), &decide(v[2], v[0])};
+                if (offImage(v, e)) continue;
+                double err = 0.0;
+                for (const Edge* x : e)
+                    if (std::isfinite(x->err)) err = std::max(err, x->err);
+                worst.push_back(err);
+            }
+        }
+        return worst;
+    }
+
 private:
     // What an edge does, decided once from its two end points.
     struct Edge {
@@ -94,19 +116,26 @@ private:
         return id;
     }
 
-    void clipAndSplit(uint32_t t) {
+    // The part of base triangle t in front of near_clip: 0, 3 or 4 vertices.
+    int clip(uint32_t t, uint32_t (&poly)[4]) {
         const auto& tri = base_.triangles[t];
         bool front[3];
         int inFront = 0;
         for (int k = 0; k < 3; ++k) inFront += front[k] = base_.positions[tri[k]].z > zClip_;
-        if (inFront == 0) return;
-        uint32_t poly[4];
+        if (inFront == 0) return 0;
         int count = 0;
         for (int k = 0; k < 3; ++k) {
             const int l = (k + 1) % 3;
             if (front[k]) poly[count++] = baseVertex(tri[k]);
             if (front[k] != front[l]) poly[count++] = clipVertex(tri[k], tri[l]);
         }
+        return count;
+    }
+
+    void clipAndSplit(uint32_t t) {
+        uint32_t poly[4];
+        const int count = clip(t, poly);
+        if (count == 0) return;
         split({poly[0], poly[1], poly[2]}, t);
         if (count == 4) split({poly[0], poly[2], poly[3]}, t);
     }
@@ -316,6 +345,54 @@ BaseMesh eyeSpaceMesh(const Object& object, int instanceId, const CameraFrame& c
 Tessellation tessellate(const BaseMesh& base, const ScreenMap& map,
                         const TessellationSettings& settings) {
     return Tessellator(base, map, settings).run();
+}
+
+std::vector<double> rootErrors(const BaseMesh& base, const ScreenMap& map,
+                               const TessellationSettings& settings) {
+    return Tessellator(base, map, settings).rootErrors();
+}
+
+// A root with error e is split k times, each quartering the error, until
+// e / 4^k <= tol: 4^k triangles.
+double perRoot(double e, double tol) {
+    if (!(e > tol)) return 1.0;
+    return std::exp2(2.0 * std::ceil(0.5 * std::log2(e / tol)));
+}
+
+// Bin 0 holds errors up to 2^kLowest; bin b > 0 those up to 2^(kLowest + b / kPerOctave).
+double TriangleEstimate::upper(int bin) {
+    return std::exp2(double(kLowest) + double(bin) / kPerOctave);
+}
+
+void TriangleEstimate::add(const std::vector<double>& rootErrors) {
+    for (const double e : rootErrors) {
+        const double octaves = e > 0.0 ? std::log2(e) - kLowest : 0.0;
+        const int bin = std::clamp(int(std::ceil(octaves * kPerOctave)), 0, kBins - 1);
+        count_[size_t(bin)] += 1.0;
+    }
+    roots_ += double(rootErrors.size());
+}
+
+void TriangleEstimate::merge(const TriangleEstimate& other) {
+    for (size_t b = 0; b < count_.size(); ++b) count_[b] += other.count_[b];
+    roots_ += other.roots_;
+}
+
+double TriangleEstimate::triangles(double tol) const {
+    double n = 0.0;
+    for (int b = 0; b < kBins; ++b)
+        if (count_[size_t(b)] > 0.0) n += count_[size_t(b)] * perRoot(upper(b), tol);
+    return n;
+}
+
+double TriangleEstimate::smallestTol(double triangles) const {
+    // triangles(tol) falls as tol grows: bisect on log2(tol).
+    double lo = -1100.0, hi = kHighest + 1.0;  // 2^hi: no root splits
+    for (int k = 0; k < 100; ++k) {
+        const double mid = 0.5 * (lo + hi);
+        (this->triangles(std::exp2(mid)) <= triangles ? hi : lo) = mid;
+    }
+    return std::exp2(hi);
 }
 
 }  // namespace cz

@@ -249,6 +249,10 @@ Limits readLimits(TableReader& r) {
                           [](double m) { return m > 0.0 && m <= 1048576.0; })) {
         lim.maxFileBytes = *v * double(1 << 20);
     }
+    if (auto v = r.number("max_triangles_per_pixel", "a number in (0, 1000000]",
+                          [](double n) { return n > 0.0 && n <= 1e6; })) {
+        lim.maxTrianglesPerPixel = *v;
+    }
     r.finish();
     return lim;
 }

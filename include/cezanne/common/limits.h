@@ -27,6 +27,7 @@ struct Limits {
     double maxMemoryBytes;               // default: half of the physical memory
     int64_t maxInstances = 1'000'000;    // object copies in all (repeat included)
     double maxFileBytes = 512.0 * (1 << 20);  // each mesh file and EXR input
+    double maxTrianglesPerPixel = 16.0;  // raster: what --tol may add, a pixel (at least 1e5 in all)
     bool memoryRaised = false;           // max_memory_gb came from [limits]
 
     Limits();  // the defaults

@@ -39,6 +39,7 @@ struct RasterStats {
     double seconds = 0.0;             // all of it
     double tessellateSeconds = 0.0;
     long triangles = 0;               // after tessellation, drawn
+    double estimatedTriangles = 0.0;  // what the --tol check expected (culled ones too)
     long vertices = 0;
     long offSheetTriangles = 0;       // dropped beyond a fold
     long culledTriangles = 0;         // left out wholly off the image

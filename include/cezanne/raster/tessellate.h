@@ -94,4 +94,31 @@ struct Tessellation {
 Tessellation tessellate(const BaseMesh& base, const ScreenMap& map,
                         const TessellationSettings& settings);
 
+// What a tolerance will cost, before tessellating (docs/limits.md). rootErrors: for
+// each triangle tessellate() starts splitting from (after the near clip, less those
+// surely off the image), its largest edge midpoint error in pixels. Halving a
+// smooth edge quarters that error, so a root with error e ends in about
+// max(1, 2.16 e / tol) triangles (2.16: splits come in powers of 4). Edges beyond a fold or with no finite image are split
+// by sheetLimit, not tol, and count as unsplit.
+std::vector<double> rootErrors(const BaseMesh& base, const ScreenMap& map,
+                               const TessellationSettings& settings);
+
+// The root errors of every copy, binned (8 bins an octave, each counted at its
+// upper edge: the estimate errs high by at most 9%).
+class TriangleEstimate {
+public:
+    void add(const std::vector<double>& rootErrors);
+    void merge(const TriangleEstimate& other);
+    double roots() const { return roots_; }        // triangles before any split
+    double triangles(double tol) const;            // about how many tessellate() makes
+    double smallestTol(double triangles) const;    // the smallest tol within `triangles`
+
+private:
+    static constexpr int kPerOctave = 8, kLowest = -64, kHighest = 64;
+    static constexpr int kBins = (kHighest - kLowest) * kPerOctave + 1;
+    static double upper(int bin);
+    std::vector<double> count_ = std::vector<double>(size_t(kBins), 0.0);
+    double roots_ = 0.0;
+};
+
 }  // namespace cz
