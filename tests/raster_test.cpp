@@ -431,10 +431,11 @@ TEST(RasterLimits, ATinyTolIsRefusedBeforeTessellating) {
 }
 
 TEST(RasterLimits, LimitsTableRaisesTheTriangleBudget) {
-    // Refused at 16 triangles a pixel (at least 1e5 added in all), drawn at 2000.
-    const double tol = 7e-5;
-    EXPECT_THROW(raster(ballScene(), tol), InputError);
-    const auto d = raster(ballScene("[limits]\nmax_triangles_per_pixel = 2000\n"), tol);
+    // Refused at 1 triangle a pixel, drawn at 2000 (the floor of 1e5 in all, times
+    // the estimate's margin of 1e4: refused from about 1e9 estimated).
+    const double tol = 1e-9;
+    EXPECT_THROW(raster(ballScene("[limits]\nmax_triangles_per_pixel = 1\n"), tol), InputError);
+    const auto d = raster(ballScene("[limits]\nmax_triangles_per_pixel = 2000\n"), 7e-5);
     EXPECT_GT(d->stats.estimatedTriangles, 100000 + 16 * 16 * 12);  // what the default refused
     EXPECT_GT(d->stats.triangles, 16 * 16 * 12);
 }

@@ -95,6 +95,7 @@ struct Surfel {
 
 // What --tol may add in any image, however small: about a second of tessellation.
 constexpr double kMinSplitTriangles = 1e5;
+constexpr double kTrustMargin = 1e4;
 
 // Refuses a --tol whose tessellation, estimated, would make more triangles than
 // max_triangles_per_pixel allows beyond the unsplit ones, or than the memory limit
@@ -109,7 +110,10 @@ void checkTessellationBudget(const TriangleEstimate& estimate, double tol, const
                                 : kInf;
     const double cap = std::min(byPixels, byMemory);
     const double n = estimate.triangles(tol);
-    if (n <= cap) return;
+    // The estimate runs far high where a copy's image wraps past the eye or off the
+    // image (the splits there are culled): only a tol 1e4 times over the budget is
+    // refused from it; the rest is left to the tessellation's own guard.
+    if (n <= kTrustMargin * cap) return;
     char head[160], tail[64];
     std::snprintf(head, sizeof head, "--tol %g: its tessellation would make about %.3g triangles", tol, n);
     // 0.5% up, so that the 3 digits printed do not round below the bound.
