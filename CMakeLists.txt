@@ -102,9 +102,19 @@ target_link_libraries(cezanne PRIVATE cezanne_core)
 add_dependencies(cezanne cezanne_oiio)
 
 if(CZ_FUZZ_EDIT AND NOT CZ_FUZZ)
+  # Every harness, against the whole sanitized library: one build serves the suite
+  # under the sanitizers and the long fuzz runs (scripts/fuzz.sh, docs/fuzzing.md).
   add_executable(fuzz_edit fuzz/fuzz_edit.cpp)
-  target_link_libraries(fuzz_edit PRIVATE cezanne_core)
-  target_link_options(fuzz_edit PRIVATE -fsanitize=fuzzer)
+  add_executable(fuzz_scene fuzz/fuzz_scene.cpp)
+  add_executable(fuzz_obj fuzz/fuzz_mesh.cpp)
+  target_compile_definitions(fuzz_obj PRIVATE CZ_MESH_HINT="obj")
+  add_executable(fuzz_ply fuzz/fuzz_mesh.cpp)
+  target_compile_definitions(fuzz_ply PRIVATE CZ_MESH_HINT="ply")
+  add_executable(fuzz_exr fuzz/fuzz_exr.cpp)
+  foreach(h edit scene obj ply exr)
+    target_link_libraries(fuzz_${h} PRIVATE cezanne_core)
+    target_link_options(fuzz_${h} PRIVATE -fsanitize=fuzzer)
+  endforeach()
 endif()
 
 # The Python module (python/): build/python/cezanne/ holds the package, its

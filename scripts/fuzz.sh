@@ -7,6 +7,8 @@
 # fuzz_edit needs the whole library: it is built in the clang sanitizer build
 # (build-asan/, -DCZ_SANITIZE=ON -DCZ_FUZZ_EDIT=ON; the first build takes a while),
 # or with CZ_FUZZ_EDIT_RELEASE=1 against the release library of build/ (weaker).
+# CZ_FUZZ_ASAN=1 takes every harness from build-asan/ (the same build as the suite
+# under the sanitizers: no second compile of the input code when it is built).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SECONDS_EACH=${1:-600}
@@ -19,12 +21,13 @@ EB=${CZ_FUZZ_EDIT_BUILD_DIR:-build-asan}
 
 launcher=""
 command -v ccache >/dev/null && launcher="-DCMAKE_CXX_COMPILER_LAUNCHER=ccache"
-if [ ! -f "$B/CMakeCache.txt" ]; then
-  CC=clang CXX=clang++ cmake -S . -B "$B" -DCZ_FUZZ=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo $launcher >/dev/null
-fi
+ASAN=${CZ_FUZZ_ASAN:-0}
 targets=()
+asan_targets=()
 for h in "${HARNESSES[@]}"; do
-  if [ "$h" = edit ] && [ "${CZ_FUZZ_EDIT_RELEASE:-0}" = 1 ]; then
+  if [ "$h" != edit ] && [ "$ASAN" = 1 ]; then
+    asan_targets+=("fuzz_$h")
+  elif [ "$h" = edit ] && [ "${CZ_FUZZ_EDIT_RELEASE:-0}" = 1 ]; then
     # Quicker and weaker: only the harness (and the JSON parser it instantiates) is
     # instrumented, linked against the release library of build/ as the cezanne
     # binary is; the session's own code gets no coverage and no ASan checks.
@@ -34,16 +37,24 @@ for h in "${HARNESSES[@]}"; do
     nice -n 19 clang++ -std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -Iinclude \
       -I/usr/include/OpenEXR -I/usr/include/Imath fuzz/fuzz_edit.cpp -o "$B/edit-release/fuzz_edit" $libs -lpthread
   elif [ "$h" = edit ]; then
-    if ! grep -q '^CZ_FUZZ_EDIT:BOOL=ON' "$EB/CMakeCache.txt" 2>/dev/null; then
-      CC=clang CXX=clang++ cmake -S . -B "$EB" -DCZ_SANITIZE=ON -DCZ_FUZZ_EDIT=ON -DCZ_BUILD_PYTHON=OFF \
-        -DCZ_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo $launcher >/dev/null
-    fi
-    nice -n 19 cmake --build "$EB" -j"$(nproc)" --target fuzz_edit >/dev/null
+    asan_targets+=(fuzz_edit)
   else
     targets+=("fuzz_$h")
   fi
 done
-[ ${#targets[@]} -eq 0 ] || nice -n 19 cmake --build "$B" -j"$(nproc)" --target "${targets[@]}" >/dev/null
+if [ ${#asan_targets[@]} -gt 0 ]; then
+  if ! grep -q '^CZ_FUZZ_EDIT:BOOL=ON' "$EB/CMakeCache.txt" 2>/dev/null; then
+    CC=clang CXX=clang++ cmake -S . -B "$EB" -DCZ_SANITIZE=ON -DCZ_FUZZ_EDIT=ON -DCZ_BUILD_PYTHON=OFF \
+      -DCZ_BUILD_BENCH=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo $launcher >/dev/null
+  fi
+  nice -n 19 cmake --build "$EB" -j"$(nproc)" --target "${asan_targets[@]}" >/dev/null
+fi
+if [ ${#targets[@]} -gt 0 ]; then
+  if [ ! -f "$B/CMakeCache.txt" ]; then
+    CC=clang CXX=clang++ cmake -S . -B "$B" -DCZ_FUZZ=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo $launcher >/dev/null
+  fi
+  nice -n 19 cmake --build "$B" -j"$(nproc)" --target "${targets[@]}" >/dev/null
+fi
 
 # Working corpora (grown by the runs, not committed) start from the seeds.
 # Copies the files of `dirs` named *.EXT into corpus folder `to` (missing dirs skipped).
@@ -76,7 +87,7 @@ run() {
   local leaks=1 bin=$B/fuzz/fuzz_$h
   case $h in obj) leaks=0 ;; esac
   # The sanitizer build reports UB and goes on; a harness must stop at it.
-  [ "$h" = edit ] && bin=$EB/fuzz_edit
+  if [ "$h" = edit ] || [ "$ASAN" = 1 ]; then bin=$EB/fuzz_$h; fi
   [ "$h" = edit ] && [ "${CZ_FUZZ_EDIT_RELEASE:-0}" = 1 ] && bin=$B/edit-release/fuzz_edit
   # The outer timeout ends a run that stops making progress without libFuzzer noticing.
   ASAN_OPTIONS=detect_leaks=$leaks UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 \

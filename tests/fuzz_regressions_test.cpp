@@ -2,6 +2,7 @@
 // the same entry points as the harnesses in the normal suite: each must end in an
 // InputError or a result, never a crash.
 #include "cezanne/common/error.h"
+#include "cezanne/common/limits.h"
 #include "cezanne/image/render_input.h"
 #include "cezanne/scene/mesh_file.h"
 #include "cezanne/scene/parse.h"
@@ -71,5 +72,22 @@ TEST(FuzzRegressions, RendersEndInAnInputErrorOrAnImage) {
             EXPECT_GT(r.image.width, 0);
         } catch (const cz::InputError&) {
         }
+    }
+}
+
+// fuzz_exr: 274 bytes declaring a 1 x 1 image in tiles of 1 x 134259713 pixels. OpenEXR
+// allocates a whole tile's buffer when it opens the file (over 10 s under ASan); the
+// tile is now held to the memory limit before OpenEXR sees the file.
+TEST(FuzzRegressions, AHugeTileIsRefusedBeforeOpenExrAllocatesIt) {
+    cz::Limits limits;
+    limits.maxMemoryBytes = 256.0 * (1 << 20);
+    const fs::path p = fs::path(CZ_SOURCE_DIR) / "fuzz" / "regressions" / "exr" / "openexr_slow_huge_tile.exr";
+    try {
+        (void)cz::readRenderInput(p, limits);
+        FAIL() << "accepted " << p;
+    } catch (const cz::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("tiles of 1 x 134259713 pixels need about 1.5 GiB each, more than"),
+                  std::string::npos)
+            << e.what();
     }
 }

@@ -75,6 +75,14 @@ int shell(const std::string& cmd) {
 const std::string kBinary = CZ_BINARY;
 const std::string kScene = std::string(CZ_SOURCE_DIR) + "/scenes/default.toml";
 
+// Whether process `pid` has a handler for `sig`: its SigCgt mask in /proc.
+bool catches(pid_t pid, int sig) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+    for (std::string line; std::getline(in, line);)
+        if (line.rfind("SigCgt:", 0) == 0) return (std::stoull(line.substr(7), nullptr, 16) >> (sig - 1)) & 1u;
+    return false;
+}
+
 }  // namespace
 
 TEST_F(OutputFiles, SetIsWrittenWholeWithNoTemporaries) {
@@ -255,6 +263,11 @@ TEST_F(OutputFiles, SignalDuringARenderLeavesNoFile) {
         // Well into the render (start-up and scene build take a few tens of ms; the
         // render several seconds).
         std::this_thread::sleep_for(std::chrono::milliseconds(700));
+        // A slow start (the suite under the sanitizers at nice 19 on a loaded machine)
+        // may not have installed the handlers yet: wait until the kernel lists the
+        // signal as caught (SigCgt in /proc/PID/status), for at most 60 s.
+        for (int i = 0; i < 600 && !catches(pid, sig); ++i)
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
         ::kill(pid, sig);
         int status = 0;
         ASSERT_EQ(::waitpid(pid, &status, 0), pid);

@@ -35,6 +35,8 @@ struct ExrDeclared {
     double chunks = 0;               // blocks of pixels the file must hold (at least)
     std::string layout;              // how the chunks were counted, for a message
     double bytesPerPixel = 0;        // of the channels, uncompressed
+    double channelBytes = 0;         // of the channels, ignoring their sampling
+    double tileW = 0, tileH = 0;     // 0 where the file is not tiled
     int compression = -1;
 };
 
@@ -167,6 +169,7 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
                 c = size_t(std::find(head.begin() + long(c), head.begin() + long(value + size), '\0') - head.begin()) + 1;
                 const uint32_t type = u32(c), xs = u32(c + 8), ys = u32(c + 12);
                 if (xs > 0 && ys > 0) d.bytesPerPixel += (type == 1 ? 2.0 : 4.0) / (double(xs) * double(ys));
+                d.channelBytes += type == 1 ? 2.0 : 4.0;
                 c += 16;
             }
         } else if (name == "tiles" && size == 9) {
@@ -181,6 +184,8 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
     if (tiledFlag || tileW > 0) {
         // Tiled: at least the tiles of the full-resolution level.
         if (tileW >= 1 && tileH >= 1) {
+            d.tileW = tileW;
+            d.tileH = tileH;
             d.chunks = std::ceil(d.width / tileW) * std::ceil(d.height / tileH);
             char buf[96];
             std::snprintf(buf, sizeof buf, "tiles of %.0f x %.0f", tileW, tileH);
@@ -248,6 +253,15 @@ LoadedRender readRenderInput(const std::filesystem::path& exrPath, const Limits&
                              formatNumber(w) + " x " + formatNumber(h) + " pixels need about " +
                                  formatBytes(bytes) + ", more than " +
                                  memoryLimitText(limits, false) + ": expected a smaller image");
+        // OpenEXR allocates a buffer of one whole tile when it opens a tiled file,
+        // whatever the image's size: a 274-byte file declaring a 1 x 1 image in tiles
+        // of 1 x 134 million pixels took over 10 s under ASan (fuzz_exr).
+        const double tileBytes = d.tileW * d.tileH * d.channelBytes;
+        if (limits.maxMemoryBytes > 0.0 && tileBytes > limits.maxMemoryBytes)
+            throw InputError(SourceLoc{file, 0}, "",
+                             "tiles of " + formatNumber(d.tileW) + " x " + formatNumber(d.tileH) + " pixels need about " +
+                                 formatBytes(tileBytes) + " each, more than " + memoryLimitText(limits, false) +
+                                 ": expected smaller tiles");
         // Each chunk has an 8-byte entry in the offset table after the header: a file
         // smaller than its table is cut short, and OpenEXR would read and rebuild the
         // whole table before saying so.
