@@ -91,3 +91,17 @@ TEST(FuzzRegressions, AHugeTileIsRefusedBeforeOpenExrAllocatesIt) {
             << e.what();
     }
 }
+
+// fuzz_exr: a 79 KB EXR whose header runs past its first 64 KiB, where an attribute
+// declares 1.7 GB. The hand-read check had stopped at 64 KiB; it now reads on.
+TEST(FuzzRegressions, AnAttributePastTheFirst64KiBIsChecked) {
+    const fs::path p = fs::path(CZ_SOURCE_DIR) / "fuzz" / "regressions" / "exr" / "openexr_slow_attribute_past_64k.exr";
+    try {
+        (void)cz::readRenderInput(p);
+        FAIL() << "accepted " << p;
+    } catch (const cz::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("declares 1768712291 bytes, more than the file's 79107"),
+                  std::string::npos)
+            << e.what();
+    }
+}

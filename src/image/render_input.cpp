@@ -102,10 +102,12 @@ long exrValueBytes(std::string_view type, const char* v, uint32_t size) {
 // pixels took it more than 10 s: fuzz_exr), allocates each attribute's declared size
 // (refused here when larger than the file), and reads and rebuilds an offset table of
 // one entry a chunk (refused by readRenderInput when the file cannot hold it).
-ExrDeclared exrDeclared(const std::filesystem::path& file) {
+// The header as it lies in the first `want` bytes; `cut` when it runs on past them.
+ExrDeclared exrDeclaredIn(const std::filesystem::path& file, size_t want, bool& cut) {
     ExrDeclared d;
+    cut = false;
     std::ifstream in(file, std::ios::binary);
-    std::vector<char> head(1 << 16);
+    std::vector<char> head(want);
     in.read(head.data(), std::streamsize(head.size()));
     const size_t n = size_t(in.gcount());
     auto u32 = [&](size_t at) {
@@ -123,9 +125,15 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
     size_t at = 8;
     while (at < n && head[at] != '\0') {
         const size_t nameEnd = std::find(head.begin() + long(at), head.begin() + long(n), '\0') - head.begin();
-        if (nameEnd >= n) break;
+        if (nameEnd >= n) {
+            cut = true;
+            break;
+        }
         const size_t typeEnd = std::find(head.begin() + long(nameEnd + 1), head.begin() + long(n), '\0') - head.begin();
-        if (typeEnd + 5 > n) break;
+        if (typeEnd + 5 > n) {
+            cut = true;
+            break;
+        }
         const uint32_t size = u32(typeEnd + 1);
         const size_t value = typeEnd + 5;
         const std::string_view name(&head[at], nameEnd - at);
@@ -144,7 +152,10 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
                              "header attribute '" + std::string(name) + "' runs past the end of the file (" +
                                  std::to_string(size) + " bytes from byte " + std::to_string(value) + " of " +
                                  std::to_string(size_t(fileBytes)) + "): not a valid OpenEXR file");
-        if (value + size > n) break;  // past the first 64 KiB: OpenEXR checks the rest
+        if (value + size > n) {  // past the bytes read: read more (exrDeclared)
+            cut = true;
+            break;
+        }
         // OpenEXR reads a value of a known type by its type, not by the declared size:
         // where the two disagree, its reading and this one part ways (a mutated
         // chlist size hid a huge attribute from this check: fuzz_exr).
@@ -180,6 +191,7 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
         }
         at = value + size;
     }
+    if (at >= n) cut = true;
     if (d.width <= 0 || d.height <= 0) return d;
     if (tiledFlag || tileW > 0) {
         // Tiled: at least the tiles of the full-resolution level.
@@ -202,6 +214,19 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
         d.layout = "its chunkCount";
     }
     return d;
+}
+
+// The whole header, read in growing steps up to 64 MiB (most headers take a few
+// hundred bytes): an attribute past the first 64 KiB of a 79 KB file declared a
+// size OpenEXR allocated for over 10 s under ASan (fuzz_exr).
+ExrDeclared exrDeclared(const std::filesystem::path& file) {
+    std::error_code ec;
+    const uintmax_t fileBytes = std::filesystem::file_size(file, ec);
+    for (size_t want = 1 << 16;; want *= 8) {
+        bool cut = false;
+        ExrDeclared d = exrDeclaredIn(file, want, cut);
+        if (!cut || ec || want >= fileBytes || want >= (size_t(64) << 20)) return d;
+    }
 }
 
 }  // namespace
