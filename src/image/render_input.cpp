@@ -192,6 +192,9 @@ ExrDeclared exrDeclaredIn(const std::filesystem::path& file, size_t want, bool& 
         at = value + size;
     }
     if (at >= n) cut = true;
+    // A header without a data window gets OpenEXR's default one, 64 x 64 (an 8.7 KB
+    // tiled file without one asked OpenEXR for 5.1 GB: fuzz_exr).
+    if (!cut && d.width == -1 && d.height == -1) d.width = d.height = 64;
     if (d.width <= 0 || d.height <= 0) return d;
     if (tiledFlag || tileW > 0) {
         // Tiled: at least the tiles of the full-resolution level.
@@ -280,8 +283,10 @@ LoadedRender readRenderInput(const std::filesystem::path& exrPath, const Limits&
                                  memoryLimitText(limits, false) + ": expected a smaller image");
         // OpenEXR allocates a buffer of one whole tile when it opens a tiled file,
         // whatever the image's size: a 274-byte file declaring a 1 x 1 image in tiles
-        // of 1 x 134 million pixels took over 10 s under ASan (fuzz_exr).
-        const double tileBytes = d.tileW * d.tileH * d.channelBytes;
+        // of 1 x 134 million pixels took over 10 s under ASan (fuzz_exr). Read by
+        // lines, it also caches a whole row of tiles, the image's width by a tile's
+        // height (a 8.7 KB file asked it for 5.1 GB: fuzz_exr).
+        const double tileBytes = std::max(d.tileW, d.width) * d.tileH * d.channelBytes;
         if (limits.maxMemoryBytes > 0.0 && tileBytes > limits.maxMemoryBytes)
             throw InputError(SourceLoc{file, 0}, "",
                              "tiles of " + formatNumber(d.tileW) + " x " + formatNumber(d.tileH) + " pixels need about " +
