@@ -35,6 +35,8 @@ struct ExrDeclared {
     double chunks = 0;               // blocks of pixels the file must hold (at least)
     std::string layout;              // how the chunks were counted, for a message
     double bytesPerPixel = 0;        // of the channels, uncompressed
+    double channelBytes = 0;         // of the channels, ignoring their sampling
+    double tileW = 0, tileH = 0;     // 0 where the file is not tiled
     int compression = -1;
 };
 
@@ -100,10 +102,12 @@ long exrValueBytes(std::string_view type, const char* v, uint32_t size) {
 // pixels took it more than 10 s: fuzz_exr), allocates each attribute's declared size
 // (refused here when larger than the file), and reads and rebuilds an offset table of
 // one entry a chunk (refused by readRenderInput when the file cannot hold it).
-ExrDeclared exrDeclared(const std::filesystem::path& file) {
+// The header as it lies in the first `want` bytes; `cut` when it runs on past them.
+ExrDeclared exrDeclaredIn(const std::filesystem::path& file, size_t want, bool& cut) {
     ExrDeclared d;
+    cut = false;
     std::ifstream in(file, std::ios::binary);
-    std::vector<char> head(1 << 16);
+    std::vector<char> head(want);
     in.read(head.data(), std::streamsize(head.size()));
     const size_t n = size_t(in.gcount());
     auto u32 = [&](size_t at) {
@@ -121,9 +125,15 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
     size_t at = 8;
     while (at < n && head[at] != '\0') {
         const size_t nameEnd = std::find(head.begin() + long(at), head.begin() + long(n), '\0') - head.begin();
-        if (nameEnd >= n) break;
+        if (nameEnd >= n) {
+            cut = true;
+            break;
+        }
         const size_t typeEnd = std::find(head.begin() + long(nameEnd + 1), head.begin() + long(n), '\0') - head.begin();
-        if (typeEnd + 5 > n) break;
+        if (typeEnd + 5 > n) {
+            cut = true;
+            break;
+        }
         const uint32_t size = u32(typeEnd + 1);
         const size_t value = typeEnd + 5;
         const std::string_view name(&head[at], nameEnd - at);
@@ -142,7 +152,10 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
                              "header attribute '" + std::string(name) + "' runs past the end of the file (" +
                                  std::to_string(size) + " bytes from byte " + std::to_string(value) + " of " +
                                  std::to_string(size_t(fileBytes)) + "): not a valid OpenEXR file");
-        if (value + size > n) break;  // past the first 64 KiB: OpenEXR checks the rest
+        if (value + size > n) {  // past the bytes read: read more (exrDeclared)
+            cut = true;
+            break;
+        }
         // OpenEXR reads a value of a known type by its type, not by the declared size:
         // where the two disagree, its reading and this one part ways (a mutated
         // chlist size hid a huge attribute from this check: fuzz_exr).
@@ -167,6 +180,7 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
                 c = size_t(std::find(head.begin() + long(c), head.begin() + long(value + size), '\0') - head.begin()) + 1;
                 const uint32_t type = u32(c), xs = u32(c + 8), ys = u32(c + 12);
                 if (xs > 0 && ys > 0) d.bytesPerPixel += (type == 1 ? 2.0 : 4.0) / (double(xs) * double(ys));
+                d.channelBytes += type == 1 ? 2.0 : 4.0;
                 c += 16;
             }
         } else if (name == "tiles" && size == 9) {
@@ -177,10 +191,16 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
         }
         at = value + size;
     }
+    if (at >= n) cut = true;
+    // A header without a data window gets OpenEXR's default one, 64 x 64 (an 8.7 KB
+    // tiled file without one asked OpenEXR for 5.1 GB: fuzz_exr).
+    if (!cut && d.width == -1 && d.height == -1) d.width = d.height = 64;
     if (d.width <= 0 || d.height <= 0) return d;
     if (tiledFlag || tileW > 0) {
         // Tiled: at least the tiles of the full-resolution level.
         if (tileW >= 1 && tileH >= 1) {
+            d.tileW = tileW;
+            d.tileH = tileH;
             d.chunks = std::ceil(d.width / tileW) * std::ceil(d.height / tileH);
             char buf[96];
             std::snprintf(buf, sizeof buf, "tiles of %.0f x %.0f", tileW, tileH);
@@ -197,6 +217,19 @@ ExrDeclared exrDeclared(const std::filesystem::path& file) {
         d.layout = "its chunkCount";
     }
     return d;
+}
+
+// The whole header, read in growing steps up to 64 MiB (most headers take a few
+// hundred bytes): an attribute past the first 64 KiB of a 79 KB file declared a
+// size OpenEXR allocated for over 10 s under ASan (fuzz_exr).
+ExrDeclared exrDeclared(const std::filesystem::path& file) {
+    std::error_code ec;
+    const uintmax_t fileBytes = std::filesystem::file_size(file, ec);
+    for (size_t want = 1 << 16;; want *= 8) {
+        bool cut = false;
+        ExrDeclared d = exrDeclaredIn(file, want, cut);
+        if (!cut || ec || want >= fileBytes || want >= (size_t(64) << 20)) return d;
+    }
 }
 
 }  // namespace
@@ -248,6 +281,17 @@ LoadedRender readRenderInput(const std::filesystem::path& exrPath, const Limits&
                              formatNumber(w) + " x " + formatNumber(h) + " pixels need about " +
                                  formatBytes(bytes) + ", more than " +
                                  memoryLimitText(limits, false) + ": expected a smaller image");
+        // OpenEXR allocates a buffer of one whole tile when it opens a tiled file,
+        // whatever the image's size: a 274-byte file declaring a 1 x 1 image in tiles
+        // of 1 x 134 million pixels took over 10 s under ASan (fuzz_exr). Read by
+        // lines, it also caches a whole row of tiles, the image's width by a tile's
+        // height (a 8.7 KB file asked it for 5.1 GB: fuzz_exr).
+        const double tileBytes = std::max(d.tileW, d.width) * d.tileH * d.channelBytes;
+        if (limits.maxMemoryBytes > 0.0 && tileBytes > limits.maxMemoryBytes)
+            throw InputError(SourceLoc{file, 0}, "",
+                             "tiles of " + formatNumber(d.tileW) + " x " + formatNumber(d.tileH) + " pixels need about " +
+                                 formatBytes(tileBytes) + " each, more than " + memoryLimitText(limits, false) +
+                                 ": expected smaller tiles");
         // Each chunk has an 8-byte entry in the offset table after the header: a file
         // smaller than its table is cut short, and OpenEXR would read and rebuild the
         // whole table before saying so.
