@@ -25,9 +25,11 @@ CLASSES = [
     ("nesting", "deep headers, dotted keys, arrays, inline tables (the parser's stack)", r"^deep_"),
     ("copies", "repeat and object counts against max_instances", r"^(repeat_billion|repeat_cumulative|too_many_objects)"),
     ("memory", "image, samples and tessellation against max_memory_gb, from the scene or the command line",
-     r"^(image_memory|ellipsoid_segments|cli_\w+_memory|cli_raster_tol_tiny)"),
+     r"^(image_memory|ellipsoid_segments|cli_\w+_memory|cli_raster_tol_tiny|raster_tol_)"),
     ("limits", "the [limits] table's own values", r"^limits_"),
     ("camera", "eye, look_at, up, near_clip and the depth range", r"^(near_clip|eye_|look_at|up_|depth_range)"),
+    ("lights and environment", "area lights, occlusion, the pixel filter, environment maps (NaN, huge, not EXR)",
+     r"^(env_map_|rect_|filter_|occlusion_)"),
     ("scene values", "numbers, names, shapes, transforms, projections, materials, lights",
      r"^(width|height|spp|seed|background|fov|material|projection|shape|box|radius|scale|rotate|repeat_|"
      r"window|skew|n_|center|bezier|surface|preset|layer|light|mirror)"),
