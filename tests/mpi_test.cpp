@@ -17,6 +17,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -54,8 +56,10 @@ Outcome run(const std::string& cmd, const fs::path& log) {
     return r;
 }
 
+// One folder a test and a process: two suites run at once (two checkouts, or the
+// sanitizer build beside the release one) must not share it.
 fs::path freshDir(const std::string& name) {
-    const fs::path dir = fs::temp_directory_path() / ("cz_mpi_test_" + name);
+    const fs::path dir = fs::temp_directory_path() / ("cz_mpi_test_" + name + "_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
     return dir;
