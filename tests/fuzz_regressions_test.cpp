@@ -105,3 +105,19 @@ TEST(FuzzRegressions, AnAttributePastTheFirst64KiBIsChecked) {
             << e.what();
     }
 }
+
+// fuzz_exr: a 726-byte multi-part EXR whose second header declares a 1.7 GB
+// attribute (2.4 s and 265 MB under ASan, OpenEXR allocating it). The hand-read
+// check had read the first header only; it now reads every part's.
+TEST(FuzzRegressions, EveryPartsHeaderIsChecked) {
+    const fs::path p =
+        fs::path(CZ_SOURCE_DIR) / "fuzz" / "regressions" / "exr" / "openexr_slow_multipart_second_header.exr";
+    try {
+        (void)cz::readRenderInput(p);
+        FAIL() << "accepted " << p;
+    } catch (const cz::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("of part 2 declares 1769108595 bytes, more than the file's 726"),
+                  std::string::npos)
+            << e.what();
+    }
+}

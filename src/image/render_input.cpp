@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -122,7 +123,13 @@ ExrDeclared exrDeclaredIn(const std::filesystem::path& file, size_t want, bool& 
     if (ec) return d;
     int compression = 0;
     double tileW = 0, tileH = 0, chunkCount = -1;
+    // A multi-part file holds one header a part, each ended by a NUL, the list
+    // ended by an empty header; OpenEXR reads them all when it opens the file (a
+    // 726-byte file's second header declared 1.7 GB: fuzz_exr), so every header's
+    // attributes are checked, and the first part's describe the image.
+    const bool multiPart = (u32(4) & 0x1000u) != 0;
     size_t at = 8;
+    for (int part = 0;; ++part) {
     while (at < n && head[at] != '\0') {
         const size_t nameEnd = std::find(head.begin() + long(at), head.begin() + long(n), '\0') - head.begin();
         if (nameEnd >= n) {
@@ -137,11 +144,16 @@ ExrDeclared exrDeclaredIn(const std::filesystem::path& file, size_t want, bool& 
         const uint32_t size = u32(typeEnd + 1);
         const size_t value = typeEnd + 5;
         const std::string_view name(&head[at], nameEnd - at);
+        // The name as a message shows it: bytes that are not printable as '?',
+        // and the part where the file has several.
+        std::string attr = "header attribute '";
+        for (const char ch : name.substr(0, 64)) attr += std::isprint(uint8_t(ch)) ? ch : '?';
+        attr += part > 0 ? "' of part " + std::to_string(part + 1) : "'";
         // OpenEXR allocates each attribute's declared size when it opens the file: a
         // 2 KB file declaring a 1.7 GB attribute (fuzz_exr) is refused here.
         if (double(size) > fileBytes)
             throw InputError(SourceLoc{file.string(), 0}, "",
-                             "header attribute '" + std::string(name) + "' declares " + std::to_string(size) +
+                             attr + " declares " + std::to_string(size) +
                                  " bytes, more than the file's " + std::to_string(size_t(fileBytes)) +
                                  ": not a valid OpenEXR file");
         // A value that runs past the end of the file would be read from what follows
@@ -149,7 +161,7 @@ ExrDeclared exrDeclaredIn(const std::filesystem::path& file, size_t want, bool& 
         // attribute from the pixels: fuzz_exr).
         if (double(value) + double(size) > fileBytes)
             throw InputError(SourceLoc{file.string(), 0}, "",
-                             "header attribute '" + std::string(name) + "' runs past the end of the file (" +
+                             attr + " runs past the end of the file (" +
                                  std::to_string(size) + " bytes from byte " + std::to_string(value) + " of " +
                                  std::to_string(size_t(fileBytes)) + "): not a valid OpenEXR file");
         if (value + size > n) {  // past the bytes read: read more (exrDeclared)
@@ -163,10 +175,12 @@ ExrDeclared exrDeclaredIn(const std::filesystem::path& file, size_t want, bool& 
         const long expected = exrValueBytes(type, &head[value], size);
         if (expected >= 0 && expected != long(size))
             throw InputError(SourceLoc{file.string(), 0}, "",
-                             "header attribute '" + std::string(name) + "' of type " + std::string(type) +
+                             attr + " of type " + std::string(type) +
                                  " declares " + std::to_string(size) + " bytes but holds " +
                                  std::to_string(expected) + ": not a valid OpenEXR file");
-        if (name == "dataWindow" && size == 16) {
+        if (part > 0) {
+            // Only the sizes of a later part's attributes matter here.
+        } else if (name == "dataWindow" && size == 16) {
             const double x0 = int32_t(u32(value)), y0 = int32_t(u32(value + 4));
             const double x1 = int32_t(u32(value + 8)), y1 = int32_t(u32(value + 12));
             d.width = x1 - x0 + 1;
@@ -190,6 +204,10 @@ ExrDeclared exrDeclaredIn(const std::filesystem::path& file, size_t want, bool& 
             chunkCount = int32_t(u32(value));
         }
         at = value + size;
+    }
+    if (cut || !multiPart || at >= n) break;
+    ++at;                                     // past this header's NUL
+    if (at < n && head[at] == '\0') break;  // the empty header: no more parts
     }
     if (at >= n) cut = true;
     // A header without a data window gets OpenEXR's default one, 64 x 64 (an 8.7 KB
