@@ -75,49 +75,39 @@ TEST(FuzzRegressions, RendersEndInAnInputErrorOrAnImage) {
     }
 }
 
+namespace {
+// An EXR regression input is refused with a message that holds `text`.
+void expectExrRefused(const std::string& name, const std::string& text, const cz::Limits& limits = {}) {
+    const fs::path p = fs::path(CZ_SOURCE_DIR) / "fuzz" / "regressions" / "exr" / name;
+    try {
+        (void)cz::readRenderInput(p, limits);
+        ADD_FAILURE() << "accepted " << p;
+    } catch (const cz::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(text), std::string::npos) << e.what();
+    }
+}
+}  // namespace
+
 // fuzz_exr: 274 bytes declaring a 1 x 1 image in tiles of 1 x 134259713 pixels. OpenEXR
 // allocates a whole tile's buffer when it opens the file (over 10 s under ASan); the
 // tile is now held to the memory limit before OpenEXR sees the file.
 TEST(FuzzRegressions, AHugeTileIsRefusedBeforeOpenExrAllocatesIt) {
     cz::Limits limits;
     limits.maxMemoryBytes = 256.0 * (1 << 20);
-    const fs::path p = fs::path(CZ_SOURCE_DIR) / "fuzz" / "regressions" / "exr" / "openexr_slow_huge_tile.exr";
-    try {
-        (void)cz::readRenderInput(p, limits);
-        FAIL() << "accepted " << p;
-    } catch (const cz::InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("tiles of 1 x 134259713 pixels need about 1.5 GiB each, more than"),
-                  std::string::npos)
-            << e.what();
-    }
+    expectExrRefused("openexr_slow_huge_tile.exr", "tiles of 1 x 134259713 pixels need about 1.5 GiB each, more than",
+                     limits);
 }
 
 // fuzz_exr: a 79 KB EXR whose header runs past its first 64 KiB, where an attribute
 // declares 1.7 GB. The hand-read check had stopped at 64 KiB; it now reads on.
 TEST(FuzzRegressions, AnAttributePastTheFirst64KiBIsChecked) {
-    const fs::path p = fs::path(CZ_SOURCE_DIR) / "fuzz" / "regressions" / "exr" / "openexr_slow_attribute_past_64k.exr";
-    try {
-        (void)cz::readRenderInput(p);
-        FAIL() << "accepted " << p;
-    } catch (const cz::InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("declares 1768712291 bytes, more than the file's 79107"),
-                  std::string::npos)
-            << e.what();
-    }
+    expectExrRefused("openexr_slow_attribute_past_64k.exr", "declares 1768712291 bytes, more than the file's 79107");
 }
 
 // fuzz_exr: a 726-byte multi-part EXR whose second header declares a 1.7 GB
 // attribute (2.4 s and 265 MB under ASan, OpenEXR allocating it). The hand-read
 // check had read the first header only; it now reads every part's.
 TEST(FuzzRegressions, EveryPartsHeaderIsChecked) {
-    const fs::path p =
-        fs::path(CZ_SOURCE_DIR) / "fuzz" / "regressions" / "exr" / "openexr_slow_multipart_second_header.exr";
-    try {
-        (void)cz::readRenderInput(p);
-        FAIL() << "accepted " << p;
-    } catch (const cz::InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("of part 2 declares 1769108595 bytes, more than the file's 726"),
-                  std::string::npos)
-            << e.what();
-    }
+    expectExrRefused("openexr_slow_multipart_second_header.exr",
+                     "of part 2 declares 1769108595 bytes, more than the file's 726");
 }
