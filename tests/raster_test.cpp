@@ -433,9 +433,16 @@ TEST(RasterLimits, ATinyTolIsRefusedBeforeTessellating) {
 TEST(RasterLimits, LimitsTableRaisesTheTriangleBudget) {
     // Refused at 1 triangle a pixel, drawn at 2000 (the floor of 1e5 in all, times
     // the estimate's margin of 1e4: refused from about 1e9 estimated).
+    // The refusal is reckoned with the scene's value, not the default 16.
     const double tol = 1e-9;
-    EXPECT_THROW(raster(ballScene("[limits]\nmax_triangles_per_pixel = 1\n"), tol), InputError);
+    try {
+        (void)raster(ballScene("[limits]\nmax_triangles_per_pixel = 3\n"), tol);
+        ADD_FAILURE() << "tol " << tol << " accepted";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("(max_triangles_per_pixel = 3 "), std::string::npos) << e.what();
+    }
+    // A raised budget draws what it estimates past the default's 16 a pixel.
     const auto d = raster(ballScene("[limits]\nmax_triangles_per_pixel = 2000\n"), 7e-5);
-    EXPECT_GT(d->stats.estimatedTriangles, 100000 + 16 * 16 * 12);  // what the default refused
+    EXPECT_GT(d->stats.estimatedTriangles, 100000 + 16 * 16 * 12);
     EXPECT_GT(d->stats.triangles, 16 * 16 * 12);
 }
