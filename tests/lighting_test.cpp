@@ -491,6 +491,47 @@ TEST(ShadowStream, MixedOctantsOnADirtyStackReturn) {
     for (int k = 0; k < 16; ++k) EXPECT_EQ(rays[k].tfar < 0.0f, expected[k]) << "ray " << k;
 }
 
+TEST(EmbreeStreams, PrimaryStreamInEveryOctantOnADirtyStackReturns) {
+    // The primary stream keeps Embree's coherent hint (EmbreeScene::intersectStream).
+    // Embree 3.13.5's AVX-512 coherent *occlusion* packets spin on stale stack
+    // bytes where a batch spans octants (above); its coherent intersection
+    // packets were checked not to. This holds them to that: 32 segments in all
+    // eight octants, from inside a box room, after dirtying the stack, must
+    // return, and each must find what a single-ray intersect finds.
+    const auto r = render(
+        "[image]\nwidth = 4\nheight = 4\n[camera]\neye = [0, 0, 0]\nlook_at = [0, 0, -1]\nfov = 40\n"
+        "[[object]]\nshape = \"box\"\nmin = [-2, -2, -2]\nmax = [2, 2, -1.5]\n"
+        "[[object]]\nshape = \"box\"\nmin = [-2, -2, 1.5]\nmax = [2, 2, 2]\n");
+    const EmbreeScene scene(r->rs);
+    RTCRayHit rays[32];
+    SegmentHit expected[32];
+    bool expectHit[32];
+    int hits = 0;
+    for (int k = 0; k < 32; ++k) {
+        const Vec3 dir = glm::normalize(Vec3((k & 1) ? -0.4 : 0.3 + 0.01 * k, (k & 2) ? -0.5 : 0.2,
+                                             (k & 4) ? -1.0 : 1.0) * ((k & 8) ? 1.0 : 3.0));
+        const float tfar = (k & 16) ? 1.0f : 10.0f;  // short ones stop short of the walls
+        EmbreeScene::setSegment(rays[k], Vec3(0.0), dir, tfar);
+        expectHit[k] = scene.intersect(-1, Vec3(0.0), dir, 0.0f, tfar, expected[k]);
+        hits += expectHit[k];
+    }
+    ASSERT_GT(hits, 0);
+    ASSERT_LT(hits, 32);
+    {
+        Watchdog dog("EmbreeStreams.PrimaryStreamInEveryOctantOnADirtyStackReturns", 120);
+        dirtyStack();
+        scene.intersectStream(-1, rays, 32);
+    }
+    for (int k = 0; k < 32; ++k) {
+        SegmentHit got;
+        ASSERT_EQ(scene.decode(-1, rays[k], got), expectHit[k]) << "ray " << k;
+        if (expectHit[k]) {
+            EXPECT_EQ(got.objectId, expected[k].objectId) << "ray " << k;
+            EXPECT_NEAR(got.t, expected[k].t, 1e-6f) << "ray " << k;
+        }
+    }
+}
+
 TEST(ShadowStream, LightScenesInTheOrderThatStalled) {
     // One process: a disk's and a ball's soft shadows, then a rect light's (the
     // order in which a coherent stream once spun for minutes).
