@@ -413,6 +413,52 @@ TEST(RasterLimits, TheEstimateFollowsTheTessellation) {
     }
 }
 
+TEST(RasterLimits, TheEstimateSeesTheSplitsThatAreCulled) {
+    // The eye inside a sphere: triangles beside and behind the view wrap far off
+    // the image, their edges' errors run to thousands of pixels, and the splits
+    // made there are culled. Extrapolated from the unsplit triangles the estimate
+    // was about 1.8e10 at tol 0.005 (so that tol was refused); split as the
+    // tessellation splits, it follows what is made.
+    const std::string scene = header(48, 36, "eye = [0, 0, 0]\nlook_at = [0, 0, -5]") +
+                              "[[projection]]\npreset = \"perspective\"\n[[object]]\nshape = \"sphere\"\n"
+                              "center = [0, 0, 0]\nradius = 3\n";
+    for (const double tol : {0.05, 0.005}) {
+        const auto d = raster(scene, tol);
+        EXPECT_GE(d->stats.estimatedTriangles, 0.3 * double(d->stats.triangles)) << tol;
+        EXPECT_LE(d->stats.estimatedTriangles, 5.0 * double(d->stats.triangles + d->stats.culledTriangles)) << tol;
+    }
+}
+
+TEST(RasterLimits, TheThesisStreetUnderAcceleratedPerspectiveIsDrawn) {
+    // Figure 5-2c (n = -2): the road runs past the eye, and extrapolated from its
+    // unsplit triangles the estimate was 2e11 triangles, so the default tol was
+    // refused. At a quarter of its size, drawn, and the estimate near the count.
+    const std::filesystem::path path = std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "thesis" / "5-2c.toml";
+    std::ifstream in(path);
+    std::string toml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    for (const auto& [from, to] : {std::pair<std::string, std::string>{"width = 640", "width = 160"},
+                                   {"height = 400", "height = 100"}, {"spp = 4", "spp = 1"}}) {
+        const size_t at = toml.find(from);
+        ASSERT_NE(at, std::string::npos) << from;
+        toml.replace(at, from.size(), to);
+    }
+    Drawn d;
+    d.scene = parseScene(toml, path.string(), path.parent_path().string());
+    d.rs = resolveScene(d.scene);
+    const EmbreeScene scene(d.rs);
+    RasterSettings settings;
+    settings.quiet = true;
+    ASSERT_NO_THROW(d.image = rasterImage(d.rs, scene, settings, &d.stats));
+    EXPECT_GT(d.stats.triangles, 1000);
+    EXPECT_LE(d.stats.estimatedTriangles, 4.0 * double(d.stats.triangles + d.stats.culledTriangles));
+}
+
+TEST(RasterLimits, ATolTenTimesOverTheBudgetIsRefused) {
+    // The ball at tol 1e-5 would make about a million triangles where its 16 x 12
+    // image allows 1e5: refused from the estimate, not tessellated.
+    EXPECT_THROW(raster(ballScene(), 1e-5), InputError);
+}
+
 TEST(RasterLimits, ATinyTolIsRefusedBeforeTessellating) {
     try {
         raster(ballScene(), 1e-9);
@@ -431,8 +477,8 @@ TEST(RasterLimits, ATinyTolIsRefusedBeforeTessellating) {
 }
 
 TEST(RasterLimits, LimitsTableRaisesTheTriangleBudget) {
-    // Refused at 1 triangle a pixel, drawn at 2000 (the floor of 1e5 in all, times
-    // the estimate's margin of 1e4: refused from about 1e9 estimated).
+    // Refused at 3 triangles a pixel, drawn at 2000 (2000 x 192 pixels, times the
+    // settled estimate's margin of 4: refused from about 1.5e6 estimated).
     // The refusal is reckoned with the scene's value, not the default 16.
     const double tol = 1e-9;
     try {

@@ -95,7 +95,14 @@ struct Surfel {
 
 // What --tol may add in any image, however small: about a second of tessellation.
 constexpr double kMinSplitTriangles = 1e5;
-constexpr double kTrustMargin = 1e4;
+constexpr double kSettledMargin = 4.0, kUnsettledMargin = 1e4;
+
+// How many splits the estimate may make on each of `copies` copies before it
+// extrapolates: 65536 in all (about a second at most; it stops much sooner
+// where the errors are near tol), and at least 1024 a copy.
+size_t estimateSplitsPerCopy(size_t copies) {
+    return std::clamp<size_t>((size_t(1) << 16) / std::max<size_t>(copies, 1), 1024, 65536);
+}
 
 // Refuses a --tol whose tessellation, estimated, would make more triangles than
 // max_triangles_per_pixel allows beyond the unsplit ones, or than the memory limit
@@ -110,10 +117,12 @@ void checkTessellationBudget(const TriangleEstimate& estimate, double tol, const
                                 : kInf;
     const double cap = std::min(byPixels, byMemory);
     const double n = estimate.triangles(tol);
-    // The estimate runs far high where a copy's image wraps past the eye or off the
-    // image (the splits there are culled): only a tol 1e4 times over the budget is
-    // refused from it; the rest is left to the tessellation's own guard.
-    if (n <= kTrustMargin * cap) return;
+    // A settled estimate came out at 0.3 to 3 times the triangles made on every
+    // scene measured. One that has not settled may run far high where a copy's
+    // image wraps past the eye or off the image (splits culled further down):
+    // from it only a tol 1e4 times over the budget is refused, and the rest is
+    // left to the tessellation's own guard.
+    if (n <= (estimate.settled() ? kSettledMargin : kUnsettledMargin) * cap) return;
     char head[160], tail[64];
     std::snprintf(head, sizeof head, "--tol %g: its tessellation would make about %.3g triangles", tol, n);
     // 0.5% up, so that the 3 digits printed do not round below the bound.
@@ -182,13 +191,14 @@ Image rasterImage(const ResolvedScene& rs, const EmbreeScene& scene, const Raste
     };
     // What the --tol will cost, from every copy's unsplit triangles, refused before
     // any of it is made (docs/limits.md).
+    const size_t splitsPerCopy = estimateSplitsPerCopy(jobs.size());
     const TriangleEstimate estimate = tbb::parallel_reduce(
         tbb::blocked_range<size_t>(0, jobs.size()), TriangleEstimate{},
         [&](const tbb::blocked_range<size_t>& range, TriangleEstimate acc) {
             for (size_t k = range.begin(); k != range.end(); ++k) {
                 const Job& job = jobs[k];
-                acc.add(rootErrors(eyeSpaceMesh(sc.objects[size_t(job.objectId)], job.instanceId, rs.camera),
-                                   mapOf(job.projection), ts));
+                const BaseMesh base = eyeSpaceMesh(sc.objects[size_t(job.objectId)], job.instanceId, rs.camera);
+                acc.add(estimateSplits(base, mapOf(job.projection), ts, splitsPerCopy));
             }
             return acc;
         },

@@ -25,6 +25,13 @@ uint64_t edgeKey(uint32_t a, uint32_t b) {
     return (uint64_t(lo) << 32) | hi;
 }
 
+// A root with error e is split k times, each quartering the error, until
+// e / 4^k <= tol: 4^k triangles.
+double perRoot(double e, double tol) {
+    if (!(e > tol)) return 1.0;
+    return std::exp2(2.0 * std::ceil(0.5 * std::log2(e / tol)));
+}
+
 class Tessellator {
 public:
     Tessellator(const BaseMesh& base, const ScreenMap& map, const TessellationSettings& set)
@@ -47,26 +54,83 @@ public:
         return std::move(out_);
     }
 
-    // The worst edge error of each root triangle (tessellate.h): the roots run()
-    // would split, with the edges' first decisions; nothing is split further.
-    std::vector<double> rootErrors() {
-        std::vector<double> worst;
+    // What the estimate extrapolates from (tessellate.h): the roots run() would
+    // split, the ones with the worst errors split further as run() splits them and
+    // culled as run() culls them, worst first, for at most maxSplits splits.
+    SplitEstimate estimate(size_t maxSplits) {
+        struct Leaf {
+            double err;
+            std::array<uint32_t, 3> v;
+            size_t order;  // ties go to the earlier: the same result every run
+            bool operator<(const Leaf& o) const { return err != o.err ? err < o.err : order > o.order; }
+        };
+        std::vector<Leaf> heap;
+        SplitEstimate out;
+        // The triangle's worst finite edge error; false where it is surely off the image.
+        auto measure = [&](const std::array<uint32_t, 3>& v, const Edge* e[3], double& err) {
+            for (int k = 0; k < 3; ++k) e[k] = &decide(v[size_t(k)], v[size_t((k + 1) % 3)]);
+            if (offImage(v, e)) return false;
+            err = 0.0;
+            for (int k = 0; k < 3; ++k)
+                if (std::isfinite(e[k]->err)) err = std::max(err, e[k]->err);
+            return true;
+        };
         for (uint32_t t = 0; t < base_.triangles.size(); ++t) {
             uint32_t poly[4];
             const int count = clip(t, poly);
             if (count == 0) continue;
             const std::array<uint32_t, 3> roots[2] = {{poly[0], poly[1], poly[2]}, {poly[0], poly[2], poly[3]}};
             for (int r = 0; r < (count == 4 ? 2 : 1); ++r) {
-                const auto& v = roots[r];
-                const Edge* e[3] = {&decide(v[0], v[1]), &decide(v[1], v[2]), &decide(v[2], v[0])};
-                if (offImage(v, e)) continue;
-                double err = 0.0;
-                for (const Edge* x : e)
-                    if (std::isfinite(x->err)) err = std::max(err, x->err);
-                worst.push_back(err);
+                const Edge* e[3];
+                double err;
+                if (!measure(roots[r], e, err)) continue;
+                out.rootErrors.push_back(err);
+                heap.push_back({err, roots[r], heap.size()});
             }
         }
-        return worst;
+        std::make_heap(heap.begin(), heap.end());
+        size_t order = heap.size();
+        // How the errors fell in the second half of the splits: the mean of
+        // log2(worst child's error / the parent's), each within [-4, 4] (-2 where
+        // every child is culled). Halving a smooth edge quarters its error: -2.
+        double fall = 0.0;
+        size_t fallCount = 0;
+        // A leaf of error <= 4 tol ends in at most 4 triangles: splitting it tells little.
+        auto done = [&] { return heap.empty() || heap.front().err <= 4.0 * set_.tol; };
+        for (size_t splits = 0; splits < maxSplits && !done();) {
+            std::pop_heap(heap.begin(), heap.end());
+            const Leaf leaf = heap.back();
+            heap.pop_back();
+            const Edge* e[3] = {&decide(leaf.v[0], leaf.v[1]), &decide(leaf.v[1], leaf.v[2]),
+                                &decide(leaf.v[2], leaf.v[0])};
+            if (e[0]->mid == kNone && e[1]->mid == kNone && e[2]->mid == kNone) {
+                out.errors.push_back(0.0);  // run() keeps it as it is: one triangle
+                continue;
+            }
+            ++splits;
+            std::array<std::array<uint32_t, 3>, 4> kids;
+            const int n = children(leaf.v, e, kids);
+            double worst = -1.0;
+            for (int k = 0; k < n; ++k) {
+                const Edge* ek[3];
+                double err;
+                if (!measure(kids[size_t(k)], ek, err)) continue;  // culled, as run() culls it
+                worst = std::max(worst, err);
+                heap.push_back({err, kids[size_t(k)], order++});
+                std::push_heap(heap.begin(), heap.end());
+            }
+            if (2 * splits > maxSplits) {
+                fall += worst < 0.0 ? -2.0 : std::clamp(std::log2(worst / leaf.err), -4.0, 4.0);
+                ++fallCount;
+            }
+        }
+        // Settled: nothing is left worth splitting, or in the second half of the
+        // splits the errors fell by at least half a split's worth on the mean, as
+        // the extrapolation assumes (where an image wraps past the eye they do
+        // not fall until the splits reach the part that is culled).
+        out.settled = done() || (fallCount > 0 && fall <= -1.0 * double(fallCount));
+        for (const Leaf& leaf : heap) out.errors.push_back(leaf.err);
+        return out;
     }
 
 private:
@@ -226,37 +290,45 @@ private:
                                      "more): expected a larger --tol");
                 continue;
             }
-            // Children are pushed in reverse so that they are emitted in order.
-            auto emit = [&](std::initializer_list<std::array<uint32_t, 3>> children) {
-                for (auto it = std::rbegin(children); it != std::rend(children); ++it)
-                    stack.push_back(*it);
-            };
-            if (splits == 3) {
-                const uint32_t m01 = e[0]->mid, m12 = e[1]->mid, m20 = e[2]->mid;
-                emit({{v[0], m01, m20}, {m01, v[1], m12}, {m20, m12, v[2]}, {m01, m12, m20}});
-                continue;
-            }
-            // Rotate (keeping the winding) so that the pattern starts at edge 0.
-            int r = 0;
-            if (splits == 1) {
-                while (e[r]->mid == kNone) ++r;  // the split edge
-            } else {
-                while (e[(r + 2) % 3]->mid != kNone) ++r;  // edge r + 2 is the unsplit one
-            }
-            const uint32_t a = v[size_t(r)], b = v[size_t((r + 1) % 3)], c = v[size_t((r + 2) % 3)];
-            const uint32_t mab = e[r]->mid;
-            if (splits == 1) {
-                emit({{a, mab, c}, {mab, b, c}});
-                continue;
-            }
-            const uint32_t mbc = e[(r + 1) % 3]->mid;
-            // Corner triangle at b, and the quad a, mab, mbc, c cut along its shorter
-            // diagonal (it is inside the triangle: no neighbour sees it).
-            if (pixelDistance(a, mbc) <= pixelDistance(mab, c))
-                emit({{mab, b, mbc}, {a, mab, mbc}, {a, mbc, c}});
-            else
-                emit({{mab, b, mbc}, {a, mab, c}, {mab, mbc, c}});
+            std::array<std::array<uint32_t, 3>, 4> kids;
+            // Pushed in reverse so that they are emitted in order.
+            for (int k = children(v, e, kids) - 1; k >= 0; --k) stack.push_back(kids[size_t(k)]);
         }
+    }
+
+    // The triangles that split triangle v, whose edges e say where (at least one
+    // splits), in the order run() emits them: 2, 3 or 4, sharing every split
+    // edge's midpoint with the neighbour across it.
+    int children(const std::array<uint32_t, 3>& v, const Edge* const e[3],
+                 std::array<std::array<uint32_t, 3>, 4>& out) const {
+        const int splits = (e[0]->mid != kNone) + (e[1]->mid != kNone) + (e[2]->mid != kNone);
+        if (splits == 3) {
+            const uint32_t m01 = e[0]->mid, m12 = e[1]->mid, m20 = e[2]->mid;
+            out = {{{v[0], m01, m20}, {m01, v[1], m12}, {m20, m12, v[2]}, {m01, m12, m20}}};
+            return 4;
+        }
+        // Rotate (keeping the winding) so that the pattern starts at edge 0.
+        int r = 0;
+        if (splits == 1) {
+            while (e[r]->mid == kNone) ++r;  // the split edge
+        } else {
+            while (e[(r + 2) % 3]->mid != kNone) ++r;  // edge r + 2 is the unsplit one
+        }
+        const uint32_t a = v[size_t(r)], b = v[size_t((r + 1) % 3)], c = v[size_t((r + 2) % 3)];
+        const uint32_t mab = e[r]->mid;
+        if (splits == 1) {
+            out[0] = {a, mab, c}, out[1] = {mab, b, c};
+            return 2;
+        }
+        const uint32_t mbc = e[(r + 1) % 3]->mid;
+        // Corner triangle at b, and the quad a, mab, mbc, c cut along its shorter
+        // diagonal (it is inside the triangle: no neighbour sees it).
+        out[0] = {mab, b, mbc};
+        if (pixelDistance(a, mbc) <= pixelDistance(mab, c))
+            out[1] = {a, mab, mbc}, out[2] = {a, mbc, c};
+        else
+            out[1] = {a, mab, c}, out[2] = {mab, mbc, c};
+        return 3;
     }
 
     const BaseMesh& base_;
@@ -347,16 +419,9 @@ Tessellation tessellate(const BaseMesh& base, const ScreenMap& map,
     return Tessellator(base, map, settings).run();
 }
 
-std::vector<double> rootErrors(const BaseMesh& base, const ScreenMap& map,
-                               const TessellationSettings& settings) {
-    return Tessellator(base, map, settings).rootErrors();
-}
-
-// A root with error e is split k times, each quartering the error, until
-// e / 4^k <= tol: 4^k triangles.
-double perRoot(double e, double tol) {
-    if (!(e > tol)) return 1.0;
-    return std::exp2(2.0 * std::ceil(0.5 * std::log2(e / tol)));
+SplitEstimate estimateSplits(const BaseMesh& base, const ScreenMap& map,
+                             const TessellationSettings& settings, size_t maxSplits) {
+    return Tessellator(base, map, settings).estimate(maxSplits);
 }
 
 // Bin 0 holds errors up to 2^kLowest; bin b > 0 those up to 2^(kLowest + b / kPerOctave).
@@ -364,25 +429,36 @@ double TriangleEstimate::upper(int bin) {
     return std::exp2(double(kLowest) + double(bin) / kPerOctave);
 }
 
-void TriangleEstimate::add(const std::vector<double>& rootErrors) {
-    for (const double e : rootErrors) {
-        const double octaves = e > 0.0 ? std::log2(e) - kLowest : 0.0;
-        const int bin = std::clamp(int(std::ceil(octaves * kPerOctave)), 0, kBins - 1);
-        count_[size_t(bin)] += 1.0;
-    }
-    roots_ += double(rootErrors.size());
+void TriangleEstimate::add(const SplitEstimate& split) {
+    auto bin = [](std::vector<double>& count, const std::vector<double>& errors) {
+        for (const double e : errors) {
+            const double octaves = e > 0.0 ? std::log2(e) - kLowest : 0.0;
+            count[size_t(std::clamp(int(std::ceil(octaves * kPerOctave)), 0, kBins - 1))] += 1.0;
+        }
+    };
+    bin(count_, split.errors);
+    bin(rootCount_, split.rootErrors);
+    roots_ += double(split.rootErrors.size());
+    settled_ = settled_ && split.settled;
 }
 
 void TriangleEstimate::merge(const TriangleEstimate& other) {
     for (size_t b = 0; b < count_.size(); ++b) count_[b] += other.count_[b];
+    for (size_t b = 0; b < rootCount_.size(); ++b) rootCount_[b] += other.rootCount_[b];
     roots_ += other.roots_;
+    settled_ = settled_ && other.settled_;
 }
 
 double TriangleEstimate::triangles(double tol) const {
-    double n = 0.0;
-    for (int b = 0; b < kBins; ++b)
-        if (count_[size_t(b)] > 0.0) n += count_[size_t(b)] * perRoot(upper(b), tol);
-    return n;
+    // Each way errs high; the split one far less, except where its splits stopped
+    // in the middle of a region whose errors do not yet fall as they split.
+    auto sum = [&](const std::vector<double>& count) {
+        double n = 0.0;
+        for (int b = 0; b < kBins; ++b)
+            if (count[size_t(b)] > 0.0) n += count[size_t(b)] * perRoot(upper(b), tol);
+        return n;
+    };
+    return std::min(sum(count_), sum(rootCount_));
 }
 
 double TriangleEstimate::smallestTol(double triangles) const {

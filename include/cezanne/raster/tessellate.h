@@ -94,31 +94,49 @@ struct Tessellation {
 Tessellation tessellate(const BaseMesh& base, const ScreenMap& map,
                         const TessellationSettings& settings);
 
-// What a tolerance will cost, before tessellating (docs/limits.md). rootErrors: for
-// each triangle tessellate() starts splitting from (after the near clip, less those
-// surely off the image), its largest edge midpoint error in pixels. Halving a
-// smooth edge quarters that error, so a root with error e ends in about
-// max(1, 2.16 e / tol) triangles (2.16: splits come in powers of 4). Edges beyond a fold or with no finite image are split
-// by sheetLimit, not tol, and count as unsplit.
-std::vector<double> rootErrors(const BaseMesh& base, const ScreenMap& map,
-                               const TessellationSettings& settings);
+// What a tolerance will cost, before tessellating (docs/limits.md). Each triangle
+// tessellate() starts splitting from (after the near clip, less those surely off
+// the image) has a worst edge midpoint error e in pixels; halving a smooth edge
+// quarters it, so the triangle ends in about 4^k triangles, the least k with
+// e / 4^k <= tol. Where an image wraps past the eye or runs far off the picture
+// that runs far high, as most of those splits are culled as they are made, so the
+// triangles with the worst errors are first split and culled as tessellate()
+// would, worst first, for up to maxSplits splits: `errors` are then the worst
+// edge errors of what is left (0 for a triangle that is split no further), and
+// `rootErrors` those of the triangles before splitting. `settled`: the splits
+// ran out of triangles worth splitting, or in their second half the errors fell
+// as the extrapolation assumes (by at least half a split's quartering, on the
+// mean of the logs). Edges beyond a fold or with no
+// finite image are split by sheetLimit, not tol, and count as unsplit.
+struct SplitEstimate {
+    std::vector<double> rootErrors;
+    std::vector<double> errors;
+    bool settled = true;
+};
+SplitEstimate estimateSplits(const BaseMesh& base, const ScreenMap& map,
+                             const TessellationSettings& settings, size_t maxSplits);
 
-// The root errors of every copy, binned (8 bins an octave, each counted at its
+// The errors of every copy's estimate, binned (8 bins an octave, each counted at its
 // upper edge: the estimate errs high by at most 9%).
 class TriangleEstimate {
 public:
-    void add(const std::vector<double>& rootErrors);
+    void add(const SplitEstimate& split);
     void merge(const TriangleEstimate& other);
     double roots() const { return roots_; }        // triangles before any split
-    double triangles(double tol) const;            // about how many tessellate() makes
+    // About how many tessellate() makes: the lesser of the counts extrapolated from
+    // the split errors and from the root errors.
+    double triangles(double tol) const;
     double smallestTol(double triangles) const;    // the smallest tol within `triangles`
+    bool settled() const { return settled_; }      // every copy's estimate settled
 
 private:
     static constexpr int kPerOctave = 8, kLowest = -64, kHighest = 64;
     static constexpr int kBins = (kHighest - kLowest) * kPerOctave + 1;
     static double upper(int bin);
-    std::vector<double> count_ = std::vector<double>(size_t(kBins), 0.0);
+    std::vector<double> count_ = std::vector<double>(size_t(kBins), 0.0);      // split errors
+    std::vector<double> rootCount_ = std::vector<double>(size_t(kBins), 0.0);  // root errors
     double roots_ = 0.0;
+    bool settled_ = true;
 };
 
 }  // namespace cz
