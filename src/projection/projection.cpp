@@ -27,6 +27,34 @@ inline double scaleFactor(double nz, double z, double logZ, double zs) {
 }
 inline double scaleFactor(double nz, double z, double zs) { return scaleFactor(nz, z, logZFor(nz, z), zs); }
 
+// On the sphere and the cylinder, zs = R z / sqrt(q), q = z^2 + |s|^2 (s_x^2 on
+// the cylinder), so log g = n (log z - log zs) = (n / 2) log(q / R^2): one log,
+// without the square root, the division and log z. That log, and false on the
+// other surfaces.
+inline bool logQOverR2(const Surface& surface, const Vec2& s, double z, double& logQ) {
+    double radius, r2;
+    if (const auto* sp = std::get_if<SphereSurface>(&surface)) radius = sp->radius, r2 = s.x * s.x + s.y * s.y;
+    else if (const auto* cy = std::get_if<CylinderSurface>(&surface)) radius = cy->radius, r2 = s.x * s.x;
+    else return false;
+    logQ = std::log((z * z + r2) / (radius * radius));
+    return true;
+}
+
+// g at the skewed point s at depth z (logZ = log z where logZFor needs it):
+// scaleFactor of the surface depth there, and on the sphere and the cylinder
+// from logQOverR2 (n = +-1, +-2 keep their plain ratios).
+inline double scaleAt(const Surface& surface, double nz, double z, double logZ, const Vec2& s) {
+    double logQ;
+    if (!(nz == 1.0 || nz == -1.0 || nz == 2.0 || nz == -2.0) && logQOverR2(surface, s, z, logQ))
+        return std::exp(std::clamp(0.5 * nz * logQ, -kLogGMax, kLogGMax));
+    return scaleFactor(nz, z, logZ, surfaceDepthAt(surface, s, z));
+}
+// The same where log z is not known yet (taken only where needed).
+inline double scaleAt(const Surface& surface, double nz, double z, const Vec2& s) {
+    const bool radial = std::holds_alternative<SphereSurface>(surface) || std::holds_alternative<CylinderSurface>(surface);
+    return scaleAt(surface, nz, z, radial ? 0.0 : logZFor(nz, z), s);
+}
+
 // det J / g^2 = 1 - (n / zs) grad zs . (s - C) at s, from the surface there
 // (docs/projection.md); on the half-line s = C + rho e it is H'(u). The sphere and the
 // cylinder have grad zs / zs = -s / q, q = z^2 + |s|^2 (x alone on the
@@ -137,6 +165,7 @@ Vec2 Projection::centerAt(double z) const {
 double Projection::logG(const Vec2& s, double z) const {
     const double nz = nAt(z);
     if (nz == 0.0) return 0.0;
+    if (double logQ; logQOverR2(surface, s, z, logQ)) return std::clamp(0.5 * nz * logQ, -kLogGMax, kLogGMax);
     const double zs = surfaceDepthAt(surface, s, z);
     return std::clamp(nz * (std::log(z) - std::log(zs)), -kLogGMax, kLogGMax);
 }
@@ -146,12 +175,12 @@ Vec2 Projection::forward(const Vec3& p) const {
     const double nz = nAt(p.z);
     if (nz == 0.0) return s;
     const Vec2 c = centerAt(p.z);
-    return c + scaleFactor(nz, p.z, surfaceDepthAt(surface, s, p.z)) * (s - c);
+    return c + scaleAt(surface, nz, p.z, s) * (s - c);
 }
 
 double Projection::g(const Vec2& s, double z) const {
     const double nz = nAt(z);
-    return nz == 0.0 ? 1.0 : scaleFactor(nz, z, surfaceDepthAt(surface, s, z));
+    return nz == 0.0 ? 1.0 : scaleAt(surface, nz, z, s);
 }
 
 Mat2 Projection::jacobian(const Vec2& s, double z) const {
@@ -301,14 +330,28 @@ Projection::NearPoint Projection::pointNear(const DepthTerms& t, const Vec2& X, 
     return pointOnHalfLine(t, e, dist, glm::dot(guess - t.c, e));
 }
 
-Projection::NearPoint Projection::pointFromSurfaceDepth(const DepthTerms& t, const Vec2& X,
-                                                        double logZs) const {
+Projection::SurfacePoint Projection::pointFromSurfaceDepth(const DepthTerms& t, const Vec2& X,
+                                                           double logZs) const {
     const Vec2 d = X - t.c;
-    const double dist = glm::length(d);
-    if (t.n == 0.0 || !(dist > 0.0)) return {inverse(X, t.z), Vec2(0.0)};  // closed forms
+    if (t.n == 0.0 || (d.x == 0.0 && d.y == 0.0)) return {inverse(X, t.z), 0.0, 1.0};  // closed forms
     if (!std::isfinite(logZs)) return {};
-    // rho = |X - C| / g, g = (z / zs)^n.
-    return pointOnHalfLine(t, d / dist, dist, dist * std::exp(std::clamp(t.n * (logZs - t.logZ), -kLogGMax, kLogGMax)));
+    // s - C = (X - C) / g, g = (z / zs)^n: the ratio rho / |X - C| in logs.
+    const double logRatio = t.n * (logZs - t.logZ);
+    if (!(std::abs(logRatio) <= kLogGMax)) return {};
+    const Vec2 s = t.c + std::exp(logRatio) * d;
+    if (!isFinite(s)) return {};
+    double slope, logZsAt, logQ;
+    if (logQOverR2(surface, s, t.z, logQ)) {  // the sphere and the cylinder need no surface sample
+        slope = foldAt(surface, t.n, s, t.c, t.z, SurfaceSample{});
+        logZsAt = t.logZ - 0.5 * logQ;
+    } else {
+        const SurfaceSample ss = sampleSurface(surface, s, t.z);
+        slope = foldAt(surface, t.n, s, t.c, t.z, ss);
+        logZsAt = std::log(ss.zs);
+    }
+    if (!(slope > 0.25)) return {};
+    if (!(std::abs(t.n * (t.logZ - logZsAt)) <= kLogGMax)) return {};  // g within its clamp
+    return {finish(s, t.z), t.n * (logZs - logZsAt), slope};
 }
 
 Projection::NearPoint Projection::pointOnHalfLine(const DepthTerms& t, const Vec2& e, double dist,
@@ -329,7 +372,7 @@ Projection::DepthTerms Projection::depthTerms(double z) const {
 Vec2 Projection::forwardAt(const DepthTerms& t, const Vec3& p) const {
     const Vec2 s = skew(p);
     if (t.n == 0.0) return s;
-    return t.c + scaleFactor(t.n, t.z, t.logZ, surfaceDepthAt(surface, s, t.z)) * (s - t.c);
+    return t.c + scaleAt(surface, t.n, t.z, t.logZ, s) * (s - t.c);
 }
 
 double Projection::logSurfaceDepth(const DepthTerms& t, const Vec2& X, const Vec3& p) const {

@@ -28,9 +28,9 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
         // inverseFromSurfaceDepth (warped_ray.h), written out: through the helper
         // this render ran 6-10% slower (still life, sphere n blend, 1 thread).
         const double logZs = bundleInterpolate(l, w);
-        const Projection::NearPoint np = proj.pointFromSurfaceDepth(t, ray.X, logZs);
-        if (np.inv.ok() && s.metric->pixels(np.miss) <= kGuessBudget * s.tol) {
-            p = np.inv.p;
+        const Projection::SurfacePoint sp = proj.pointFromSurfaceDepth(t, ray.X, logZs);
+        if (sp.inv.ok() && landsWithin(sp, s.metric->pixels(ray.X - t.c), kGuessBudget * s.tol)) {
+            p = sp.inv.p;
             return true;
         }
         const Vec2 guess = proj.guessFromSurfaceDepth(t, ray.X, logZs);

@@ -158,8 +158,26 @@ struct Projection {
     // The skewed point that log zs = logZs puts on the half-line; not finite where
     // there is no such point (n = 0, X = C, or g overflows).
     Vec2 guessFromSurfaceDepth(const DepthTerms& t, const Vec2& X, double logZs) const;
-    // pointNear at that guess (one exp fewer than the two calls).
-    NearPoint pointFromSurfaceDepth(const DepthTerms& t, const Vec2& X, double logZs) const;
+    // The point s that log zs = logZs puts on the half-line (the guess above),
+    // measured as pointNear measures its point but in logs: T(s) = C + e^h (X - C)
+    // with h = n (logZs - log zs(s)), so it lands (e^h - 1) |X - C| from X, found
+    // with one exp (for s) and one log (zs at s), and no exp for g. `slope` is
+    // H' at s. Not ok where pointNear refuses (s not beyond C, H' <= 0.25 there)
+    // or where g's exponent passes its clamp; n = 0 or X = C: the closed forms
+    // (h = 0).
+    struct SurfacePoint {
+        Inverse inv;
+        double h = 0.0, slope = 0.0;
+    };
+    SurfacePoint pointFromSurfaceDepth(const DepthTerms& t, const Vec2& X, double logZs) const;
+    // How far in u = log rho inverseNear lets Newton go from its start.
+    static constexpr double kNearReach = 0.02;
+    // Newton's next guess from such a point: the log zs that puts s where H's
+    // tangent reaches 0 (H = h, H' = slope in u = log rho, and u moves by n times
+    // log zs).
+    static double nextSurfaceDepth(const DepthTerms& t, double logZs, const SurfacePoint& sp) {
+        return logZs - sp.h / (t.n * sp.slope);
+    }
 
     // Where a straight warped ray (raysAreStraight()) whose point at depth z0 is
     // `at0` passes depth z: s(z) = C + (s(z0) - C) (z / z0)^-n, n being 0 or -1.

@@ -135,12 +135,48 @@ GuessedInverse keepOrNewton(const Projection& proj, const Projection::NearPoint&
     if (!isFinite(g)) return {};
     return {proj.inverseNear(X, z, g)};
 }
-// The same from a guess of the surface depth it sees (log zs = logZs).
-inline GuessedInverse inverseFromSurfaceDepth(const Projection& proj, const Projection::DepthTerms& t,
-                                              const Vec2& X, double logZs, const PixelMetric& metric,
-                                              double budget) {
-    return keepOrNewton(proj, proj.pointFromSurfaceDepth(t, X, logZs), X, t.z,
-                        [&] { return proj.guessFromSurfaceDepth(t, X, logZs); }, metric, budget);
+// Whether a point that lands (e^h - 1) (X - C) from X (Projection::SurfacePoint)
+// is within `budget` pixels of it, `toC` = pixels(X - C): the decision of
+// pixels(T(s) - X) <= budget, from bounds of e^h - 1 where they settle it
+// (|h| - h^2 / 2 <= |e^h - 1| <= |h| + h^2 for |h| <= 1), else from expm1.
+inline bool landsWithin(const Projection::SurfacePoint& sp, double toC, double budget) {
+    const double a = std::abs(sp.h);
+    if (a <= 1.0) {
+        if (a * (1.0 + a) * toC <= budget) return true;
+        if ((a - 0.5 * a * a) * toC > budget) return false;
+    }
+    return std::abs(std::expm1(sp.h)) * toC <= budget;
+}
+
+// T_z^-1(X) from a guess of the surface depth it sees (log zs = logZs): the
+// guess's point where it lands within `budget` pixels of X; else Newton from it
+// in the surface depth (one exp and one log a step, Projection::nextSurfaceDepth)
+// to the root, |H| <= 1e-14, while it stays within inverseNear's reach of the
+// guess and H' above its 0.25: the root inverseNear finds from that guess, to
+// rounding, without its set-up or, on a sphere centred on the axis, the radial
+// solve from scratch. Either is kept with `logZs`, the surface depth that puts
+// it there. Else Newton from the guess (Projection::inverseNear; `logZs` NaN),
+// not ok where Newton refuses.
+struct DepthInverse {
+    Inverse inv;
+    double logZs = std::numeric_limits<double>::quiet_NaN();
+};
+inline DepthInverse inverseFromSurfaceDepth(const Projection& proj, const Projection::DepthTerms& t,
+                                            const Vec2& X, double logZs, const PixelMetric& metric,
+                                            double budget) {
+    Projection::SurfacePoint sp = proj.pointFromSurfaceDepth(t, X, logZs);
+    if (sp.inv.ok() && landsWithin(sp, metric.pixels(X - t.c), budget)) return {sp.inv, logZs};
+    double l = logZs, moved = 0.0;
+    for (int step = 0; step < 4 && sp.inv.ok(); ++step) {
+        if (std::abs(sp.h) <= 1e-14) return {sp.inv, l};
+        moved += sp.h / sp.slope;  // the step in log rho
+        if (!(std::abs(moved) <= Projection::kNearReach)) break;
+        l = Projection::nextSurfaceDepth(t, l, sp);
+        sp = proj.pointFromSurfaceDepth(t, X, l);
+    }
+    const Vec2 g = proj.guessFromSurfaceDepth(t, X, logZs);
+    if (!isFinite(g)) return {};
+    return {proj.inverseNear(X, t.z, g)};
 }
 
 // log zs at depth z on a curve between its points at za (log zs la) and zb (lb):
@@ -337,16 +373,17 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
             double lastMiss = 0.0;
             for (size_t o = 0; o < N; ++o) {
                 const size_t k = kOrder[o];
-                GuessedInverse g;
-                double logZs = kNaN, between = kNaN;
+                DepthInverse g;
+                double between = kNaN;
                 // Between a and b: the surface depth interpolated in log z, kept
                 // where it lands within budget, else for Newton.
                 if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
                     between = logZsBetween(a->z, a->logZs[k], b->z, b->logZs[k], z);
-                    logZs = between + lastMiss;
-                    g = inverseFromSurfaceDepth(proj, t, X[k], logZs, metric, budget);
+                    g = inverseFromSurfaceDepth(proj, t, X[k], between + lastMiss, metric, budget);
                 }
-                // Then Newton from the surface depth of the point before; then from scratch.
+                // Then from the surface depth of the point before; then from scratch.
+                // (Not kept from the point before: a guess from a neighbour at
+                // the same depth, kept, lost hits on scenes/thesis/5-2d.toml.)
                 if (!g.inv.ok() && o > 0) {
                     const Vec2 guess = proj.guessFromSurfaceDepth(t, X[k], e.logZs[kOrder[o - 1]]);
                     if (isFinite(guess)) g = {proj.inverseNear(X[k], z, guess)};
@@ -356,7 +393,7 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
                 e.p[k] = g.inv.p;
                 // A kept guess lands where its own surface depth puts it.
                 if (g.inv.ok()) {
-                    e.logZs[k] = g.miss >= 0.0 ? logZs : proj.logSurfaceDepth(t, X[k], g.inv.p);
+                    e.logZs[k] = std::isfinite(g.logZs) ? g.logZs : proj.logSurfaceDepth(t, X[k], g.inv.p);
                     if (std::isfinite(between)) lastMiss = e.logZs[k] - between;
                 }
             }
