@@ -25,8 +25,9 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
     // from the bundle's surface depths and checked; false: the ray walks.
     auto curvePoint = [&](const Ray& ray, const BundleWeights& w, const Projection::DepthTerms& t,
                           const std::array<double, kBundle>& l, Vec3& p) {
-        // inverseFromSurfaceDepth (warped_ray.h), written out: through the helper
-        // this render ran 6-10% slower (still life, sphere n blend, 1 thread).
+        // The guess kept as inverseFromSurfaceDepth (warped_ray.h) keeps it, written
+        // out: through the helper this render ran 6-10% slower (still life, sphere
+        // n blend, 1 thread). A miss goes to inverseNear directly (0.06% of ends).
         const double logZs = bundleInterpolate(l, w);
         const Projection::SurfacePoint sp = proj.pointFromSurfaceDepth(t, ray.X, logZs);
         if (sp.inv.ok() && landsWithin(sp, s.metric->pixels(ray.X - t.c), kGuessBudget * s.tol)) {
