@@ -382,8 +382,8 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
                     g = inverseFromSurfaceDepth(proj, t, X[k], between + lastMiss, metric, budget);
                 }
                 // Then from the surface depth of the point before; then from scratch.
-                // (Not kept from the point before: a guess from a neighbour at
-                // the same depth, kept, lost hits on scenes/thesis/5-2d.toml.)
+                // (Newton, not kept: a neighbour's guess at the same depth, kept,
+                // changed 20 pixels' objects on scenes/thesis/5-2d.toml.)
                 if (!g.inv.ok() && o > 0) {
                     const Vec2 guess = proj.guessFromSurfaceDepth(t, X[k], e.logZs[kOrder[o - 1]]);
                     if (isFinite(guess)) g = {proj.inverseNear(X[k], z, guess)};
