@@ -25,12 +25,13 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
     // from the bundle's surface depths and checked; false: the ray walks.
     auto curvePoint = [&](const Ray& ray, const BundleWeights& w, const Projection::DepthTerms& t,
                           const std::array<double, kBundle>& l, Vec3& p) {
-        // inverseFromSurfaceDepth (warped_ray.h), written out: through the helper
-        // this render ran 6-10% slower (still life, sphere n blend, 1 thread).
+        // The guess kept as inverseFromSurfaceDepth (warped_ray.h) keeps it, written
+        // out: through the helper this render ran 6-10% slower (still life, sphere
+        // n blend, 1 thread). A miss goes to inverseNear directly (0.06% of ends).
         const double logZs = bundleInterpolate(l, w);
-        const Projection::NearPoint np = proj.pointFromSurfaceDepth(t, ray.X, logZs);
-        if (np.inv.ok() && s.metric->pixels(np.miss) <= kGuessBudget * s.tol) {
-            p = np.inv.p;
+        const Projection::SurfacePoint sp = proj.pointFromSurfaceDepth(t, ray.X, logZs);
+        if (sp.inv.ok() && landsWithin(sp, s.metric->pixels(ray.X - t.c), kGuessBudget * s.tol)) {
+            p = sp.inv.p;
             return true;
         }
         const Vec2 guess = proj.guessFromSurfaceDepth(t, ray.X, logZs);
