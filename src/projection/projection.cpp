@@ -539,6 +539,10 @@ bool Projection::inverseClosed() const {
     return centerConstant() && radialAt(C[0]);
 }
 
+bool Projection::curvesMonotone() const {
+    return nConstant() && n[0] < -1.0 && centerConstant() && radialAt(C[0]);
+}
+
 bool Projection::nConstant() const { return n[0] == n[1] && n[1] == n[2] && n[2] == n[3]; }
 
 bool Projection::centerConstant() const {

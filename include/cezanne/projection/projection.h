@@ -192,6 +192,13 @@ struct Projection {
     // sphere with C = 0 or a cylinder with C_x = 0 throughout (the radial problem
     // below). Then a guess from a neighbouring solution does not help.
     bool inverseClosed() const;
+    // Whether each coordinate of every warped ray's curve s(z) is monotone in z,
+    // so that the box of a slab's two ends holds the curve between them: the
+    // radial problem below with n and C constant and n < -1 (the folding n).
+    // There w rises with z, so does t = r / z on the principal branch up to the
+    // fold, and with it r = z t (the sphere's s = r X / |X|, the cylinder's s_x)
+    // and 1 / g = (z sqrt(1 + t^2) / R)^-n (the cylinder's s_y - C_y = (X_y - C_y) / g).
+    bool curvesMonotone() const;
 
     bool nConstant() const;
     bool centerConstant() const;

@@ -513,7 +513,7 @@ public:
                     const WarpedRaySettings& set, Near near, const Inverse* atZ0 = nullptr)
         : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
           straight_(proj.raysAreStraight()),
-          warmStart_(!straight_ && !proj.inverseClosed()) {
+          warmStart_(!straight_ && !proj.inverseClosed()), monotone_(!straight_ && proj.curvesMonotone()) {
         if (!(z1 > z0)) {
             out_.flags |= kFlagNoInverse;
             state_ = State::Done;
@@ -549,7 +549,7 @@ public:
                     const PixelMetric& metric, const WarpedRaySettings& set, Near near)
         : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
           straight_(proj.raysAreStraight()),
-          warmStart_(!straight_ && !proj.inverseClosed()),
+          warmStart_(!straight_ && !proj.inverseClosed()), monotone_(!straight_ && proj.curvesMonotone()),
           plan_(rest), planLeft_(rest ? restCount : 0) {
         anyInverse_ = true;
         out_.chords = out_.rays = chords;
@@ -689,6 +689,22 @@ private:
         return bounds_.smallAgainst(radius) && !ballOccupied(near_, mid, radius, witness_, witness_);
     }
 
+    // Whether the curve between its points a and b surely misses the geometry,
+    // where its coordinates are monotone in z (monotone_): the box of the two
+    // ends, which holds the curve, and every chord between its points, padded as
+    // chordClear pads a chord (Embree's overlap and float rounding), is clear.
+    // With the skew, s is monotone and p = s + k (z - zk): the box of s, plus the
+    // box of the skew's offsets at the two depths.
+    bool curveClear(const Vec3& a, const Vec3& b) const {
+        const Vec2 sa = proj_.skew(a), sb = proj_.skew(b);
+        const Vec3 ka = a - Vec3(sa, a.z), kb = b - Vec3(sb, b.z);
+        auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+        const double pad = 1e-6 * std::max(norm(a), norm(b)) + 2e-5 * norm(b - a);
+        const Vec3 lo = Vec3(std::min(sa.x, sb.x), std::min(sa.y, sb.y), std::min(a.z, b.z)) + minOf(ka, kb);
+        const Vec3 hi = Vec3(std::max(sa.x, sb.x), std::max(sa.y, sb.y), std::max(a.z, b.z)) + maxOf(ka, kb);
+        return boxClear(bounds_, lo - pad, hi + pad);
+    }
+
     void push(const CurvePoint& a, const CurvePoint& b, int depth) { stack_[top_++] = {a, b, depth, false}; }
 
     // The next slab of the plan, onto the stack; its near end is the last one's
@@ -751,6 +767,9 @@ private:
                 if (s.b.z > s.a.z) push(s.a, s.b, s.depth);
                 continue;
             }
+            // A curve known to lie in the box of its ends, and that box clear of
+            // the geometry: nothing in the slab to hit, at any depth of split.
+            if (monotone_ && curveClear(s.a.p, s.b.p)) continue;
             // A chord clear of the subset's box cannot hit (and may be far beyond
             // what Embree accepts: a sphere's curve outside its disk runs to 1e18);
             // its curve still may, where it strays from the chord.
@@ -817,6 +836,7 @@ private:
     Near near_;
     bool straight_;
     bool warmStart_ = false;  // inverses are numeric (not inverseClosed()): start them from known points
+    bool monotone_ = false;   // the curve's coordinates are monotone in z (Projection::curvesMonotone)
     WarpedRayHit out_;
     bool anyInverse_ = false;
     State state_ = State::Search;
