@@ -208,6 +208,48 @@ TEST(Projection, RadialInverseAgreesWithTheSearch) {
     EXPECT_GT(folds, 50);  // both statuses were compared
 }
 
+// curvesMonotone: on the radial problem with n < -1 and n, C constant, each
+// coordinate of a curve's eye point rises or falls with z all the way to the
+// fold (the walker drops a slab whose ends' box is clear on that alone), on a
+// fine grid of depths for screen points all over; not claimed elsewhere.
+TEST(Projection, CurvesAreMonotoneOnTheRadialFold) {
+    int steps = 0;
+    for (const Surface& surface : {Surface(SphereSurface{1.5}), Surface(CylinderSurface{1.5})}) {
+        const Vec2 c = std::holds_alternative<SphereSurface>(surface) ? Vec2(0.0) : Vec2(0.0, 0.2);
+        for (double n : {-3.0, -2.0, -1.5}) {
+            const Projection R = makeProjection(surface, {n, n, n, n}, {c, c, c, c});
+            ASSERT_TRUE(R.curvesMonotone()) << n;
+            for (double x : {-1.3, -0.4, 0.0, 0.05, 0.7, 2.0})
+                for (double y : {-0.9, 0.1, 0.6}) {
+                    const Vec2 X(x, y);
+                    Inverse last = R.inverse(X, 0.01);
+                    ASSERT_TRUE(last.ok());
+                    std::array<int, 3> sign{0, 0, 0};  // each coordinate's direction, once it moves
+                    for (double z = 0.01 * 1.01; z < 50.0; z *= 1.01) {
+                        const Inverse a = R.inverse(X, z);
+                        if (!a.ok()) break;  // the curve ended at the fold
+                        for (int k = 0; k < 3; ++k) {
+                            const double d = a.p[k] - last.p[k];
+                            if (d == 0.0) continue;
+                            const int sg = d > 0.0 ? 1 : -1;
+                            if (sign[size_t(k)] == 0) sign[size_t(k)] = sg;
+                            EXPECT_EQ(sg, sign[size_t(k)]) << n << " " << x << " " << y << " " << z << " coordinate " << k;
+                        }
+                        last = a;
+                        ++steps;
+                    }
+                }
+        }
+    }
+    EXPECT_GT(steps, 10000);
+    // Not claimed: no fold (n >= -1), n or C varying, C off the axis, a plane.
+    EXPECT_FALSE(makeProjection(SphereSurface{1.5}, {-0.5, -0.5, -0.5, -0.5}, {}).curvesMonotone());
+    EXPECT_FALSE(makeProjection(CylinderSurface{1.5}, {-2, -2, -1, -1}, {}).curvesMonotone());
+    const Vec2 off(0.1, 0.0);
+    EXPECT_FALSE(makeProjection(CylinderSurface{1.5}, {-2, -2, -2, -2}, {off, off, off, off}).curvesMonotone());
+    EXPECT_FALSE(makeProjection(PlaneSurface{1.5}, {-2, -2, -2, -2}, {}).curvesMonotone());
+}
+
 // The sphere with n = -1 covers a disk of radius R: outside, no preimage.
 TEST(Projection, SphereDiskHasNoPreimageOutside) {
     const Projection P = makeProjection(SphereSurface{2.0}, {-1, -1, -1, -1}, {});
