@@ -428,3 +428,51 @@ TEST(Projection, RayTangentFollowsTheWarpedRay) {
     EXPECT_TRUE(F.onPrincipalSheet({0.5, 0.2, 1.0}));
     EXPECT_FALSE(F.onPrincipalSheet({1.5, 0.2, 1.0}));
 }
+
+// BezierNear, the patch near one direction without an atan a direction: its
+// depth is within its own error bound of the patch's (surfaceDepthAt), that
+// bound is tiny near the anchor, it refuses directions too far off, and its
+// slopes bound the patch's gradient in the angles.
+TEST(Projection, BezierNearIsWithinItsBound) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> anchor(-0.8, 0.8), off(-0.13, 0.13);
+    for (const BezierSurface& bz : {testBezier(), [] {
+             BezierSurface b = testBezier();
+             b.depths = {{{5, 6, 6, 5}, {5, 3, 3, 5}, {5, 3, 3, 5}, {5, 6, 6, 5}}};
+             return b;
+         }()}) {
+        const Surface surface = bz;
+        long evaluated = 0;
+        double worstClose = 0.0;
+        for (int k = 0; k < 200; ++k) {
+            const Vec2 dir0(anchor(rng), anchor(rng));
+            const BezierNear near(bz, dir0);
+            for (int m = 0; m < 50; ++m) {
+                const Vec2 dir = dir0 + Vec2(off(rng), off(rng));
+                const BezierNear::Depth d = near.at(dir);
+                if (std::abs(dir.x - dir0.x) > 0.125 || std::abs(dir.y - dir0.y) > 0.125) {
+                    EXPECT_LT(d.err, 0.0);
+                    continue;
+                }
+                ASSERT_GE(d.err, 0.0);
+                ++evaluated;
+                const double exact = surfaceDepthAt(surface, dir, 1.0);
+                EXPECT_LE(std::abs(d.zs - exact), d.err) << dir.x << " " << dir.y;
+                if (std::abs(dir.x - dir0.x) < 0.02 && std::abs(dir.y - dir0.y) < 0.02)
+                    worstClose = std::max(worstClose, d.err / exact);
+            }
+        }
+        EXPECT_GT(evaluated, 5000);
+        EXPECT_LT(worstClose, 1e-13);
+        // The slopes bound |d zs / d a| (a = atan u) at points across the patch.
+        const BezierNear near(bz, Vec2(0.0));
+        for (int k = 0; k < 500; ++k) {
+            const Vec2 dir(anchor(rng), anchor(rng));
+            const SurfaceSample ss = sampleSurface(surface, dir, 1.0);
+            // d zs / d a = d zs / d s_x (1 + u^2) at z = 1.
+            EXPECT_LE(std::abs(ss.grad.x) * (1.0 + dir.x * dir.x), near.slopes().x * (1.0 + 1e-12));
+            EXPECT_LE(std::abs(ss.grad.y) * (1.0 + dir.y * dir.y), near.slopes().y * (1.0 + 1e-12));
+            EXPECT_GE(ss.zs, near.least() * (1.0 - 1e-12));
+        }
+    }
+}

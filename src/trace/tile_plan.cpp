@@ -65,37 +65,84 @@ bool tileMisses(const RenderContext& ctx, const TileRect& t, int p) {
     return boxClear(ctx.bounds[size_t(p)], lo - pad, hi + pad);
 }
 
-// Straight rays on a Bezier surface: the grid's corners solved from scratch,
-// the other nodes by Newton from the corners' bilinear guess; false where one
-// has no inverse.
-bool solveNearGrid(const RenderContext& ctx, const TileRect& t, int p, std::array<Vec2, kGridNodes>& q) {
+// Straight rays on a Bezier surface (n = -1, C = 0): whether the patch's slopes
+// alone show H' = 1 + grad zs . s / zs > 0.25 at every point. Then H rises
+// along the whole half-line from C, its one root is the principal inverse, and
+// pointNear's fold test always holds. |grad zs . s| <= |d zs / d a| |u| / (1 + u^2)
+// + |d zs / d b| |v| / (1 + v^2) (u = tan a = s_x / z, v = tan b = s_y / z), where
+// u / (1 + u^2) = sin(2a) / 2 and d zs / d a = 0 beyond the patch's |a| < A.
+bool straightFoldClear(const BezierSurface& bz) {
+    const BezierNear near(bz, Vec2(0.0));
+    auto most = [](double half) { return 0.5 * std::sin(2.0 * std::min(half, 0.25 * kPi)); };
+    const Vec2 k = near.slopes();
+    return 1.0 - (k.x * most(bz.halfA) + k.y * most(bz.halfB)) / near.least() > 0.25;
+}
+
+// Straight rays on a Bezier surface: the tile's 3 x 3 nodes (every other node
+// of the grid) solved; where the patch's edge (its clamp, a kink) stays clear of
+// them the tile is `smooth` and its rays interpolate biquadratically in them;
+// else the other nodes are solved too, for bilinear cells. Where the fold is
+// clear (straightFoldClear) the center is solved from scratch and the others
+// by Newton from its surface depth; else the corners from scratch and the
+// others by Newton from the corners' bilinear guess. False where a node has no
+// inverse.
+bool solveNearGrid(const RenderContext& ctx, const TileRect& t, int p, std::array<Vec2, kGridNodes>& q,
+                   Vec2& dir, bool& smooth) {
     const Projection& model = ctx.rs.projections[size_t(p)].model;
+    const BezierSurface& bz = std::get<BezierSurface>(model.surface);
     const double z0 = ctx.ranges[size_t(p)][0];
     auto node = [&](int a, int b) {
         return ctx.rs.projections[size_t(p)].placement.invert(ctx.metric.screenPoint(
             t.i0 - ctx.pad + (t.i1 - t.i0 + 2.0 * ctx.pad) * double(a) / kGrid,
             t.j0 - ctx.pad + (t.j1 - t.j0 + 2.0 * ctx.pad) * double(b) / kGrid));
     };
-    std::array<Vec2, 4> corner;
-    for (int k = 0; k < 4; ++k) {
-        const Inverse inv = model.inverse(node((k % 2) * kGrid, (k / 2) * kGrid), z0);
-        if (!inv.ok()) return false;
-        corner[size_t(k)] = inv.s;
+    auto at = [&](int a, int b) -> Vec2& { return q[size_t(b * (kGrid + 1) + a)]; };
+    auto solve = [&](int a, int b, const Vec2& guess) {
+        const Vec2 X = node(a, b);
+        Inverse inv = isFinite(guess) ? model.inverseNear(X, z0, guess) : Inverse{};
+        if (!inv.ok()) inv = model.inverse(X, z0);
+        at(a, b) = inv.s;
+        return inv.ok();
+    };
+    constexpr int H = kGrid / 2;
+    auto bilinearGuess = [&](int a, int b) {
+        return bilinear(at(0, 0), at(kGrid, 0), at(0, kGrid), at(kGrid, kGrid), double(a) / kGrid, double(b) / kGrid);
+    };
+    if (straightFoldClear(bz)) {
+        const Vec2 Xc = node(H, H);
+        const Inverse c = model.inverse(Xc, z0);
+        if (!c.ok()) return false;
+        at(H, H) = c.s;
+        const Projection::DepthTerms dt = model.depthTerms(z0);
+        const double logZs = model.logSurfaceDepth(dt, Xc, c.p);
+        for (int b = 0; b <= kGrid; b += H)
+            for (int a = 0; a <= kGrid; a += H)
+                if ((a != H || b != H) && !solve(a, b, model.guessFromSurfaceDepth(dt, node(a, b), logZs)))
+                    return false;
+    } else {
+        for (int k = 0; k < 4; ++k)
+            if (!solve((k % 2) * kGrid, (k / 2) * kGrid, Vec2(std::nan("")))) return false;
+        for (int b = 0; b <= kGrid; b += H)
+            for (int a = 0; a <= kGrid; a += H)
+                if ((a == H || b == H) && !solve(a, b, bilinearGuess(a, b))) return false;
     }
-    for (int b = 0; b <= kGrid; ++b)
-        for (int a = 0; a <= kGrid; ++a) {
-            if ((a == 0 || a == kGrid) && (b == 0 || b == kGrid)) {  // solved above
-                q[size_t(b * (kGrid + 1) + a)] = corner[size_t((a / kGrid) + 2 * (b / kGrid))];
-                continue;
-            }
-            const Vec2 guess =
-                bilinear(corner[0], corner[1], corner[2], corner[3], double(a) / kGrid, double(b) / kGrid);
-            const Vec2 X = node(a, b);
-            Inverse inv = model.inverseNear(X, z0, guess);
-            if (!inv.ok()) inv = model.inverse(X, z0);
-            if (!inv.ok()) return false;
-            q[size_t(b * (kGrid + 1) + a)] = inv.s;
+    dir = at(H, H) / z0;
+    // Smooth: the nodes' patch coordinates, widened by half their spread, on one
+    // side of each of the patch's edges (0 and 1) in each axis.
+    Vec2 lo(kInf), hi(-kInf);
+    for (int b = 0; b <= kGrid; b += H)
+        for (int a = 0; a <= kGrid; a += H) {
+            const Vec2 d = at(a, b) / z0;
+            const Vec2 pq((std::atan(d.x) + bz.halfA) / (2.0 * bz.halfA), (bz.halfB - std::atan(d.y)) / (2.0 * bz.halfB));
+            lo = glm::min(lo, pq), hi = glm::max(hi, pq);
         }
+    const Vec2 widen = 0.5 * (hi - lo), from = lo - widen, to = hi + widen;
+    auto clear = [](double a, double b) { return (a > 0.0 || b < 0.0) && (a > 1.0 || b < 1.0); };
+    smooth = clear(from.x, to.x) && clear(from.y, to.y);
+    if (smooth) return true;
+    for (int b = 0; b <= kGrid; ++b)
+        for (int a = 0; a <= kGrid; ++a)
+            if ((a % H || b % H) && !solve(a, b, bilinearGuess(a, b))) return false;
     return true;
 }
 
@@ -106,6 +153,8 @@ void planTileShares(const RenderContext& ctx, const TileRect& t, TilePlans& out)
     out.share.assign(size_t(P), Share::None);
     out.plans.resize(size_t(P) * size_t(ctx.blocksPerTile));
     out.nearGrid.resize(size_t(P));
+    out.nearDir.resize(size_t(P));
+    out.nearSmooth.assign(size_t(P), 0);
     out.slabEnds.resize(size_t(P));
     out.blockSlabs.assign(size_t(P) * size_t(ctx.blocksPerTile), {});
     for (auto& ends : out.slabEnds) ends.clear();
@@ -122,7 +171,10 @@ void planTileShares(const RenderContext& ctx, const TileRect& t, TilePlans& out)
             if (tileMisses(ctx, t, p)) share = Share::Culled;
         } else if (model.raysAreStraight() && model.n[0] != 0.0 &&
                    std::holds_alternative<BezierSurface>(model.surface)) {
-            if (solveNearGrid(ctx, t, p, out.nearGrid[size_t(p)])) share = Share::Starts;
+            bool smooth = false;
+            if (solveNearGrid(ctx, t, p, out.nearGrid[size_t(p)], out.nearDir[size_t(p)], smooth))
+                share = Share::Starts;
+            out.nearSmooth[size_t(p)] = smooth;
         }
     }
 }
@@ -130,9 +182,45 @@ void planTileShares(const RenderContext& ctx, const TileRect& t, TilePlans& out)
 NearEnds::NearEnds(const RenderContext& ctx, const TilePlans& plans, int p)
     : ctx_(ctx), model_(ctx.rs.projections[size_t(p)].model), grid_(plans.nearGrid[size_t(p)]),
       z0_(ctx.ranges[size_t(p)][0]), plane_(std::holds_alternative<PlaneSurface>(model_.surface)),
-      starts_(plans.share[size_t(p)] == Share::Starts) {
+      starts_(plans.share[size_t(p)] == Share::Starts), smooth_(starts_ && plans.nearSmooth[size_t(p)]) {
     if (plane_) planeTerms_ = model_.planeTerms(z0_);
-    if (starts_) depthTerms_ = model_.depthTerms(z0_);
+    if (!starts_) return;
+    depthTerms_ = model_.depthTerms(z0_);
+    // Share::Starts: straight rays on a Bezier surface with n = -1, so C = 0 (raysAreStraight).
+    near_.emplace(std::get<BezierSurface>(model_.surface), plans.nearDir[size_t(p)]);
+    invZ0_ = 1.0 / z0_;
+    budget_ = kGuessBudget * ctx_.settings.ray.tol;
+    foldClear_ = straightFoldClear(std::get<BezierSurface>(model_.surface));
+}
+
+NearEnds::Verdict NearEnds::quickCheck(const Vec2& X, const Vec2& guess, Inverse& kept, double& miss) const {
+    // pointNear's point: on the half-line from C = 0 through X, nearest the
+    // guess, s = k X.
+    const double xx = glm::dot(X, X);
+    if (!(xx > 0.0)) return Verdict::Measure;
+    const double k = glm::dot(guess, X) / xx;
+    const Vec2 s = k * X;
+    if (!(k > 0.0) || !isFinite(s)) return Verdict::Measure;
+    const Vec2 dir = s * invZ0_;
+    const BezierNear::Depth d = near_->at(dir);
+    if (d.err < 0.0) return Verdict::Measure;
+    if (!foldClear_) {
+        const Vec2 sl = near_->slopes();
+        const double lean =
+            sl.x * std::abs(dir.x) / (1.0 + dir.x * dir.x) + sl.y * std::abs(dir.y) / (1.0 + dir.y * dir.y);
+        if (!(1.0 - lean / std::max(near_->least(), d.zs - d.err) > 0.25)) return Verdict::Measure;
+    }
+    // T(s) = g s = g k X with g = zs / z (n = -1): off X by |g k - 1| |X|, within
+    // k / z times zs's error (and rounding).
+    const double px = ctx_.metric.pixels(X);
+    const double gk = d.zs * invZ0_ * k;
+    miss = std::abs(gk - 1.0) * px;
+    const double err = (k * invZ0_ * d.err + 1e-15) * px;
+    if (miss + err <= budget_) {
+        kept = Inverse{InverseStatus::Ok, s, model_.unskew(s, z0_)};
+        return Verdict::Keep;
+    }
+    return miss - err > budget_ ? Verdict::Newton : Verdict::Measure;
 }
 
 Inverse NearEnds::operator()(const Vec2& X, const Vec2& inTile, double* miss) const {
@@ -145,14 +233,35 @@ Inverse NearEnds::operator()(const Vec2& X, const Vec2& inTile, double* miss) co
     if (miss) *miss = -1.0;
     if (!starts_) return model_.inverse(X, z0_);
     const auto& q = grid_;
-    const Vec2 t = inTile * double(kGrid);
-    const int ca = std::min(kGrid - 1, int(t.x)), cb = std::min(kGrid - 1, int(t.y));
-    const Vec2 f = t - Vec2(ca, cb);
-    const size_t n00 = size_t(cb * (kGrid + 1) + ca), n01 = n00 + kGrid + 1;
-    const Vec2 guess = bilinear(q[n00], q[n00 + 1], q[n01], q[n01 + 1], f.x, f.y);
-    const GuessedInverse g = keepOrNewton(model_, model_.pointNear(depthTerms_, X, guess), X, z0_,
-                                          [&] { return guess; }, ctx_.metric, kGuessBudget * ctx_.settings.ray.tol);
-    if (miss) *miss = g.miss;
+    Vec2 guess(0.0);
+    if (smooth_) {  // biquadratic in the 3 x 3 nodes (planTile's bundle weights)
+        const BundleWeights w(inTile);
+        for (size_t i = 0; i < 3; ++i)
+            for (size_t j = 0; j < 3; ++j) guess += w.w[3 * i + j] * q[(kGrid + 1) * kGrid / 2 * j + kGrid / 2 * i];
+    } else {  // bilinear in its cell
+        const Vec2 t = inTile * double(kGrid);
+        const int ca = std::min(kGrid - 1, int(t.x)), cb = std::min(kGrid - 1, int(t.y));
+        const Vec2 f = t - Vec2(ca, cb);
+        const size_t n00 = size_t(cb * (kGrid + 1) + ca), n01 = n00 + kGrid + 1;
+        guess = bilinear(q[n00], q[n00 + 1], q[n01], q[n01 + 1], f.x, f.y);
+    }
+    Inverse kept;
+    double quickMiss = -1.0;
+    GuessedInverse g;
+    const Verdict vv = quickCheck(X, guess, kept, quickMiss);
+    switch (vv) {
+    case Verdict::Keep:
+        if (miss) *miss = quickMiss;
+        return kept;
+    case Verdict::Newton:  // as keepOrNewton past a guess it does not keep
+        g = {model_.inverseNear(X, z0_, guess)};
+        break;
+    case Verdict::Measure:
+        g = keepOrNewton(model_, model_.pointNear(depthTerms_, X, guess), X, z0_, [&] { return guess; },
+                         ctx_.metric, budget_);
+        if (miss) *miss = g.miss;
+        break;
+    }
     return g.inv.ok() ? g.inv : model_.inverse(X, z0_);
 }
 

@@ -9,6 +9,7 @@
 
 #include "cezanne/common/math.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string>
@@ -76,6 +77,64 @@ inline double surfaceDepthAt(const Surface& surface, const Vec2& s, double z) {
     if (const auto* bz = std::get_if<BezierSurface>(&surface)) return detail::bezierDepthAt(*bz, s, z);
     return sampleSurface(surface, s, z).zs;
 }
+
+// The Bezier patch near one direction dir0 = (tan a0, tan b0), for the many
+// directions a tile's straight rays look along: zs with no atan a direction.
+// Each patch coordinate is atan's Taylor polynomial about dir0 to degree 7 (the
+// k-th coefficient is (-1)^k Im((u0 + i)^-k) / k, and the remainder is at most
+// |u - u0|^8 / 8), so each zs comes with a bound on how far it can be from the
+// patch's own value (surfaceDepthAt's, to rounding): the angles' error times
+// the patch's slopes.
+class BezierNear {
+public:
+    BezierNear(const BezierSurface& bz, const Vec2& dir0);
+    struct Depth {
+        double zs;   // the patch's depth in direction dir
+        double err;  // |zs - the patch's value| <= err; negative: dir too far from dir0, zs not computed
+    };
+    // Inline, for the many rays of a tile.
+    Depth at(const Vec2& dir) const {
+        const double du = dir.x - dir0_.x, dv = dir.y - dir0_.y;
+        // Within 1/8 of dir0 the remainder is under 7.5e-9 rad (2e-16 at 1/64).
+        if (!(std::abs(du) <= 0.125 && std::abs(dv) <= 0.125)) return {0.0, -1.0};
+        // The patch coordinates (patchPoint's, surface.cpp); the clamp moves no
+        // point farther from another.
+        const double p = std::clamp(poly(cp_, du), 0.0, 1.0), q = std::clamp(poly(cq_, dv), 0.0, 1.0);
+        // The tensor-product cubic, row by row (four independent sums).
+        const auto bp = bernstein3(p), bq = bernstein3(q);
+        double zs = 0.0;
+        for (size_t j = 0; j < 4; ++j) {
+            const auto& d = bz_.depths[j];
+            zs += bq[j] * ((bp[0] * d[0] + bp[1] * d[1]) + (bp[2] * d[2] + bp[3] * d[3]));
+        }
+        // The remainders in each angle, and rounding: a few ulps of the angles
+        // and of a sum of positive terms.
+        auto rest = [](double d) {
+            const double d2 = d * d, d4 = d2 * d2;
+            return 0.125 * d4 * d4 + 1e-14;
+        };
+        return {zs, slopes_.x * rest(du) + slopes_.y * rest(dv) + 1e-15 * zs};
+    }
+    // Bounds of |d zs / d a| and |d zs / d b| over the whole patch (a, b: the
+    // direction's angles), from the control net: a Bezier patch's derivative is
+    // a Bezier patch of its control points' differences.
+    const Vec2& slopes() const { return slopes_; }
+    // The least depth on the patch (its control points' least: a Bezier patch
+    // lies in their convex hull).
+    double least() const { return least_; }
+
+private:
+    using Poly = std::array<double, 8>;
+    // c0 + c1 d + ... + c7 d^7 by Estrin's scheme (a short chain of operations).
+    static double poly(const Poly& c, double d) {
+        const double d2 = d * d, d4 = d2 * d2;
+        return ((c[0] + c[1] * d) + d2 * (c[2] + c[3] * d)) + d4 * ((c[4] + c[5] * d) + d2 * (c[6] + c[7] * d));
+    }
+    const BezierSurface& bz_;
+    Vec2 dir0_, slopes_;
+    double least_;
+    Poly cp_, cq_;  // p and q as polynomials in u - u0 and v - v0
+};
 
 // zs in the direction (a, b) given as (tan a, tan b).
 double surfaceDepth(const Surface& surface, double tanA, double tanB);

@@ -13,6 +13,7 @@
 #include "cezanne/trace/kernel.h"
 
 #include <array>
+#include <optional>
 #include <vector>
 
 namespace cz {
@@ -40,6 +41,11 @@ struct TilePlans {
     std::vector<Share> share;
     std::vector<std::vector<PlannedSlab>> plans;         // Share::Plans
     std::vector<std::array<Vec2, kGridNodes>> nearGrid;  // Share::Starts: s of T_z0^-1 at the grid nodes
+    std::vector<Vec2> nearDir;  // Share::Starts: the direction s / z0 of the grid's center node (BezierNear)
+    // Share::Starts: whether the patch is smooth over the tile, so that only every
+    // other node is solved and rays interpolate biquadratically in those 3 x 3
+    // (else bilinearly in their cell of all the nodes).
+    std::vector<uint8_t> nearSmooth;
     // The lean path: per subset, the trusted plans' slabs with their terms, and
     // per block where its plan's slabs are in them (not lean: some slab is not
     // trusted, or there is no plan, so its rays walk).
@@ -58,7 +64,12 @@ void planTileShares(const RenderContext& ctx, const TileRect& t, TilePlans& out)
 // plane, from terms computed once. On a Bezier surface (Share::Starts),
 // interpolated in the tile's grid of solved inverses and kept where it lands
 // within a quarter of tol of X (then so does the whole straight chord); else
-// Newton from there; else solved from scratch.
+// Newton from there; else solved from scratch. Where it lands is measured with
+// the patch's depth near the tile's center direction (BezierNear, no atan) and
+// that depth's error bound: the guess is kept where even the bound keeps it
+// within a quarter of tol, sent to Newton where even the bound leaves it out,
+// and in between (or where BezierNear cannot answer) measured as pointNear
+// measures it, so each ray takes the path it took with pointNear alone.
 class NearEnds {
 public:
     NearEnds(const RenderContext& ctx, const TilePlans& plans, int p);
@@ -72,9 +83,19 @@ private:
     const Projection& model_;
     const std::array<Vec2, kGridNodes>& grid_;
     double z0_;
-    bool plane_, starts_;
+    bool plane_, starts_, smooth_;
     Projection::PlaneTerms planeTerms_{};
     Projection::DepthTerms depthTerms_{};
+    std::optional<BezierNear> near_;  // Share::Starts
+    double invZ0_ = 0.0, budget_ = 0.0;
+    // Where the patch's slopes alone show that pointNear's fold test (H' > 0.25)
+    // holds at every point: the test is skipped.
+    bool foldClear_ = false;
+
+    // The guess measured with near_: Keep (ok, miss in pixels), Newton (off by
+    // more than the budget), or Measure (pointNear decides).
+    enum class Verdict { Keep, Newton, Measure };
+    Verdict quickCheck(const Vec2& X, const Vec2& guess, Inverse& kept, double& miss) const;
 };
 
 }  // namespace cz
