@@ -1,5 +1,6 @@
 // The tracer kernel's shared pieces: the one chord test (quarter points where the
-// midpoint holds), the one hit-acceptance test, and the hit-loss counts.
+// midpoint holds) and the chord's shift, the one hit-acceptance test, and the
+// hit-loss counts.
 #include "cezanne/bench/hit_loss.h"
 #include "cezanne/scene/parse.h"
 #include "cezanne/trace/plan_cache.h"
@@ -10,6 +11,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <utility>
+#include <vector>
 
 using namespace cz;
 
@@ -120,6 +124,105 @@ TEST(Kernel, HitLossCountsLostAndGainedByNeighbourhood) {
     EXPECT_EQ(h.gainedSilhouette, 1);
     EXPECT_EQ(h.otherInterior, 1);  // (0, 4): its in-image neighbours are all object 0
     EXPECT_EQ(h.otherSilhouette, 0);
+}
+
+// The default scene's projection (a sphere surface, n from 0.8 to -1) at
+// 160x120, and its warped rays' curve points (the chord tests below).
+struct DefaultRays {
+    ResolvedScene rs;
+    PixelMetric metric;
+    DefaultRays() {
+        Scene scene = loadScene(std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "default.toml");
+        scene.image.width = 160;
+        scene.image.height = 120;
+        rs = resolveScene(scene);
+        metric = PixelMetric(rs.window, rs.width, rs.height);
+    }
+    const Projection& proj() const { return rs.projections[0].model; }
+    Vec2 X(int i, int j) const { return rs.window.screenPoint(i + 0.5, j + 0.5, rs.width, rs.height); }
+};
+
+// The chord's shift centres its error: a chord between two points of a curve
+// lands off X on one side all along (inside the bend); shifted by chordShift,
+// at 33 points along it, its mean error is under a tenth of what it was and
+// its largest error at most 0.7 of what it was (2/3 for a parabola).
+TEST(Kernel, ChordShiftCentresTheChordsError) {
+    const DefaultRays d;
+    const Projection& proj = d.proj();
+    int chords = 0;
+    for (int j = 5; j < 120; j += 22)
+        for (int i = 3; i < 160; i += 31)
+            for (const double za : {4.0, 8.0, 12.0}) {
+                const Vec2 X = d.X(i, j);
+                const double zb = za * 1.05;
+                const Inverse ia = proj.inverse(X, za), ib = proj.inverse(X, zb);
+                if (!ia.ok() || !ib.ok()) continue;
+                const Vec3 a = ia.p, b = ib.p;
+                Vec2 mean(kInf);
+                const double err = chordError(proj, a, b, X, d.metric, kInf, true, &mean);
+                ASSERT_TRUE(isFinite(mean));
+                if (err < 1e-4) continue;  // too straight to tell
+                const ChordShifts s = chordShifts(proj, a, b, mean);
+                Vec2 before(0.0), after(0.0);
+                double maxBefore = 0.0, maxAfter = 0.0;
+                for (int k = 0; k <= 32; ++k) {
+                    const double t = k / 32.0;
+                    const Vec2 e0 = proj.forward(a + t * (b - a)) - X;
+                    const Vec2 e1 = proj.forward((a + s.a) + t * ((b + s.b) - (a + s.a))) - X;
+                    before += e0 / 33.0, after += e1 / 33.0;
+                    maxBefore = std::max(maxBefore, d.metric.pixels(e0));
+                    maxAfter = std::max(maxAfter, d.metric.pixels(e1));
+                }
+                EXPECT_LT(d.metric.pixels(after), 0.1 * d.metric.pixels(before)) << i << "," << j << " z " << za;
+                EXPECT_LE(maxAfter, 0.7 * maxBefore) << i << "," << j << " z " << za;
+                ++chords;
+            }
+    EXPECT_GT(chords, 50);
+}
+
+// Shifted chords join: where a walk's chord goes on from the one it traced
+// last (the same depth), it starts where that one ended, so that no surface
+// slips between them (6 interior floor pixels of the default scene at 640x480
+// were lost when each chord took its own shift at both ends).
+TEST(Kernel, ShiftedChordsJoin) {
+    const DefaultRays d;
+    WarpedRaySettings set;
+    EyeBox box;  // no bounds: every chord is traced
+    long joins = 0;
+    for (int j = 2; j < 120; j += 13)
+        for (int i = 1; i < 160; i += 17) {
+            const Vec2 X = d.X(i, j);
+            std::vector<std::pair<Vec3, Vec3>> segs;
+            auto intersect = [&](const Vec3& org, const Vec3& dir, SegmentHit&) {
+                segs.push_back({org, org + dir});
+                return false;
+            };
+            auto near = [](const Vec3&, double) { return true; };
+            traceWarpedRay(d.proj(), X, 2.0, 20.0, box, d.metric, set, intersect, near);
+            for (size_t k = 1; k < segs.size(); ++k) {
+                if (segs[k].first.z != segs[k - 1].second.z) continue;
+                ++joins;
+                EXPECT_EQ(segs[k].first.x, segs[k - 1].second.x) << i << "," << j << " chord " << k;
+                EXPECT_EQ(segs[k].first.y, segs[k - 1].second.y) << i << "," << j << " chord " << k;
+            }
+        }
+    EXPECT_GT(joins, 500);
+}
+
+// No bias at silhouettes: against a tol-0.002 reference, the default tol loses
+// no interior hit and no more silhouette pixels than it gains. Unshifted chords
+// lost 3 silhouette pixels and gained none on the inverse scene (its hyperbolas'
+// chords all land outward, so the floor's far edges drew inward) and 1 to 0 on
+// the concave Bezier surface.
+TEST(Kernel, SilhouettesLoseNoMoreThanTheyGain) {
+    for (const char* name : {"inverse.toml", "bezier-concave.toml"}) {
+        RenderSettings set;
+        const HitLoss h =
+            hitLoss(std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "validation" / name, 0, 0, set, 0.002);
+        EXPECT_GT(h.refHits, 1000) << name;
+        EXPECT_EQ(h.lostInterior, 0) << name;
+        EXPECT_LE(h.lostSilhouette, h.gainedSilhouette) << name;
+    }
 }
 
 // Tile plans kept across renders: the second render takes every tile's plans

@@ -3,6 +3,7 @@
 
 #include "cezanne/cli/scene_setup.h"
 #include "cezanne/common/error.h"
+#include "cezanne/scene/parse.h"
 
 #include <algorithm>
 #include <cstdio>
@@ -49,6 +50,11 @@ HitLoss hitLoss(const std::filesystem::path& sceneFile, int width, int height, c
     SceneOverrides o;
     if (width > 0) o.width = width;
     if (height > 0) o.height = height;
+    if (width < 0 || height < 0) {
+        const Scene scene = loadScene(sceneFile);
+        if (width < 0) o.width = -width * scene.image.width;
+        if (height < 0) o.height = -height * scene.image.height;
+    }
     o.spp = 1;
     const auto loaded = loadAndResolve(sceneFile, o);
     RenderSettings set = settings;
@@ -67,7 +73,11 @@ HitLoss hitLoss(const std::filesystem::path& sceneFile, int width, int height, c
 std::vector<HitLoss> hitLossTable(const std::filesystem::path& root, const RenderSettings& settings,
                                   double refTol, bool quiet) {
     std::vector<std::pair<std::filesystem::path, std::array<int, 2>>> runs;
-    for (const std::array<int, 2> size : {std::array{160, 120}, std::array{240, 180}, std::array{320, 240}})
+    // The default scene at the three sizes, and at 480x360 and 640x480: at a
+    // few pixels a scene, lost against gained is noise; twice and four times
+    // the counts tell a bias from it.
+    for (const std::array<int, 2> size : {std::array{160, 120}, std::array{240, 180}, std::array{320, 240},
+                                          std::array{480, 360}, std::array{640, 480}})
         runs.push_back({root / "scenes/default.toml", size});
     const std::filesystem::path validation = root / "scenes/validation";
     if (!std::filesystem::is_directory(validation))
@@ -77,6 +87,8 @@ std::vector<HitLoss> hitLossTable(const std::filesystem::path& root, const Rende
         if (e.path().extension() == ".toml") files.push_back(e.path());
     std::sort(files.begin(), files.end());
     for (const auto& f : files) runs.push_back({f, {0, 0}});
+    // And each validation scene at twice its size (negative: a multiple of it).
+    for (const auto& f : files) runs.push_back({f, {-2, -2}});
     std::vector<HitLoss> rows;
     for (const auto& [file, size] : runs) {
         HitLoss h = hitLoss(file, size[0], size[1], settings, refTol);

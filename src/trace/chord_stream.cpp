@@ -8,7 +8,9 @@ namespace cz {
 void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b, double residual) {
     Ray& r = rays_.emplace_back();
     r.a = a, r.b = b, r.X = X, r.residual = residual;
-    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = true;
+    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = true, r.bent = false;
+    r.traced = r.joined = false;
+    r.shift = {};
 }
 
 void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first,
@@ -16,6 +18,7 @@ void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uin
     Ray& r = rays_.emplace_back();
     r.X = X, r.uv = uv, r.residual = -1.0;
     r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = r.hasB = false;
+    r.bent = true, r.traced = r.joined = false;
 }
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
@@ -74,20 +77,39 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                                 !curvePoint(ray, w, e.db, e.eb->logZs, ray.b);
                         if (walks) break;
                     }
+                    ray.joined = shared && ray.traced;
                     ray.hasB = true;
                     ++ray.next;
                     ray.loaded = true;
                 }
                 if (!chordClear(*s.bounds, ray.a, ray.b)) {
                     // On a curved surface the plan's trust is the bundle's: check
-                    // this ray's chord (docs/projection.md's chord error).
-                    if (s.curved) {
-                        const auto& dc = slabs[ray.next - 1].dc;
-                        auto forwardAt = [&](size_t c, const Vec3& p) { return proj.forwardAt(dc[c], p); };
-                        walks = chordError(ray.a, ray.b, ray.X, *s.metric, s.tol, forwardAt) > s.tol;
+                    // this ray's chord (docs/projection.md's chord error). A bent
+                    // chord's three points give its shift (chordShift).
+                    if (ray.bent) {
+                        const SlabEnds& e = slabs[ray.next - 1];
+                        const Vec3 lastEnd = ray.shift.b;
+                        Vec2 mean(0.0);
+                        if (s.curved) {
+                            auto forwardAt = [&](size_t c, const Vec3& p) { return proj.forwardAt(e.dc[c], p); };
+                            walks = chordError(ray.a, ray.b, ray.X, *s.metric, s.tol, forwardAt, true, &mean) > s.tol;
+                            if (!walks) ray.shift = chordShifts(proj, ray.a, ray.b, mean);
+                        } else {
+                            // A plane: T is a scaling by g at each depth, J = g I.
+                            auto forwardAt = [&](size_t c, const Vec3& p) { return proj.planeForward(e.pc[c], p); };
+                            chordError(ray.a, ray.b, ray.X, *s.metric, kInf, forwardAt, true, &mean);
+                            const double length = glm::length(ray.b - ray.a);
+                            ray.shift = {chordShift(Mat2(e.ta.identity ? 1.0 : e.ta.g), mean, length),
+                                         chordShift(Mat2(e.tb.identity ? 1.0 : e.tb.g), mean, length)};
+                        }
+                        // On from where the chord traced last ended, as the walker
+                        // (no gap for a surface to slip through).
+                        if (ray.joined) ray.shift.a = lastEnd;
+                        ray.traced = true;
                     }
                     break;
                 }
+                ray.traced = false;
                 ray.loaded = false;
             }
             if (walks) {
@@ -100,7 +122,8 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                 h.chords = h.rays = ray.chords;
                 continue;
             }
-            EmbreeScene::setSegment(stream_[still_.size()], ray.a, ray.b - ray.a, s.tfar);
+            const Vec3 org = ray.a + ray.shift.a;
+            EmbreeScene::setSegment(stream_[still_.size()], org, ray.b + ray.shift.b - org, s.tfar);
             ++ray.chords;
             still_.push_back(r);
         }
@@ -116,9 +139,10 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                 continue;
             }
             // The walker's acceptance test (refineStep): within tol, or refine.
-            const HitTest test = testHit(proj, *s.metric, ray.X, ray.a, ray.b, hit.t, s.tol, ray.residual);
+            const HitTest test =
+                testHit(proj, *s.metric, ray.X, ray.a + ray.shift.a, ray.b + ray.shift.b, hit.t, s.tol, ray.residual);
             if (!test.accepted) {
-                toRefine.push_back({ray.sample, ray.next, ray.end, ray.a, ray.b, hit, ray.chords});
+                toRefine.push_back({ray.sample, ray.next, ray.end, ray.a, ray.b, ray.shift, hit, ray.chords});
                 continue;
             }
             WarpedRayHit& h = out[ray.sample];

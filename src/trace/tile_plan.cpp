@@ -39,6 +39,8 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
             e.za = ps.za, e.zb = ps.zb;
             if (plane) {
                 e.ta = model.planeTerms(ps.za), e.tb = model.planeTerms(ps.zb);
+                const auto zc = chordCheckDepths(ps.za, ps.zb);
+                for (size_t c = 0; c < zc.size(); ++c) e.pc[c] = model.planeTerms(zc[c]);
             } else {
                 e.da = model.depthTerms(ps.za), e.db = model.depthTerms(ps.zb);
                 const auto zc = chordCheckDepths(ps.za, ps.zb);

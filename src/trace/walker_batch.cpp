@@ -35,7 +35,7 @@ void WalkerBatch::start(const Subset& s, const Sample* samples, const std::vecto
         const PlannedSlab* rest = nullptr;  // on a plane, the rest of the ray's plan
         if (share == Share::Plans && plane)
             rest = s.plans->plans[block].data() + (r.next - s.plans->blockSlabs[block].first);
-        walkers_.emplace_back(rp.model, X, r.a, r.b, r.hit, r.chords, rest, size_t(r.end - r.next), z1, bounds,
+        walkers_.emplace_back(rp.model, X, r.a, r.b, r.shift, r.hit, r.chords, rest, size_t(r.end - r.next), z1, bounds,
                               ctx.metric, ctx.settings.ray, near);
     }
 }

@@ -27,13 +27,14 @@ struct HitLoss {
 // and instanceId name the object, -1 a miss.
 HitLoss compareHits(const Image& image, const Image& reference);
 
-// One scene file at width x height (0: the scene's own), 1 spp, rendered with
+// One scene file at width x height (0: the scene's own; -k: k times it), 1 spp, rendered with
 // `settings` at settings.ray.tol and at refTol. Throws InputError as `render` does.
 HitLoss hitLoss(const std::filesystem::path& sceneFile, int width, int height, const RenderSettings& settings,
                 double refTol);
 
-// The table's rows: scenes/default.toml at 160x120, 240x180 and 320x240, and
-// every scene of scenes/validation/ at its own size, from `root` (the repository).
+// The table's rows: scenes/default.toml at 160x120, 240x180, 320x240, 480x360
+// and 640x480, and every scene of scenes/validation/ at its own size and at
+// twice it, from `root` (the repository).
 std::vector<HitLoss> hitLossTable(const std::filesystem::path& root, const RenderSettings& settings,
                                   double refTol, bool quiet);
 

@@ -9,7 +9,8 @@
 // of the others, guessed from the surface depths the bundle saw, must land
 // within kGuessBudget tol of X (else Newton from the guess), and each chord that
 // can reach the geometry must pass the chord test (chordError, the walker's);
-// otherwise the ray walks.
+// otherwise the ray walks. A planned ray's chords are traced shifted to centre
+// their error on X (chordShift, as the walker's).
 #pragma once
 
 #include "cezanne/projection/projection.h"
@@ -30,6 +31,7 @@ struct SlabEnds {
     Projection::PlaneTerms ta, tb;
     Projection::DepthTerms da, db;
     std::array<Projection::DepthTerms, kChordChecks.size()> dc;  // at the chord test's depths (chordCheckDepths)
+    std::array<Projection::PlaneTerms, kChordChecks.size()> pc;  // the same on a plane
     const BundleEnd *ea = nullptr, *eb = nullptr;
 };
 
@@ -63,6 +65,7 @@ public:
     struct Refine {
         uint32_t sample, next, end;
         Vec3 a, b;
+        ChordShifts shift;  // what the chord was traced with (chordShift)
         SegmentHit hit;
         int chords;
     };
@@ -76,7 +79,8 @@ public:
 
 private:
     struct Ray {
-        Vec3 a, b;  // the current chord (when `loaded`)
+        Vec3 a, b;  // the current chord (when `loaded`), points of the curve
+        ChordShifts shift;  // a bent ray's chord is traced shifted by these (chordShift)
         Vec2 X, uv;
         double residual;  // a straight ray's, where known (addChord)
         uint32_t sample;
@@ -84,6 +88,9 @@ private:
         int chords;
         bool loaded;  // a, b are the chord to trace next
         bool hasB;    // b is the far end of the last chord loaded
+        bool bent;    // a planned ray (addPlanned), not a straight one
+        bool traced;  // the last chord loaded was traced (its shift.b is where it ended)
+        bool joined;  // the chord loaded goes on from the one traced last
     };
     std::vector<Ray> rays_;
     std::vector<uint32_t> active_, still_;

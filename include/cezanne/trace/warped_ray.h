@@ -193,20 +193,61 @@ inline constexpr std::array<double, 3> kChordChecks{0.5, 0.25, 0.75};
 // it stops at the first point over tol, so compare the result with tol only.
 // `forwardAt(c, p)`: T(p) for the chord's point p at kChordChecks[c] (a caller
 // with the terms of that depth uses them; the same bits as Projection::forward).
+// `mean`, where given and all three points were measured: the mean over the
+// chord of where its points land, minus X (screen units), by Milne's rule on
+// the three points, exact for a chord's bulge off its curve (a parabola, where
+// the chord is short against the bend) and for its ends' own misses; the
+// chord's shift (chordShift) centres it.
 template <class Forward>
 double chordError(const Vec3& a, const Vec3& b, const Vec2& X, const PixelMetric& metric, double tol,
-                  Forward&& forwardAt, bool all = true) {
+                  Forward&& forwardAt, bool all = true, Vec2* mean = nullptr) {
+    std::array<Vec2, kChordChecks.size()> e;
     double err = 0.0;
-    for (size_t c = 0; c < kChordChecks.size(); ++c) {
-        err = std::max(err, metric.pixels(forwardAt(c, a + kChordChecks[c] * (b - a)) - X));
+    size_t measured = 0;
+    while (measured < kChordChecks.size()) {
+        const size_t c = measured++;
+        e[c] = forwardAt(c, a + kChordChecks[c] * (b - a)) - X;
+        err = std::max(err, metric.pixels(e[c]));
         if (err > tol || !all) break;
     }
+    if (mean && measured == kChordChecks.size()) *mean = (2.0 * (e[1] + e[2]) - e[0]) / 3.0;
     return err;
 }
 // The same with forward() itself.
 inline double chordError(const Projection& proj, const Vec3& a, const Vec3& b, const Vec2& X,
-                         const PixelMetric& metric, double tol, bool all = true) {
-    return chordError(a, b, X, metric, tol, [&](size_t, const Vec3& p) { return proj.forward(p); }, all);
+                         const PixelMetric& metric, double tol, bool all = true, Vec2* mean = nullptr) {
+    return chordError(a, b, X, metric, tol, [&](size_t, const Vec3& p) { return proj.forward(p); }, all, mean);
+}
+
+// The chord's shift, the rule that keeps silhouettes unbiased, the one every
+// path uses for the bent chords it traces (the walker's and the lean path's).
+// A chord within tol of its curve still lies on one side of it, inside the
+// bend, so all its points land off X the same way, and a silhouette across
+// that way moves by up to tol, alike over the image: on the default scene the
+// chords of its n blend land outward, and the floor and the objects shrank (13
+// silhouette pixels lost, none gained, at 640x480). The chord traced is moved
+// across its depth, at each end, by the eye-space offset that moves where that
+// end lands by -mean (chordError's), to first order: its points then land on
+// both sides of X, about X on the whole, and its error is at most 2/3 of what
+// it was. J: dT/ds at the end (Projection::jacobian; on a plane g I, T being a
+// scaling there). s is p's x and y less the skew, which at one depth is a
+// translation, so ds is the offset's x and y. Zero where J is singular or the
+// offset is not finite or not small against the chord (`length`, |b - a|).
+inline Vec3 chordShift(const Mat2& J, const Vec2& mean, double length) {
+    const double det = J[0][0] * J[1][1] - J[1][0] * J[0][1];
+    if (!(std::abs(det) > 0.0) || !std::isfinite(det)) return Vec3(0.0);
+    const Vec2 d = -(glm::inverse(J) * mean);
+    if (!isFinite(d) || !(glm::length(d) <= 0.25 * length)) return Vec3(0.0);
+    return Vec3(d.x, d.y, 0.0);
+}
+// Both ends' shifts of the chord from a to b with Projection::jacobian.
+struct ChordShifts {
+    Vec3 a{0.0}, b{0.0};
+};
+inline ChordShifts chordShifts(const Projection& proj, const Vec3& a, const Vec3& b, const Vec2& mean) {
+    const double length = glm::length(b - a);
+    return {chordShift(proj.jacobian(proj.skew(a), a.z), mean, length),
+            chordShift(proj.jacobian(proj.skew(b), b.z), mean, length)};
 }
 // The depths of a slab [za, zb] at which the chord test measures (kChordChecks).
 inline std::array<double, kChordChecks.size()> chordCheckDepths(double za, double zb) {
@@ -540,12 +581,13 @@ public:
     }
 
     // The warped ray of X picked up at a chord from a to b, points of its curve,
-    // that hit `h` with a residual over tol after `chords` chords (ChordStream):
+    // traced shifted by `shift` (chordShift), that hit `h` with a residual over
+    // tol after `chords` chords (ChordStream):
     // the hit refined as the walk refines it; where it was not on the curve, the
     // walk goes on over the plan's slabs `rest` (`restCount` of them, on a plane
     // surface) or else, for a bent ray, over [b.z, z1].
-    WarpedRayWalker(const Projection& proj, const Vec2& X, const Vec3& a, const Vec3& b, const SegmentHit& h,
-                    int chords, const PlannedSlab* rest, size_t restCount, double z1, const EyeBox& bounds,
+    WarpedRayWalker(const Projection& proj, const Vec2& X, const Vec3& a, const Vec3& b, const ChordShifts& shift,
+                    const SegmentHit& h, int chords, const PlannedSlab* rest, size_t restCount, double z1, const EyeBox& bounds,
                     const PixelMetric& metric, const WarpedRaySettings& set, Near near)
         : proj_(proj), X_(X), bounds_(bounds), metric_(metric), set_(set), near_(near),
           straight_(proj.raysAreStraight()),
@@ -561,7 +603,7 @@ public:
         } else if (!straight_ && z1 > b.z) {
             stack_[top_++] = {cb, curve(z1), 0, false};
         }
-        startRefine(ca, cb, h);
+        startRefine(ca, cb, shift, h);
     }
 
     // The next segment org + t dir (t in [0, 1 + overlap]) to intersect; false
@@ -570,6 +612,7 @@ public:
         if (state_ == State::Refine || state_ == State::RefineSecond) {
             org = state_ == State::Refine ? ra_.p : rm_.p;
             dir = (state_ == State::Refine ? rm_.p : rb_.p) - org;
+            tracedEndZ_ = kNaN;
             ++out_.rays;
             return true;
         }
@@ -577,8 +620,10 @@ public:
             finish();
             return false;
         }
-        org = chordA_.p;
-        dir = chordB_.p - chordA_.p;
+        org = joined_ ? tracedEnd_ : chordA_.p + shift_.a;
+        dir = chordB_.p + shift_.b - org;
+        tracedEnd_ = org + dir;
+        tracedEndZ_ = chordB_.z;
         ++out_.chords;
         ++out_.rays;
         state_ = State::Chord;
@@ -590,11 +635,12 @@ public:
         switch (state_) {
         case State::Chord:
             state_ = State::Search;
-            if (hit) startRefine(chordA_, chordB_, h);
+            if (hit) startRefine(chordA_, chordB_, shift_, h);
             break;
         case State::Refine:
             if (hit) {
                 rb_ = rm_;
+                refineShift_ = {};  // the halves are traced as they are (their bulge is a quarter)
                 refineStep(h);
             } else {
                 state_ = State::RefineSecond;
@@ -603,6 +649,7 @@ public:
         case State::RefineSecond:
             if (hit) {
                 ra_ = rm_;
+                refineShift_ = {};
                 refineStep(h);
             } else {
                 state_ = State::Search;  // the chord's hit was not on the curve: go on
@@ -755,7 +802,11 @@ private:
             // what Embree accepts: a sphere's curve outside its disk runs to 1e18);
             // its curve still may, where it strays from the chord.
             const bool clear = chordClear(bounds_, s.a.p, s.b.p);
-            if (!straight_ && !s.trusted && canSplit && chordError(proj_, s.a.p, s.b.p, X_, metric_, set_.tol, !clear) > set_.tol) {
+            // The test measures all three points of a chord that may hit (!clear):
+            // their mean error, for the chord's shift.
+            const bool tested = !straight_ && !s.trusted && canSplit;
+            Vec2 mean(0.0);
+            if (tested && chordError(proj_, s.a.p, s.b.p, X_, metric_, set_.tol, !clear, &mean) > set_.tol) {
                 const CurvePoint m = curveBetween(s.a, s.b, splitDepth(s.a.z, s.b.z));
                 if (m.ok && clearOf(s.a.p, s.b.p, m.p)) continue;
                 push(m, s.b, s.depth + 1);
@@ -765,6 +816,21 @@ private:
             if (clear) continue;
             chordA_ = s.a;
             chordB_ = s.b;
+            // A bent chord is traced shifted to centre its error (chordShift);
+            // one the test did not measure (trusted, or at the depth limit) is
+            // measured now.
+            shift_ = {};
+            joined_ = false;
+            if (!straight_) {
+                if (!tested) chordError(proj_, s.a.p, s.b.p, X_, metric_, kInf, true, &mean);
+                shift_ = chordShifts(proj_, s.a.p, s.b.p, mean);
+                // Where it goes on from the chord traced last, from where that
+                // one ended: shifted chords with a gap between them let a
+                // surface through at the depth they share (the floor, seen
+                // nearly edge on, lost 6 interior pixels at 640x480 so).
+                joined_ = s.a.z == tracedEndZ_;
+                if (joined_) shift_.a = tracedEnd_ - s.a.p;
+            }
             return true;
         }
         return false;
@@ -772,15 +838,17 @@ private:
 
     // A chord hit: refine by splitting the chord at the hit's depth, on the curve,
     // and keeping the half that still hits, until the residual is within tol.
-    void startRefine(const CurvePoint& a, const CurvePoint& b, const SegmentHit& h) {
+    void startRefine(const CurvePoint& a, const CurvePoint& b, const ChordShifts& shift, const SegmentHit& h) {
         ra_ = a;
         rb_ = b;
+        refineShift_ = shift;
         step_ = 0;
         refineStep(h);
     }
 
     void refineStep(const SegmentHit& h) {
-        const HitTest test = testHit(proj_, metric_, X_, ra_.p, rb_.p, h.t, set_.tol);
+        const HitTest test =
+            testHit(proj_, metric_, X_, ra_.p + refineShift_.a, rb_.p + refineShift_.b, h.t, set_.tol);
         const Vec3& H = test.p;
         const double r = test.residual;
         bool accept = test.accepted || step_ >= set_.maxRefineSteps;
@@ -823,7 +891,13 @@ private:
     Slab stack_[kStack];
     int top_ = 0;
     CurvePoint chordA_, chordB_;  // the chord handed out
+    ChordShifts shift_;           // and its shift (chordShift)
     CurvePoint ra_, rb_, rm_;     // refinement: the hit chord and its split point
+    ChordShifts refineShift_;     // the shift the hit chord was traced with
+    static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+    Vec3 tracedEnd_{0.0};         // where the last chord traced ended (shifted),
+    double tracedEndZ_ = kNaN;    // at this depth of the curve
+    bool joined_ = false;         // the chord handed out starts there
     int step_ = 0;
     const PlannedSlab* plan_ = nullptr;  // slabs still to pull (planned walks)
     size_t planLeft_ = 0;
