@@ -154,12 +154,9 @@ double Projection::g(const Vec2& s, double z) const {
     return nz == 0.0 ? 1.0 : scaleFactor(nz, z, surfaceDepthAt(surface, s, z));
 }
 
-Mat2 Projection::jacobian(const Vec2& s, double z) const {
-    const double nz = nAt(z);
-    const Vec2 c = centerAt(z);
-    const SurfaceSample ss = sampleSurface(surface, s, z);
-    const double g = nz == 0.0 ? 1.0 : scaleFactor(nz, z, ss.zs);
-    const Vec2 d = s - c;
+namespace {
+// J from g, n and the surface sample at s (d = s - C): jacobian's and jacobianAt's.
+Mat2 jacobianOf(double g, double nz, const Vec2& d, const SurfaceSample& ss) {
     const double k = nz / ss.zs;
     // glm matrices are column-major: m[col][row].
     Mat2 J;
@@ -168,6 +165,20 @@ Mat2 Projection::jacobian(const Vec2& s, double z) const {
     J[1][0] = g * (-k * d.x * ss.grad.y);
     J[1][1] = g * (1.0 - k * d.y * ss.grad.y);
     return J;
+}
+}  // namespace
+
+Mat2 Projection::jacobian(const Vec2& s, double z) const {
+    const double nz = nAt(z);
+    const SurfaceSample ss = sampleSurface(surface, s, z);
+    const double g = nz == 0.0 ? 1.0 : scaleFactor(nz, z, ss.zs);
+    return jacobianOf(g, nz, s - centerAt(z), ss);
+}
+
+Mat2 Projection::jacobianAt(const DepthTerms& t, const Vec2& s) const {
+    if (t.n == 0.0) return Mat2(1.0);
+    const SurfaceSample ss = sampleSurface(surface, s, t.z);
+    return jacobianOf(scaleFactor(t.n, t.z, t.logZ, ss.zs), t.n, s - t.c, ss);
 }
 
 double Projection::foldFactor(const Vec2& s, double z) const {

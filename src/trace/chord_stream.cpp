@@ -93,14 +93,19 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                         if (s.curved) {
                             auto forwardAt = [&](size_t c, const Vec3& p) { return proj.forwardAt(e.dc[c], p); };
                             walks = chordError(ray.a, ray.b, ray.X, *s.metric, s.tol, forwardAt, true, &mean) > s.tol;
-                            if (!walks) ray.shift = chordShifts(proj, ray.a, ray.b, mean);
+                            auto jacobianAt = [&](int end, const Vec3& p) {
+                                return proj.jacobianAt(end ? e.db : e.da, proj.skew(p));
+                            };
+                            if (!walks) ray.shift = chordShifts(ray.a, ray.b, mean, jacobianAt, !ray.joined);
                         } else {
                             // A plane: T is a scaling by g at each depth, J = g I.
                             auto forwardAt = [&](size_t c, const Vec3& p) { return proj.planeForward(e.pc[c], p); };
                             chordError(ray.a, ray.b, ray.X, *s.metric, kInf, forwardAt, true, &mean);
-                            const double length = glm::length(ray.b - ray.a);
-                            ray.shift = {chordShift(Mat2(e.ta.identity ? 1.0 : e.ta.g), mean, length),
-                                         chordShift(Mat2(e.tb.identity ? 1.0 : e.tb.g), mean, length)};
+                            auto jacobianAt = [&](int end, const Vec3&) {
+                                const Projection::PlaneTerms& t = end ? e.tb : e.ta;
+                                return Mat2(t.identity ? 1.0 : t.g);
+                            };
+                            ray.shift = chordShifts(ray.a, ray.b, mean, jacobianAt, !ray.joined);
                         }
                         // On from where the chord traced last ended, as the walker
                         // (no gap for a surface to slip through).

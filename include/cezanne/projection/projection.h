@@ -148,6 +148,8 @@ struct Projection {
     // T(p) for an eye point at the terms' depth (p.z = t.z): the same bits as
     // forward(p), with n(z), C(z) and log z once for every point there.
     Vec2 forwardAt(const DepthTerms& t, const Vec3& p) const;
+    // jacobian(s, t.z) with the depth's terms.
+    Mat2 jacobianAt(const DepthTerms& t, const Vec2& s) const;
 
     // Guesses for T_z^-1(X) from the surface depth zs that a neighbouring point
     // saw. T_z^-1(X) lies on the half-line from C(z) through X at the distance

@@ -240,14 +240,22 @@ inline Vec3 chordShift(const Mat2& J, const Vec2& mean, double length) {
     if (!isFinite(d) || !(glm::length(d) <= 0.25 * length)) return Vec3(0.0);
     return Vec3(d.x, d.y, 0.0);
 }
-// Both ends' shifts of the chord from a to b with Projection::jacobian.
+// Both ends' shifts of the chord from a to b; a's only where `atA` (a chord
+// that goes on from the one traced before it starts where that one ended, and
+// needs none). `jacobianAt(end, p)`: J at the chord's end p (end 0 is a, 1 is
+// b; a caller with the terms of that depth uses them).
 struct ChordShifts {
     Vec3 a{0.0}, b{0.0};
 };
-inline ChordShifts chordShifts(const Projection& proj, const Vec3& a, const Vec3& b, const Vec2& mean) {
+template <class Jacobian>
+ChordShifts chordShifts(const Vec3& a, const Vec3& b, const Vec2& mean, Jacobian&& jacobianAt, bool atA = true) {
     const double length = glm::length(b - a);
-    return {chordShift(proj.jacobian(proj.skew(a), a.z), mean, length),
-            chordShift(proj.jacobian(proj.skew(b), b.z), mean, length)};
+    return {atA ? chordShift(jacobianAt(0, a), mean, length) : Vec3(0.0), chordShift(jacobianAt(1, b), mean, length)};
+}
+// The same with Projection::jacobian itself.
+inline ChordShifts chordShifts(const Projection& proj, const Vec3& a, const Vec3& b, const Vec2& mean,
+                               bool atA = true) {
+    return chordShifts(a, b, mean, [&](int, const Vec3& p) { return proj.jacobian(proj.skew(p), p.z); }, atA);
 }
 // The depths of a slab [za, zb] at which the chord test measures (kChordChecks).
 inline std::array<double, kChordChecks.size()> chordCheckDepths(double za, double zb) {
@@ -823,12 +831,12 @@ private:
             joined_ = false;
             if (!straight_) {
                 if (!tested) chordError(proj_, s.a.p, s.b.p, X_, metric_, kInf, true, &mean);
-                shift_ = chordShifts(proj_, s.a.p, s.b.p, mean);
                 // Where it goes on from the chord traced last, from where that
                 // one ended: shifted chords with a gap between them let a
                 // surface through at the depth they share (the floor, seen
                 // nearly edge on, lost 6 interior pixels at 640x480 so).
                 joined_ = s.a.z == tracedEndZ_;
+                shift_ = chordShifts(proj_, s.a.p, s.b.p, mean, !joined_);
                 if (joined_) shift_.a = tracedEnd_ - s.a.p;
             }
             return true;
