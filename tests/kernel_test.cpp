@@ -180,6 +180,20 @@ TEST(Kernel, ChordShiftCentresTheChordsError) {
     EXPECT_GT(chords, 50);
 }
 
+// The lean path's Jacobian from a depth's terms is the projection's own, to the
+// bit (the chord shift takes either).
+TEST(Kernel, JacobianAtIsTheJacobian) {
+    const DefaultRays d;
+    const Projection& proj = d.proj();
+    for (const double z : {3.0, 7.5, 12.0})
+        for (int k = 0; k < 9; ++k) {
+            const Vec2 s(-1.5 + 0.4 * k, 0.7 - 0.2 * k);
+            const Mat2 a = proj.jacobianAt(proj.depthTerms(z), s), b = proj.jacobian(s, z);
+            for (int c = 0; c < 2; ++c)
+                for (int r = 0; r < 2; ++r) EXPECT_EQ(a[c][r], b[c][r]) << z << " " << k;
+        }
+}
+
 // Shifted chords join: where a walk's chord goes on from the one it traced
 // last (the same depth), it starts where that one ended, so that no surface
 // slips between them (6 interior floor pixels of the default scene at 640x480
