@@ -2,8 +2,8 @@
 // that land on screen point X, as a polyline of straight chords, one per depth
 // slab, in depth order, stopping at the first hit; slabs are split only where the
 // chord's midpoint strays more than `tol` pixels from X (or, stricter than the
-// docs/projection.md, its quarter points do: kChordChecks), and a hit is refined until its
-// reprojection residual |T(H) - X| is within `tol`.
+// docs/projection.md, its quarter points do: kChordChecks), each chord is traced shifted to centre
+// its error on X (chordShift), and a hit is refined until its residual |T(H) - X| is within `tol`.
 //
 // The walk is resumable (WarpedRayWalker): it hands out one segment at a time and
 // is told whether it hit, so a tile can send the segments of all its rays to
