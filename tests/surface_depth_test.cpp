@@ -37,38 +37,46 @@ std::vector<Projection> bentProjections() {
             bent(bumpyBezier(), off)};
 }
 
+// f(X, z, exact, terms) for each of 300 random screen points and depths (drawn
+// from rng) whose inverse exists.
+template <class F>
+void forSolvedPoints(const Projection& P, std::mt19937_64& rng, F&& f) {
+    std::uniform_real_distribution<double> U(-0.5, 0.5), Z(1.0, 10.0);
+    for (int k = 0; k < 300; ++k) {
+        const Vec2 X(U(rng), U(rng));
+        const double z = Z(rng);
+        const Inverse exact = P.inverse(X, z);
+        if (exact.ok()) f(X, z, exact, P.depthTerms(z));
+    }
+}
+
 }  // namespace
 
 // T(s) lands (e^h - 1) (X - C) from X, s lies on the half-line from C through
 // X, `slope` is H' there, and the exact surface depth gives h = 0.
 TEST(SurfaceDepth, PointMeasuresItsMissInLogs) {
     std::mt19937_64 rng(21);
-    std::uniform_real_distribution<double> U(-0.5, 0.5), Z(1.0, 10.0), J(-3e-3, 3e-3);
+    std::uniform_real_distribution<double> J(-3e-3, 3e-3);
     for (const Projection& P : bentProjections()) {
         int measured = 0;
-        for (int k = 0; k < 300; ++k) {
-            const Vec2 X(U(rng), U(rng));
-            const double z = Z(rng);
-            const Inverse exact = P.inverse(X, z);
-            if (!exact.ok()) continue;
-            const Projection::DepthTerms t = P.depthTerms(z);
+        forSolvedPoints(P, rng, [&](const Vec2& X, double z, const Inverse& exact, const Projection::DepthTerms& t) {
             const double logZs = P.logSurfaceDepth(t, X, exact.p);
             const Projection::SurfacePoint at = P.pointFromSurfaceDepth(t, X, logZs);
             // Refused only where H' is at most 0.25 (as pointNear refuses).
             if (!at.inv.ok()) {
                 EXPECT_LE(P.foldFactor(exact.s, z), 0.25 + 1e-9);
-                continue;
+                return;
             }
             EXPECT_LT(std::abs(at.h), 1e-9);
             const Projection::SurfacePoint sp = P.pointFromSurfaceDepth(t, X, logZs + J(rng));
-            if (!sp.inv.ok()) continue;
+            if (!sp.inv.ok()) return;
             ++measured;
             const Vec2 miss = P.forward(sp.inv.p) - X;
             EXPECT_LT(glm::length(miss - std::expm1(sp.h) * (X - t.c)), 1e-12 * (1.0 + glm::length(X)));
             const Vec2 e = glm::normalize(X - t.c), d = sp.inv.s - t.c;
             EXPECT_LT(std::abs(e.x * d.y - e.y * d.x), 1e-12 * (1.0 + z));
             EXPECT_NEAR(sp.slope, P.foldFactor(sp.inv.s, z), 1e-12);
-        }
+        });
         EXPECT_GT(measured, 200);
     }
 }
@@ -100,28 +108,23 @@ TEST(SurfaceDepth, LandsWithinDecidesAsTheMiss) {
 // within the budget.
 TEST(SurfaceDepth, NewtonFromAMissedGuessFindsTheInverse) {
     std::mt19937_64 rng(8);
-    std::uniform_real_distribution<double> U(-0.5, 0.5), Z(1.0, 10.0), J(-2e-3, 2e-3);
+    std::uniform_real_distribution<double> J(-2e-3, 2e-3);
     const PixelMetric metric(Window{-1.0, 1.0, -1.0, 1.0}, 400, 400);
     const double budget = 0.0125;
     for (const Projection& P : bentProjections()) {
         int solved = 0, kept = 0, newton = 0;
-        for (int k = 0; k < 300; ++k) {
-            const Vec2 X(U(rng), U(rng));
-            const double z = Z(rng);
-            const Inverse exact = P.inverse(X, z);
-            if (!exact.ok()) continue;
-            const Projection::DepthTerms t = P.depthTerms(z);
+        forSolvedPoints(P, rng, [&](const Vec2& X, double z, const Inverse& exact, const Projection::DepthTerms& t) {
             const double guess = P.logSurfaceDepth(t, X, exact.p) + J(rng);
             const DepthInverse d = inverseFromSurfaceDepth(P, t, X, guess, metric, budget);
             if (!d.inv.ok()) {  // refused only where H' is at most 0.25
                 EXPECT_LE(P.foldFactor(exact.s, z), 0.25 + 1e-9);
-                continue;
+                return;
             }
             const double miss = metric.pixels(P.forward(d.inv.p) - X);
             if (d.logZs == guess) {
                 ++kept;
                 EXPECT_LE(miss, budget * (1.0 + 1e-9));
-                continue;
+                return;
             }
             ++solved;
             EXPECT_LT(glm::length(d.inv.s - exact.s), 1e-11 * (1.0 + glm::length(exact.s)));
@@ -130,7 +133,7 @@ TEST(SurfaceDepth, NewtonFromAMissedGuessFindsTheInverse) {
                 ++newton;
                 EXPECT_NEAR(d.logZs, P.logSurfaceDepth(t, X, d.inv.p), 1e-12);
             }
-        }
+        });
         EXPECT_GT(solved, 100);
         EXPECT_GT(newton, 100);  // not left to inverseNear
         EXPECT_GT(kept, 10);
