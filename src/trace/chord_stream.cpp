@@ -99,9 +99,11 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                             };
                             if (!walks) ray.shift = chordShifts(ray.a, ray.b, mean, jacobianAt, !ray.joined);
                         } else {
-                            // A plane: T is a scaling by g at each depth, J = g I.
-                            auto forwardAt = [&](size_t c, const Vec3& p) { return proj.planeForward(e.pc[c], p); };
-                            chordError(ray.a, ray.b, ray.X, *s.metric, kInf, forwardAt, true, &mean);
+                            // A plane: T is a scaling by g at each depth, J = g I, and
+                            // the mean error is the corners' blend (SlabEnds::mean).
+                            const double u = ray.uv.x, v = ray.uv.y;
+                            mean = (1.0 - v) * ((1.0 - u) * e.mean[0] + u * e.mean[1]) +
+                                   v * ((1.0 - u) * e.mean[2] + u * e.mean[3]);
                             auto jacobianAt = [&](int end, const Vec3&) {
                                 const Projection::PlaneTerms& t = end ? e.tb : e.ta;
                                 return Mat2(t.identity ? 1.0 : t.g);

@@ -28,8 +28,9 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
         if (bi0 >= t.i1 || bj0 >= t.j1) continue;
         auto& plan = out.plans[size_t(p * ctx.blocksPerTile + b)];
         auto& bs = out.blockSlabs[size_t(p * ctx.blocksPerTile + b)];
-        if (!planTile(model, cornersOf(ctx, p, bi0, std::min(t.i1, bi0 + B), bj0, std::min(t.j1, bj0 + B)), z0, z1,
-                      ctx.bounds[size_t(p)], ctx.metric, ctx.settings.ray, SubsetNear{&ctx.scene, p}, plan))
+        const auto corners = cornersOf(ctx, p, bi0, std::min(t.i1, bi0 + B), bj0, std::min(t.j1, bj0 + B));
+        if (!planTile(model, corners, z0, z1, ctx.bounds[size_t(p)], ctx.metric, ctx.settings.ray,
+                      SubsetNear{&ctx.scene, p}, plan))
             continue;  // no plan: its rays walk on their own
         if (!std::all_of(plan.begin(), plan.end(), [](const PlannedSlab& ps) { return ps.trusted; })) continue;
         auto& ends = out.slabEnds[size_t(p)];
@@ -41,6 +42,12 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
                 e.ta = model.planeTerms(ps.za), e.tb = model.planeTerms(ps.zb);
                 const auto zc = chordCheckDepths(ps.za, ps.zb);
                 for (size_t c = 0; c < zc.size(); ++c) e.pc[c] = model.planeTerms(zc[c]);
+                // The chord's mean error at the corners: affine in X on a plane,
+                // so the corners give every ray's (SlabEnds::mean).
+                auto forwardAt = [&](size_t c, const Vec3& q) { return model.planeForward(e.pc[c], q); };
+                for (size_t k = 0; k < 4; ++k)
+                    chordError(model.planeInverse(e.ta, corners[k], e.za), model.planeInverse(e.tb, corners[k], e.zb),
+                               corners[k], ctx.metric, kInf, forwardAt, true, &e.mean[k]);
             } else {
                 e.da = model.depthTerms(ps.za), e.db = model.depthTerms(ps.zb);
                 const auto zc = chordCheckDepths(ps.za, ps.zb);

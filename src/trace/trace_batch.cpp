@@ -20,7 +20,7 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
         if (share == Share::Plans) {
             const auto& bs = plans.blockSlabs[size_t(p * ctx.blocksPerTile + samples[k].block)];
             if (!bs.lean) sc.toWalker.push_back(uint32_t(k));
-            else cs.addPlanned(uint32_t(k), X, plane ? Vec2(0.0) : inBlock(ctx, t, samples[k]), bs.first, bs.count);
+            else cs.addPlanned(uint32_t(k), X, inBlock(ctx, t, samples[k]), bs.first, bs.count);
             continue;
         }
         double miss;

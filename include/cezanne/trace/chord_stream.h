@@ -32,6 +32,11 @@ struct SlabEnds {
     Projection::DepthTerms da, db;
     std::array<Projection::DepthTerms, kChordChecks.size()> dc;  // at the chord test's depths (chordCheckDepths)
     std::array<Projection::PlaneTerms, kChordChecks.size()> pc;  // the same on a plane
+    // On a plane, the chord's mean error (chordError's) for the block's four
+    // corner rays, in planTile's order: at one pair of depths T is a scaling, so
+    // a chord's points and where they land are affine in X, and so is the mean;
+    // a ray's is the corners' bilinear blend at its place in the block (exact).
+    std::array<Vec2, 4> mean;
     const BundleEnd *ea = nullptr, *eb = nullptr;
 };
 
