@@ -194,6 +194,32 @@ TEST(Kernel, JacobianAtIsTheJacobian) {
         }
 }
 
+// On a point of a curve, g read off the half-line gives the same Jacobian to
+// within the point's own miss: here exact inverses, so to rounding; and one
+// that misses by 1e-4 of |X - C| moves J by no more than about that.
+TEST(Kernel, JacobianOnCurveIsTheJacobian) {
+    const DefaultRays d;
+    const Projection& proj = d.proj();
+    int compared = 0;
+    for (const double z : {3.0, 7.5, 12.0})
+        for (int k = 0; k < 9; ++k) {
+            const Vec2 X(-0.8 + 0.2 * k, 0.5 - 0.12 * k);
+            const Inverse inv = proj.inverse(X, z);
+            if (!inv.ok()) continue;
+            const Projection::DepthTerms t = proj.depthTerms(z);
+            const Mat2 a = proj.jacobianOnCurve(t, X, inv.s), b = proj.jacobianAt(t, inv.s);
+            const Mat2 off = proj.jacobianOnCurve(t, t.c + (1.0 + 1e-4) * (X - t.c), inv.s);
+            const double scale = std::abs(b[0][0]) + std::abs(b[1][1]);
+            for (int c = 0; c < 2; ++c)
+                for (int r = 0; r < 2; ++r) {
+                    EXPECT_NEAR(a[c][r], b[c][r], 1e-10 * scale) << z << " " << k;
+                    EXPECT_NEAR(off[c][r], b[c][r], 2e-4 * scale) << z << " " << k;
+                }
+            ++compared;
+        }
+    EXPECT_GT(compared, 20);
+}
+
 // Shifted chords join: where a walk's chord goes on from the one it traced
 // last (the same depth), it starts where that one ended, so that no surface
 // slips between them (6 interior floor pixels of the default scene at 640x480

@@ -210,6 +210,14 @@ Mat2 Projection::jacobianAt(const DepthTerms& t, const Vec2& s) const {
     return jacobianOf(scaleFactor(t.n, t.z, t.logZ, ss.zs), t.n, s - t.c, ss);
 }
 
+Mat2 Projection::jacobianOnCurve(const DepthTerms& t, const Vec2& X, const Vec2& s) const {
+    if (t.n == 0.0) return Mat2(1.0);
+    const Vec2 d = s - t.c, toX = X - t.c;
+    const double rho2 = glm::dot(d, d), dist2 = glm::dot(toX, toX);
+    if (!(dist2 >= 1e-6) || !(rho2 > 0.0)) return jacobianAt(t, s);
+    return jacobianOf(std::sqrt(dist2 / rho2), t.n, d, sampleSurface(surface, s, t.z));
+}
+
 double Projection::foldFactor(const Vec2& s, double z) const {
     const double nz = nAt(z);
     if (nz == 0.0) return 1.0;

@@ -95,7 +95,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                             auto forwardAt = [&](size_t c, const Vec3& p) { return proj.forwardAt(e.dc[c], p); };
                             walks = chordError(ray.a, ray.b, ray.X, *s.metric, s.tol, forwardAt, true, &mean) > s.tol;
                             auto jacobianAt = [&](int end, const Vec3& p) {
-                                return proj.jacobianAt(end ? e.db : e.da, proj.skew(p));
+                                return proj.jacobianOnCurve(end ? e.db : e.da, ray.X, proj.skew(p));
                             };
                             if (!walks) ray.shift = chordShifts(ray.a, ray.b, mean, jacobianAt, !ray.joined);
                         } else {

@@ -150,6 +150,11 @@ struct Projection {
     Vec2 forwardAt(const DepthTerms& t, const Vec3& p) const;
     // jacobian(s, t.z) with the depth's terms.
     Mat2 jacobianAt(const DepthTerms& t, const Vec2& s) const;
+    // The same at s, a point of X's curve at the terms' depth (T(s) = X to
+    // within a guess's budget): g read off the half-line from C, |X - C| /
+    // |s - C|, rather than from the surface depth (no exp or log). Where X is
+    // within 1e-3 of C, where that ratio says little, jacobianAt.
+    Mat2 jacobianOnCurve(const DepthTerms& t, const Vec2& X, const Vec2& s) const;
 
     // Guesses for T_z^-1(X) from the surface depth zs that a neighbouring point
     // saw. T_z^-1(X) lies on the half-line from C(z) through X at the distance
