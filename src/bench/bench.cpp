@@ -292,6 +292,18 @@ private:
                 Image finest;
                 double finestTol = kInf, finestSeconds = 0;
                 long finestTris = 0;
+                // A tol that fails or is refused (its tessellation past the limits) is a
+                // row marked "failed"; the cross-check goes on to its next tol.
+                auto failedRow = [&](double tol, bool sweepRow, const char* why) {
+                    if (sweepRow) {
+                        head("raster", tol);
+                        for (int k = 0; k < 16; ++k) csv << kNaN();
+                        csv << std::string("failed");
+                        csv.end();
+                    }
+                    say("  %-11s raster tol %g failed: %s\n", proj.name.c_str(), tol, why);
+                    return false;
+                };
                 auto rasterRow = [&](double tol, bool sweepRow) {
                     try {
                         const RasterRun r = rasterRun(*w, tol, true, 1, sweepRow ? 0.3 : 0.0);
@@ -314,14 +326,9 @@ private:
                         }
                         return true;
                     } catch (const RenderError& err) {
-                        if (sweepRow) {
-                            head("raster", tol);
-                            for (int k = 0; k < 16; ++k) csv << kNaN();
-                            csv << std::string("failed");
-                            csv.end();
-                        }
-                        say("  %-11s raster tol %g failed: %s\n", proj.name.c_str(), tol, err.what());
-                        return false;
+                        return failedRow(tol, sweepRow, err.what());
+                    } catch (const InputError& err) {
+                        return failedRow(tol, sweepRow, err.what());
                     }
                 };
                 for (double tol : mode_.tols) rasterRow(tol, true);

@@ -360,7 +360,11 @@ Scene makeBenchScene(const std::string& name, int width, int height, long knotTr
     else throw InputError("bench: unknown scene '" + name + "'");
     const std::string text = "[image]\nwidth = " + std::to_string(width) + "\nheight = " +
                              std::to_string(height) +
-                             "\nspp = 1\nbackground = [0.90, 0.91, 0.93]\n" + body + kCommon;
+                             "\nspp = 1\nbackground = [0.90, 0.91, 0.93]\n" + body + kCommon +
+                             // The cross-check rasters at tol 0.001, far finer than a picture
+                             // needs: the sphere grid makes about 90 triangles a pixel there,
+                             // past the default budget of 16 (docs/limits.md).
+                             "\n[limits]\nmax_triangles_per_pixel = 128\n";
     Scene scene = parseScene(text, "bench:" + name, ".");
     if (name == "knot") {
         Object knot;
