@@ -162,7 +162,7 @@ TEST(Kernel, ChordShiftCentresTheChordsError) {
                 const double err = chordError(proj, a, b, X, d.metric, kInf, true, &mean);
                 ASSERT_TRUE(isFinite(mean));
                 if (err < 1e-4) continue;  // too straight to tell
-                const ChordShifts s = chordShifts(proj, a, b, mean);
+                const ChordShifts s = chordShifts(proj, X, a, b, mean);
                 Vec2 before(0.0), after(0.0);
                 double maxBefore = 0.0, maxAfter = 0.0;
                 for (int k = 0; k <= 32; ++k) {
@@ -209,11 +209,13 @@ TEST(Kernel, JacobianOnCurveIsTheJacobian) {
             const Projection::DepthTerms t = proj.depthTerms(z);
             const Mat2 a = proj.jacobianOnCurve(t, X, inv.s), b = proj.jacobianAt(t, inv.s);
             const Mat2 off = proj.jacobianOnCurve(t, t.c + (1.0 + 1e-4) * (X - t.c), inv.s);
+            const Mat2 at = proj.jacobianOnCurve(X, inv.s, z);  // without the terms: the same bits
             const double scale = std::abs(b[0][0]) + std::abs(b[1][1]);
             for (int c = 0; c < 2; ++c)
                 for (int r = 0; r < 2; ++r) {
                     EXPECT_NEAR(a[c][r], b[c][r], 1e-10 * scale) << z << " " << k;
                     EXPECT_NEAR(off[c][r], b[c][r], 2e-4 * scale) << z << " " << k;
+                    EXPECT_EQ(at[c][r], a[c][r]) << z << " " << k;
                 }
             ++compared;
         }

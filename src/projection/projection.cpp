@@ -210,12 +210,26 @@ Mat2 Projection::jacobianAt(const DepthTerms& t, const Vec2& s) const {
     return jacobianOf(scaleFactor(t.n, t.z, t.logZ, ss.zs), t.n, s - t.c, ss);
 }
 
-Mat2 Projection::jacobianOnCurve(const DepthTerms& t, const Vec2& X, const Vec2& s) const {
-    if (t.n == 0.0) return Mat2(1.0);
-    const Vec2 d = s - t.c, toX = X - t.c;
+namespace {
+// jacobianOnCurve's rule: J with g = |X - C| / |s - C|; the identity where n =
+// 0; `fallback` (J from the surface depth) where X is within 1e-3 of C.
+template <class Fallback>
+Mat2 onCurve(const Surface& surface, double nz, const Vec2& c, const Vec2& X, const Vec2& s, double z,
+             Fallback&& fallback) {
+    if (nz == 0.0) return Mat2(1.0);
+    const Vec2 d = s - c, toX = X - c;
     const double rho2 = glm::dot(d, d), dist2 = glm::dot(toX, toX);
-    if (!(dist2 >= 1e-6) || !(rho2 > 0.0)) return jacobianAt(t, s);
-    return jacobianOf(std::sqrt(dist2 / rho2), t.n, d, sampleSurface(surface, s, t.z));
+    if (!(dist2 >= 1e-6) || !(rho2 > 0.0)) return fallback();
+    return jacobianOf(std::sqrt(dist2 / rho2), nz, d, sampleSurface(surface, s, z));
+}
+}  // namespace
+
+Mat2 Projection::jacobianOnCurve(const DepthTerms& t, const Vec2& X, const Vec2& s) const {
+    return onCurve(surface, t.n, t.c, X, s, t.z, [&] { return jacobianAt(t, s); });
+}
+
+Mat2 Projection::jacobianOnCurve(const Vec2& X, const Vec2& s, double z) const {
+    return onCurve(surface, nAt(z), centerAt(z), X, s, z, [&] { return jacobian(s, z); });
 }
 
 double Projection::foldFactor(const Vec2& s, double z) const {

@@ -28,20 +28,18 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
     // from the bundle's surface depths and checked; false: the ray walks.
     auto curvePoint = [&](const Ray& ray, const BundleWeights& w, const Projection::DepthTerms& t,
                           const std::array<double, kBundle>& l, Vec3& p) {
-        // The guess kept as inverseFromSurfaceDepth (warped_ray.h) keeps it, written
-        // out: through the helper this render ran 6-10% slower (still life, sphere
-        // n blend, 1 thread). A miss goes to inverseNear directly (0.06% of ends).
+        // inverseFromSurfaceDepth (warped_ray.h) with its guess test written out:
+        // through the whole helper this render ran 6-10% slower (still life, sphere
+        // n blend, 1 thread). A miss (0.06% of ends) is finished as the planner's.
         const double logZs = bundleInterpolate(l, w);
         const Projection::SurfacePoint sp = proj.pointFromSurfaceDepth(t, ray.X, logZs);
         if (sp.inv.ok() && landsWithin(sp, s.metric->pixels(ray.X - t.c), kGuessBudget * s.tol)) {
             p = sp.inv.p;
             return true;
         }
-        const Vec2 guess = proj.guessFromSurfaceDepth(t, ray.X, logZs);
-        if (!isFinite(guess)) return false;
-        const Inverse inv = proj.inverseNear(ray.X, t.z, guess);
-        p = inv.p;
-        return inv.ok();
+        const DepthInverse d = finishFromSurfaceDepth(proj, t, ray.X, logZs, sp);
+        p = d.inv.p;
+        return d.inv.ok();
     };
     active_.resize(rays_.size());
     for (size_t k = 0; k < rays_.size(); ++k) active_[k] = uint32_t(k);

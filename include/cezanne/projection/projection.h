@@ -155,6 +155,8 @@ struct Projection {
     // |s - C|, rather than from the surface depth (no exp or log). Where X is
     // within 1e-3 of C, where that ratio says little, jacobianAt.
     Mat2 jacobianOnCurve(const DepthTerms& t, const Vec2& X, const Vec2& s) const;
+    // The same at depth z without the depth's terms (no log z).
+    Mat2 jacobianOnCurve(const Vec2& X, const Vec2& s, double z) const;
 
     // Guesses for T_z^-1(X) from the surface depth zs that a neighbouring point
     // saw. T_z^-1(X) lies on the half-line from C(z) through X at the distance

@@ -161,11 +161,11 @@ struct DepthInverse {
     Inverse inv;
     double logZs = std::numeric_limits<double>::quiet_NaN();
 };
-inline DepthInverse inverseFromSurfaceDepth(const Projection& proj, const Projection::DepthTerms& t,
-                                            const Vec2& X, double logZs, const PixelMetric& metric,
-                                            double budget) {
-    Projection::SurfacePoint sp = proj.pointFromSurfaceDepth(t, X, logZs);
-    if (sp.inv.ok() && landsWithin(sp, metric.pixels(X - t.c), budget)) return {sp.inv, logZs};
+// The part after the guess's point `sp` (pointFromSurfaceDepth at logZs) missed
+// the budget: Newton in the surface depth, else inverseNear; for a caller that
+// tested the guess itself (the lean path).
+inline DepthInverse finishFromSurfaceDepth(const Projection& proj, const Projection::DepthTerms& t,
+                                           const Vec2& X, double logZs, Projection::SurfacePoint sp) {
     double l = logZs, moved = 0.0;
     for (int step = 0; step < 4 && sp.inv.ok(); ++step) {
         if (std::abs(sp.h) <= 1e-14) return {sp.inv, l};
@@ -177,6 +177,13 @@ inline DepthInverse inverseFromSurfaceDepth(const Projection& proj, const Projec
     const Vec2 g = proj.guessFromSurfaceDepth(t, X, logZs);
     if (!isFinite(g)) return {};
     return {proj.inverseNear(X, t.z, g)};
+}
+inline DepthInverse inverseFromSurfaceDepth(const Projection& proj, const Projection::DepthTerms& t,
+                                            const Vec2& X, double logZs, const PixelMetric& metric,
+                                            double budget) {
+    const Projection::SurfacePoint sp = proj.pointFromSurfaceDepth(t, X, logZs);
+    if (sp.inv.ok() && landsWithin(sp, metric.pixels(X - t.c), budget)) return {sp.inv, logZs};
+    return finishFromSurfaceDepth(proj, t, X, logZs, sp);
 }
 
 // log zs at depth z on a curve between its points at za (log zs la) and zb (lb):
@@ -265,7 +272,7 @@ inline double chordError(const Projection& proj, const Vec3& a, const Vec3& b, c
 // across its depth, at each end, by the eye-space offset that moves where that
 // end lands by -mean (chordError's), to first order: its points then land on
 // both sides of X, about X on the whole, and its error is at most 2/3 of what
-// it was. J: dT/ds at the end (Projection::jacobian; on a plane g I, T being a
+// it was. J: dT/ds at the end (Projection::jacobianOnCurve; on a plane g I, T being a
 // scaling there). s is p's x and y less the skew, which at one depth is a
 // translation, so ds is the offset's x and y. Zero where J is singular or the
 // offset is not finite or not small against the chord (`length`, |b - a|).
@@ -288,10 +295,12 @@ ChordShifts chordShifts(const Vec3& a, const Vec3& b, const Vec2& mean, Jacobian
     const double length = glm::length(b - a);
     return {atA ? chordShift(jacobianAt(0, a), mean, length) : Vec3(0.0), chordShift(jacobianAt(1, b), mean, length)};
 }
-// The same with Projection::jacobian itself.
-inline ChordShifts chordShifts(const Projection& proj, const Vec3& a, const Vec3& b, const Vec2& mean,
-                               bool atA = true) {
-    return chordShifts(a, b, mean, [&](int, const Vec3& p) { return proj.jacobian(proj.skew(p), p.z); }, atA);
+// The same for a and b, points of X's curve, with J from Projection::jacobianOnCurve
+// (the lean path's rule).
+inline ChordShifts chordShifts(const Projection& proj, const Vec2& X, const Vec3& a, const Vec3& b,
+                               const Vec2& mean, bool atA = true) {
+    auto jacobianAt = [&](int, const Vec3& p) { return proj.jacobianOnCurve(X, proj.skew(p), p.z); };
+    return chordShifts(a, b, mean, jacobianAt, atA);
 }
 // The depths of a slab [za, zb] at which the chord test measures (kChordChecks).
 inline std::array<double, kChordChecks.size()> chordCheckDepths(double za, double zb) {
@@ -892,7 +901,7 @@ private:
                 // surface through at the depth they share (the floor, seen
                 // nearly edge on, lost 6 interior pixels at 640x480 so).
                 joined_ = s.a.z == tracedEndZ_;
-                shift_ = chordShifts(proj_, s.a.p, s.b.p, mean, !joined_);
+                shift_ = chordShifts(proj_, X_, s.a.p, s.b.p, mean, !joined_);
                 if (joined_) shift_.a = tracedEnd_ - s.a.p;
             }
             return true;
