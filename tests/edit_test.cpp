@@ -9,6 +9,7 @@
 #include "cezanne/edit/warp.h"
 #include "cezanne/image/exr.h"
 #include "cezanne/raster/tessellate.h"
+#include "test_dir.h"
 
 #include <gtest/gtest.h>
 #include <httplib.h>
@@ -95,12 +96,7 @@ preset = "spherical"
 n = [-1, -1.5, -2, -2]
 )";
 
-fs::path tempDir(const std::string& name) {
-    const fs::path d = fs::temp_directory_path() / ("cz_edit_" + name + "_" + std::to_string(::getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-}
+fs::path tempDir(const std::string& name) { return cz::testDir("edit-" + name, true); }
 
 fs::path writeScene(const fs::path& dir, const std::string& text = kScene) {
     const fs::path p = dir / "scene.toml";

@@ -14,6 +14,7 @@
 #include "cezanne/trace/sampler.h"
 #include "render_toml.h"
 #include "cezanne/trace/shade.h"
+#include "test_dir.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -169,11 +170,7 @@ std::filesystem::path writeGradientMap(const std::filesystem::path& dir, double 
     return path;
 }
 
-std::filesystem::path tempDir(const std::string& name) {
-    const auto d = std::filesystem::temp_directory_path() / ("cz_lighting_" + name);
-    std::filesystem::create_directories(d);
-    return d;
-}
+std::filesystem::path tempDir(const std::string& name) { return testDir("lighting-" + name); }
 
 }  // namespace
 

@@ -2,6 +2,7 @@
 // factor, or the base colour texture in its place, reach the object; its UVs come
 // through; and a scene material still wins.
 #include "cezanne/scene/parse.h"
+#include "test_dir.h"
 
 #include <gtest/gtest.h>
 
@@ -18,11 +19,7 @@ using namespace cz;
 
 namespace {
 
-std::filesystem::path tempDir() {
-    const auto dir = std::filesystem::temp_directory_path() / ("cz-mesh-material-test-" + std::to_string(::getpid()));
-    std::filesystem::create_directories(dir);
-    return dir;
-}
+std::filesystem::path tempDir() { return testDir("mesh-material-test"); }
 
 template <class T>
 void append(std::vector<char>& out, const std::vector<T>& values) {

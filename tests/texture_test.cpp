@@ -14,6 +14,7 @@
 #include "cezanne/texture/texture.h"
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/render.h"
+#include "test_dir.h"
 
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
@@ -28,11 +29,7 @@ using namespace cz;
 
 namespace {
 
-std::filesystem::path tempDir() {
-    const auto dir = std::filesystem::temp_directory_path() / ("cz-texture-test-" + std::to_string(::getpid()));
-    std::filesystem::create_directories(dir);
-    return dir;
-}
+std::filesystem::path tempDir() { return testDir("texture-test"); }
 
 // A checkerboard of `checks` x `checks` black and white squares, `size` pixels.
 std::filesystem::path checkerPng(int size, int checks) {
