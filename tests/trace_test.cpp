@@ -6,6 +6,7 @@
 #include "cezanne/trace/embree_scene.h"
 #include "cezanne/trace/render.h"
 #include "cezanne/trace/sampler.h"
+#include "cezanne/trace/tile_plan.h"
 #include "render_toml.h"
 
 #include <gtest/gtest.h>
@@ -478,6 +479,77 @@ TEST(Trace, CurvedPlanPadsBoundTheInterpolation) {
         EXPECT_GT(ends, 20) << proj;
         EXPECT_LT(worst, 0.5) << proj;  // the pad at least twice the error
     }
+}
+
+// A certified curved slab (curvedSlabEnds) gives every ray of its block its
+// chord and shift interpolated, with no test of its own: on a 9 x 9 grid of
+// rays of each block, the interpolated ends land within the guess budget of X,
+// the chord passes the chord test, and the chord traced (shifted) is within tol
+// too. The planner's check is what keeps it so: on blocks of 32 and 64 pixels,
+// where the bundle's chords hold but the interpolation between them is off,
+// slabs are refused (without the check they would be certified, and the grid
+// finds them off).
+TEST(Trace, CertifiedSlabsInterpolateWithinTol) {
+    const std::string bezier =
+        "preset = \"perspective\"\nn = [1, 0, -1, -1]\ncenter = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]\n"
+        "skew = [0.2, 0.1, 1]\nskew_pivot = 5\n"
+        "surface = { kind = \"bezier\", depths = [[6,5,5,6],[5,4,4,5],[5,4,4,5],[6,5,5,6]] }";
+    int certified = 0, refusedOff = 0;
+    for (const std::string& proj : {std::string("preset = \"spherical\"\nn = [1, 0, -1, -1]"),
+                                    std::string("preset = \"spherical\"\ncenter = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]"),
+                                    bezier}) {
+        const int W = 128, H = 96;
+        const Scene scene = parseScene(sphereScene(proj, W, H), "test.toml", ".");
+        const ResolvedScene rs = resolveScene(scene);
+        const EmbreeScene es(rs);
+        const Projection& model = rs.projections[0].model;
+        const PixelMetric metric{rs.window, W, H};
+        const WarpedRaySettings set;
+        const double tol = set.tol;
+        const auto range = es.subsetDepthRange(0);
+        const EyeBox box;  // nothing dropped: every slab is checked
+        auto near = [](const Vec3&, double) { return true; };
+        auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+        for (const int B : {16, 32, 64})
+            for (int bj = 0; bj + B <= H; bj += B)
+                for (int bi = 0; bi + B <= W; bi += B) {
+                    const std::array<Vec2, 4> corners{X(bi, bj), X(bi + B, bj), X(bi, bj + B), X(bi + B, bj + B)};
+                    std::vector<PlannedSlab> plan;
+                    if (!planTile(model, corners, std::max(range[0], rs.nearClip), range[1], box, metric, set, near,
+                                  plan))
+                        continue;
+                    for (const PlannedSlab& ps : plan) {
+                        if (!ps.trusted) continue;
+                        SlabEnds e;
+                        curvedSlabEnds(model, ps, corners, metric, tol, true, e);
+                        bool off = false;
+                        for (int a = 0; a <= 8; ++a)
+                            for (int b = 0; b <= 8; ++b) {
+                                const Vec2 uv(a / 8.0, b / 8.0);
+                                const BundleWeights w(uv);
+                                const Vec2 x = X(bi + B * uv.x, bj + B * uv.y);
+                                const Vec3 pa = bundleInterpolate(ps.endA.p, w), pb = bundleInterpolate(ps.endB.p, w);
+                                const double ends = std::max(metric.pixels(model.forward(pa) - x),
+                                                             metric.pixels(model.forward(pb) - x));
+                                const double chord = chordError(model, pa, pb, x, metric, kInf);
+                                double traced = 0.0;
+                                if (e.certified)
+                                    traced = chordError(model, pa + bundleInterpolate(e.shiftA, w),
+                                                        pb + bundleInterpolate(e.shiftB, w), x, metric, kInf);
+                                off |= ends > kGuessBudget * tol || chord > tol;
+                                if (e.certified) {
+                                    EXPECT_LE(ends, kGuessBudget * tol) << proj << " block " << bi << "," << bj << " at " << uv.x << "," << uv.y;
+                                    EXPECT_LE(chord, tol) << proj << " block " << bi << "," << bj;
+                                    EXPECT_LE(traced, tol) << proj << " block " << bi << "," << bj;
+                                }
+                            }
+                        certified += e.certified;
+                        refusedOff += !e.certified && off;
+                    }
+                }
+    }
+    EXPECT_GT(certified, 100);
+    EXPECT_GT(refusedOff, 10);
 }
 
 // The plan bundle's interpolation (bundleInterpolate) reproduces every

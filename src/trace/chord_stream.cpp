@@ -62,6 +62,10 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     if (!s.curved) {
                         ray.a = shared ? ray.b : proj.planeInverse(e.ta, ray.X, e.za);
                         ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
+                    } else if (e.certified) {
+                        // A certified slab: the ends interpolated are the chord's.
+                        ray.a = shared ? ray.b : bundleInterpolate(e.ea->p, w);
+                        ray.b = bundleInterpolate(e.eb->p, w);
                     } else {
                         // Clear of the geometry on the bundle's guess: on, with no end solved.
                         const Vec3 ga = shared ? ray.b : bundleInterpolate(e.ea->p, w);
@@ -89,13 +93,13 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                         const SlabEnds& e = slabs[ray.next - 1];
                         const Vec3 lastEnd = ray.shift.b;
                         Vec2 mean(0.0);
-                        if (s.curved) {
-                            auto forwardAt = [&](size_t c, const Vec3& p) { return proj.forwardAt(e.dc[c], p); };
-                            walks = chordError(ray.a, ray.b, ray.X, *s.metric, s.tol, forwardAt, true, &mean) > s.tol;
-                            auto jacobianAt = [&](int end, const Vec3& p) {
-                                return proj.jacobianOnCurve(end ? e.db : e.da, ray.X, proj.skew(p));
-                            };
-                            if (!walks) ray.shift = chordShifts(ray.a, ray.b, mean, jacobianAt, !ray.joined);
+                        if (s.curved && e.certified) {
+                            // Certified (planBlocks): the shift interpolated, no test.
+                            ray.shift.a = bundleInterpolate(e.shiftA, w);
+                            ray.shift.b = bundleInterpolate(e.shiftB, w);
+                        } else if (s.curved) {
+                            walks = e.curvedChord(proj, ray.X, ray.a, ray.b, *s.metric, s.tol, !ray.joined,
+                                                  ray.shift) > s.tol;
                         } else {
                             // A plane: T is a scaling by g at each depth, J = g I, and
                             // the mean error is the corners' blend (SlabEnds::mean).
@@ -148,7 +152,19 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
             const HitTest test =
                 testHit(proj, *s.metric, ray.X, ray.a + ray.shift.a, ray.b + ray.shift.b, hit.t, s.tol, ray.residual);
             if (!test.accepted) {
-                toRefine.push_back({ray.sample, ray.next, ray.end, ray.a, ray.b, ray.shift, hit, ray.chords});
+                Refine& rf = toRefine.emplace_back(
+                    Refine{ray.sample, ray.next, ray.end, ray.a, ray.b, ray.shift, hit, ray.chords});
+                // The walker refines on the curve: a certified chord's ends solved now
+                // (few rays refine), its shift taken so that it is the chord traced.
+                if (ray.bent && s.curved && slabs[ray.next - 1].certified) {
+                    const SlabEnds& e = slabs[ray.next - 1];
+                    const BundleWeights w(ray.uv);
+                    Vec3 qa, qb;
+                    if (curvePoint(ray, w, e.da, e.ea->logZs, qa) && curvePoint(ray, w, e.db, e.eb->logZs, qb)) {
+                        rf.shift = {ray.a + ray.shift.a - qa, ray.b + ray.shift.b - qb};
+                        rf.a = qa, rf.b = qb;
+                    }
+                }
                 continue;
             }
             WarpedRayHit& h = out[ray.sample];

@@ -21,7 +21,7 @@ std::vector<double> planKey(const RenderContext& ctx) {
     auto v3 = [&](const Vec3& v) { k.push_back(v.x), k.push_back(v.y), k.push_back(v.z); };
     add({double(rs.width), double(rs.height), rs.window.xmin, rs.window.xmax, rs.window.ymin,
                        rs.window.ymax, double(s.tileSize), double(s.planBlock), double(s.planTiles),
-                       double(s.occupancy), ctx.pad, s.ray.tol, double(s.ray.maxSplitDepth), double(s.subset),
+                       double(s.occupancy), double(s.certifySlabs), ctx.pad, s.ray.tol, double(s.ray.maxSplitDepth), double(s.subset),
                        double(ctx.P)});
     for (int p = 0; p < ctx.P; ++p) {
         const ResolvedProjection& rp = rs.projections[size_t(p)];

@@ -17,6 +17,98 @@ std::array<Vec2, 4> cornersOf(const RenderContext& ctx, int p, int a0, int a1, i
     return c;
 }
 
+// Whether a Bezier patch's edges (its clamp, a kink in the surface depth, which
+// no interpolation follows) stay clear of the points whose directions s / z are
+// `dirs`: their patch coordinates, widened by half their spread, lie on one
+// side of each edge (0 and 1) in each axis.
+template <size_t N>
+bool patchEdgesClear(const BezierSurface& bz, const std::array<Vec2, N>& dirs) {
+    Vec2 lo(kInf), hi(-kInf);
+    for (const Vec2& d : dirs) {
+        const Vec2 pq((std::atan(d.x) + bz.halfA) / (2.0 * bz.halfA), (bz.halfB - std::atan(d.y)) / (2.0 * bz.halfB));
+        lo = glm::min(lo, pq), hi = glm::max(hi, pq);
+    }
+    const Vec2 widen = 0.5 * (hi - lo), from = lo - widen, to = hi + widen;
+    auto clear = [](double a, double b) { return (a > 0.0 || b < 0.0) && (a > 1.0 || b < 1.0); };
+    return clear(from.x, to.x) && clear(from.y, to.y);
+}
+
+// A curved slab's certification (certifySlab): at the test points, how far the
+// interpolated ends may land from X (a fraction of tol: the guess budget a
+// lean ray's own ends keep, less a fifth for what lies between the test
+// points), the interpolated chord's error (its chord test, with a quarter of tol
+// to spare), and how far the interpolated shift may move its ends' landing from
+// the shift that chord itself takes.
+constexpr double kCertifyEnds = 0.8 * kGuessBudget, kCertifyChord = 0.75, kCertifyShift = 0.1;
+// Where in the block it measures: the points of the quarter grid that are not
+// the bundle's (the half grid). The biquadratic interpolation is exact at the
+// bundle's points and off by about a cubic's remainder between them, t (t -
+// 1/2) (t - 1) in each axis, whose peaks (t = 0.21, 0.79) the quarters reach to
+// 2%, inside the block with each sign of each axis, on its edges (where it is
+// the edge's three points' alone) and on its middle lines. (With the four inner
+// points alone, a dense grid of rays found ends off by 1.13 times the guess
+// budget on the block's edges; with the edges' too, 1.15 times on its middle
+// lines.)
+constexpr std::array<Vec2, 16> kCertifyAt = [] {
+    std::array<Vec2, 16> at{};
+    size_t k = 0;
+    for (int j = 0; j <= 4; ++j)
+        for (int i = 0; i <= 4; ++i)
+            if (i % 2 || j % 2) at[k++] = Vec2(0.25 * i, 0.25 * j);
+    return at;
+}();
+
+// Whether every ray of a block over the trusted curved slab e may take its
+// chord and shift interpolated from the bundle's (SlabEnds::certified): the
+// shifts at the bundle's points (kept in e), and at kCertifyAt the
+// interpolated ends, chord and shift within the kCertify margins.
+bool certifySlab(const Projection& model, const std::array<Vec2, 4>& corners, const PixelMetric& metric, double tol,
+                 SlabEnds& e) {
+    if (const BezierSurface* bz = std::get_if<BezierSurface>(&model.surface)) {
+        for (const BundleEnd* end : {e.ea, e.eb}) {
+            std::array<Vec2, kBundle> dirs;
+            for (size_t k = 0; k < kBundle; ++k) dirs[k] = model.skew(end->p[k]) / end->p[k].z;
+            if (!patchEdgesClear(*bz, dirs)) return false;
+        }
+    }
+    const std::array<Vec2, kBundle> X = bundlePoints(corners);
+    for (size_t k = 0; k < kBundle; ++k) {
+        ChordShifts sh;
+        if (!(e.curvedChord(model, X[k], e.ea->p[k], e.eb->p[k], metric, tol, true, sh) <= tol)) return false;
+        e.shiftA[k] = sh.a, e.shiftB[k] = sh.b;
+    }
+    for (const Vec2& uv : kCertifyAt) {
+        const BundleWeights w(uv);
+        const Vec2 x = bilinear(corners[0], corners[1], corners[2], corners[3], uv.x, uv.y);
+        const Vec3 a = bundleInterpolate(e.ea->p, w), b = bundleInterpolate(e.eb->p, w);
+        if (!(metric.pixels(model.forwardAt(e.da, a) - x) <= kCertifyEnds * tol) ||
+            !(metric.pixels(model.forwardAt(e.db, b) - x) <= kCertifyEnds * tol))
+            return false;
+        ChordShifts own;
+        if (!(e.curvedChord(model, x, a, b, metric, kCertifyChord * tol, true, own) <= kCertifyChord * tol))
+            return false;
+        const Vec3 sa = bundleInterpolate(e.shiftA, w), sb = bundleInterpolate(e.shiftB, w);
+        if (!(metric.pixels(model.forwardAt(e.da, a + sa) - model.forwardAt(e.da, a + own.a)) <= kCertifyShift * tol) ||
+            !(metric.pixels(model.forwardAt(e.db, b + sb) - model.forwardAt(e.db, b + own.b)) <= kCertifyShift * tol))
+            return false;
+    }
+    return true;
+}
+
+}  // namespace
+
+void curvedSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners,
+                    const PixelMetric& metric, double tol, bool certify, SlabEnds& e) {
+    e.za = ps.za, e.zb = ps.zb;
+    e.da = model.depthTerms(ps.za), e.db = model.depthTerms(ps.zb);
+    const auto zc = chordCheckDepths(ps.za, ps.zb);
+    for (size_t c = 0; c < zc.size(); ++c) e.dc[c] = model.depthTerms(zc[c]);
+    e.ea = &ps.endA, e.eb = &ps.endB;
+    e.certified = certify && certifySlab(model, corners, metric, tol, e);
+}
+
+namespace {
+
 // Bent rays: one plan per block; a plan trusted throughout goes to the lean path.
 void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& out) {
     const Projection& model = ctx.rs.projections[size_t(p)].model;
@@ -49,10 +141,7 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
                     chordError(model.planeInverse(e.ta, corners[k], e.za), model.planeInverse(e.tb, corners[k], e.zb),
                                corners[k], ctx.metric, kInf, forwardAt, true, &e.mean[k]);
             } else {
-                e.da = model.depthTerms(ps.za), e.db = model.depthTerms(ps.zb);
-                const auto zc = chordCheckDepths(ps.za, ps.zb);
-                for (size_t c = 0; c < zc.size(); ++c) e.dc[c] = model.depthTerms(zc[c]);
-                e.ea = &ps.endA, e.eb = &ps.endB;
+                curvedSlabEnds(model, ps, corners, ctx.metric, ctx.settings.ray.tol, ctx.settings.certifySlabs, e);
             }
         }
     }
@@ -136,18 +225,11 @@ bool solveNearGrid(const RenderContext& ctx, const TileRect& t, int p, std::arra
                 if ((a == H || b == H) && !solve(a, b, bilinearGuess(a, b))) return false;
     }
     dir = at(H, H) / z0;
-    // Smooth: the nodes' patch coordinates, widened by half their spread, on one
-    // side of each of the patch's edges (0 and 1) in each axis.
-    Vec2 lo(kInf), hi(-kInf);
-    for (int b = 0; b <= kGrid; b += H)
-        for (int a = 0; a <= kGrid; a += H) {
-            const Vec2 d = at(a, b) / z0;
-            const Vec2 pq((std::atan(d.x) + bz.halfA) / (2.0 * bz.halfA), (bz.halfB - std::atan(d.y)) / (2.0 * bz.halfB));
-            lo = glm::min(lo, pq), hi = glm::max(hi, pq);
-        }
-    const Vec2 widen = 0.5 * (hi - lo), from = lo - widen, to = hi + widen;
-    auto clear = [](double a, double b) { return (a > 0.0 || b < 0.0) && (a > 1.0 || b < 1.0); };
-    smooth = clear(from.x, to.x) && clear(from.y, to.y);
+    // Smooth: the patch's edges clear of the 3 x 3 nodes.
+    std::array<Vec2, 9> dirs;
+    for (int b = 0, k = 0; b <= kGrid; b += H)
+        for (int a = 0; a <= kGrid; a += H) dirs[size_t(k++)] = at(a, b) / z0;
+    smooth = patchEdgesClear(bz, dirs);
     if (smooth) return true;
     for (int b = 0; b <= kGrid; ++b)
         for (int a = 0; a <= kGrid; ++a)

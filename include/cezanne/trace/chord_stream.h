@@ -38,6 +38,35 @@ struct SlabEnds {
     // a ray's is the corners' bilinear blend at its place in the block (exact).
     std::array<Vec2, 4> mean;
     const BundleEnd *ea = nullptr, *eb = nullptr;
+    // On a curved surface, where the planner certified the slab (planBlocks):
+    // every ray of the block takes its chord's ends (ea->p, eb->p) and their
+    // shifts (these, chordShift's at the bundle's points) interpolated
+    // (bundleInterpolate), with no surface sample, chord test or Jacobian of
+    // its own, as a plane's ray does.
+    bool certified = false;
+    std::array<Vec3, kBundle> shiftA, shiftB;
+
+    // The chord test (chordError) of X's chord from a to b, points of its curve
+    // at za and zb, on a curved surface, with the terms of this slab's depths;
+    // where it holds, `shift` is the chord's shift (chordShifts, J from
+    // Projection::jacobianOnCurve; a's only where `atA`) and `mean` its mean
+    // error. The lean path's rule for a ray, and the planner's at the bundle's
+    // points when it certifies a slab.
+    double curvedChord(const Projection& proj, const Vec2& X, const Vec3& a, const Vec3& b,
+                       const PixelMetric& metric, double tol, bool atA, ChordShifts& shift,
+                       Vec2* mean = nullptr) const {
+        Vec2 m(0.0);
+        auto forwardAt = [&](size_t c, const Vec3& p) { return proj.forwardAt(dc[c], p); };
+        const double err = chordError(a, b, X, metric, tol, forwardAt, true, &m);
+        if (err <= tol) {
+            auto jacobianAt = [&](int end, const Vec3& p) {
+                return proj.jacobianOnCurve(end ? db : da, X, proj.skew(p));
+            };
+            shift = chordShifts(a, b, m, jacobianAt, atA);
+        }
+        if (mean) *mean = m;
+        return err;
+    }
 };
 
 class ChordStream {

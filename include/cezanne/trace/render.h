@@ -32,6 +32,8 @@ struct RenderSettings {
     int planBlock = 16;      // pixels on a side of a block that shares one plan (at most tileSize)
     bool chordStreams = true;  // rays whose chords are known (straight, or a trusted plan) skip
                                // the walker (ChordStream); the same picture either way
+    bool certifySlabs = true;  // a curved plan's slabs whose interpolation the planner certifies give
+                               // their rays' chords and shifts interpolated (planBlocks); within tol either way
     bool cryptomatte = true;  // rank each pixel's names by coverage (Image::crypto, spp > 1)
     int subset = -1;         // >= 0: trace that projection subset alone (fitting's coverage images)
     bool occupancy = true;   // chords, slabs and plans through empty cells of the subset's

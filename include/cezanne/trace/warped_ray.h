@@ -87,6 +87,17 @@ struct EyeBox {
 // (1, 1/2), (1/2, 1), in [0, 1]^2.
 constexpr size_t kBundle = 9;
 
+// The screen points of a curved surface's plan bundle, kBundle's order, from
+// the block's corners.
+inline std::array<Vec2, kBundle> bundlePoints(const std::array<Vec2, 4>& corners) {
+    std::array<Vec2, kBundle> X;
+    for (size_t k = 0; k < 4; ++k) X[k] = corners[k];
+    X[4] = 0.25 * (corners[0] + corners[1] + corners[2] + corners[3]);
+    X[5] = 0.5 * (corners[0] + corners[1]), X[6] = 0.5 * (corners[0] + corners[2]);
+    X[7] = 0.5 * (corners[1] + corners[3]), X[8] = 0.5 * (corners[2] + corners[3]);
+    return X;
+}
+
 // What a curved surface's plan bundle saw at one end of a slab: each point's
 // eye point and surface depth (log zs), for the guesses of the rays between
 // them (bundleInterpolate), and `pad`, how far those rays' eye points may stray
@@ -398,12 +409,8 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
     // The bundle: the corners, and on a curved surface the center and the edges'
     // midpoints too (kBundle's order), whose surface depths interpolate.
     std::array<Vec2, N> X;
-    for (size_t k = 0; k < 4; ++k) X[k] = corners[k];
-    if constexpr (!plane) {
-        X[4] = 0.25 * (corners[0] + corners[1] + corners[2] + corners[3]);
-        X[5] = 0.5 * (corners[0] + corners[1]), X[6] = 0.5 * (corners[0] + corners[2]);
-        X[7] = 0.5 * (corners[1] + corners[3]), X[8] = 0.5 * (corners[2] + corners[3]);
-    }
+    if constexpr (plane) X = corners;
+    else X = bundlePoints(corners);
     constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
     struct Ends {
         double z;
