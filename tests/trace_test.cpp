@@ -482,7 +482,7 @@ TEST(Trace, CurvedPlanPadsBoundTheInterpolation) {
 }
 
 // A certified curved slab (curvedSlabEnds) gives every ray of its block its
-// chord and shift interpolated, with no test of its own: on a 9 x 9 grid of
+// chord and shift interpolated, with no test of its own: on a 17 x 17 grid of
 // rays of each block, the interpolated ends land within the guess budget of X,
 // the chord passes the chord test, and the chord traced (shifted) is within tol
 // too. The planner's check is what keeps it so: on blocks of 32 and 64 pixels,
@@ -494,7 +494,7 @@ TEST(Trace, CertifiedSlabsInterpolateWithinTol) {
         "preset = \"perspective\"\nn = [1, 0, -1, -1]\ncenter = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]\n"
         "skew = [0.2, 0.1, 1]\nskew_pivot = 5\n"
         "surface = { kind = \"bezier\", depths = [[6,5,5,6],[5,4,4,5],[5,4,4,5],[6,5,5,6]] }";
-    int certified = 0, refusedOff = 0;
+    int certifiedSlabs = 0, refusedOff = 0;
     for (const std::string& proj : {std::string("preset = \"spherical\"\nn = [1, 0, -1, -1]"),
                                     std::string("preset = \"spherical\"\ncenter = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]"),
                                     bezier}) {
@@ -521,34 +521,36 @@ TEST(Trace, CertifiedSlabsInterpolateWithinTol) {
                     for (const PlannedSlab& ps : plan) {
                         if (!ps.trusted) continue;
                         SlabEnds e;
-                        curvedSlabEnds(model, ps, corners, metric, tol, true, e);
+                        curvedSlabEnds(model, ps, corners, true, e);
+                        const bool certified = e.certified(model, metric, tol);
                         bool off = false;
-                        for (int a = 0; a <= 8; ++a)
-                            for (int b = 0; b <= 8; ++b) {
-                                const Vec2 uv(a / 8.0, b / 8.0);
+                        for (int a = 0; a <= 16; ++a)
+                            for (int b = 0; b <= 16; ++b) {
+                                const Vec2 uv(a / 16.0, b / 16.0);
                                 const BundleWeights w(uv);
                                 const Vec2 x = X(bi + B * uv.x, bj + B * uv.y);
-                                const Vec3 pa = bundleInterpolate(ps.endA.p, w), pb = bundleInterpolate(ps.endB.p, w);
+                                const Vec3 pa = bundleInterpolate(certified ? e.pa : ps.endA.p, w),
+                                           pb = bundleInterpolate(certified ? e.pb : ps.endB.p, w);
                                 const double ends = std::max(metric.pixels(model.forward(pa) - x),
                                                              metric.pixels(model.forward(pb) - x));
                                 const double chord = chordError(model, pa, pb, x, metric, kInf);
                                 double traced = 0.0;
-                                if (e.certified)
+                                if (certified)
                                     traced = chordError(model, pa + bundleInterpolate(e.shiftA, w),
                                                         pb + bundleInterpolate(e.shiftB, w), x, metric, kInf);
                                 off |= ends > kGuessBudget * tol || chord > tol;
-                                if (e.certified) {
+                                if (certified) {
                                     EXPECT_LE(ends, kGuessBudget * tol) << proj << " block " << bi << "," << bj << " at " << uv.x << "," << uv.y;
                                     EXPECT_LE(chord, tol) << proj << " block " << bi << "," << bj;
                                     EXPECT_LE(traced, tol) << proj << " block " << bi << "," << bj;
                                 }
                             }
-                        certified += e.certified;
-                        refusedOff += !e.certified && off;
+                        certifiedSlabs += certified;
+                        refusedOff += !certified && off;
                     }
                 }
     }
-    EXPECT_GT(certified, 100);
+    EXPECT_GT(certifiedSlabs, 100);
     EXPECT_GT(refusedOff, 10);
 }
 

@@ -62,23 +62,25 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     if (!s.curved) {
                         ray.a = shared ? ray.b : proj.planeInverse(e.ta, ray.X, e.za);
                         ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
-                    } else if (e.certified) {
-                        // A certified slab: the ends interpolated are the chord's.
-                        ray.a = shared ? ray.b : bundleInterpolate(e.ea->p, w);
-                        ray.b = bundleInterpolate(e.eb->p, w);
                     } else {
                         // Clear of the geometry on the bundle's guess: on, with no end solved.
                         const Vec3 ga = shared ? ray.b : bundleInterpolate(e.ea->p, w);
-                        if (chordClear(*s.bounds, ga, bundleInterpolate(e.eb->p, w),
-                                       std::max(e.ea->pad, e.eb->pad))) {
+                        const Vec3 gb = bundleInterpolate(e.eb->p, w);
+                        if (chordClear(*s.bounds, ga, gb, std::max(e.ea->pad, e.eb->pad))) {
                             ray.hasB = false;
                             ++ray.next;
                             continue;
                         }
-                        if (shared) ray.a = ray.b;
-                        walks = (!shared && !curvePoint(ray, w, e.da, e.ea->logZs, ray.a)) ||
-                                !curvePoint(ray, w, e.db, e.eb->logZs, ray.b);
-                        if (walks) break;
+                        if (e.certified(proj, *s.metric, s.tol)) {
+                            // A certified slab: the ends interpolated are the chord's.
+                            ray.a = shared ? ray.b : bundleInterpolate(e.pa, w);
+                            ray.b = bundleInterpolate(e.pb, w);
+                        } else {
+                            if (shared) ray.a = ray.b;
+                            walks = (!shared && !curvePoint(ray, w, e.da, e.ea->logZs, ray.a)) ||
+                                    !curvePoint(ray, w, e.db, e.eb->logZs, ray.b);
+                            if (walks) break;
+                        }
                     }
                     ray.joined = shared && ray.traced;
                     ray.hasB = true;
@@ -93,7 +95,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                         const SlabEnds& e = slabs[ray.next - 1];
                         const Vec3 lastEnd = ray.shift.b;
                         Vec2 mean(0.0);
-                        if (s.curved && e.certified) {
+                        if (s.curved && e.certifiedAlready()) {
                             // Certified (planBlocks): the shift interpolated, no test.
                             ray.shift.a = bundleInterpolate(e.shiftA, w);
                             ray.shift.b = bundleInterpolate(e.shiftB, w);
@@ -156,7 +158,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     Refine{ray.sample, ray.next, ray.end, ray.a, ray.b, ray.shift, hit, ray.chords});
                 // The walker refines on the curve: a certified chord's ends solved now
                 // (few rays refine), its shift taken so that it is the chord traced.
-                if (ray.bent && s.curved && slabs[ray.next - 1].certified) {
+                if (ray.bent && s.curved && slabs[ray.next - 1].certifiedAlready()) {
                     const SlabEnds& e = slabs[ray.next - 1];
                     const BundleWeights w(ray.uv);
                     Vec3 qa, qb;

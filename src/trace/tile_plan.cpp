@@ -40,30 +40,18 @@ bool patchEdgesClear(const BezierSurface& bz, const std::array<Vec2, N>& dirs) {
 // to spare), and how far the interpolated shift may move its ends' landing from
 // the shift that chord itself takes.
 constexpr double kCertifyEnds = 0.8 * kGuessBudget, kCertifyChord = 0.75, kCertifyShift = 0.1;
-// Where in the block it measures: the points of the quarter grid that are not
-// the bundle's (the half grid). The biquadratic interpolation is exact at the
-// bundle's points and off by about a cubic's remainder between them, t (t -
-// 1/2) (t - 1) in each axis, whose peaks (t = 0.21, 0.79) the quarters reach to
-// 2%, inside the block with each sign of each axis, on its edges (where it is
-// the edge's three points' alone) and on its middle lines. (With the four inner
-// points alone, a dense grid of rays found ends off by 1.13 times the guess
-// budget on the block's edges; with the edges' too, 1.15 times on its middle
-// lines.)
-constexpr std::array<Vec2, 16> kCertifyAt = [] {
-    std::array<Vec2, 16> at{};
-    size_t k = 0;
-    for (int j = 0; j <= 4; ++j)
-        for (int i = 0; i <= 4; ++i)
-            if (i % 2 || j % 2) at[k++] = Vec2(0.25 * i, 0.25 * j);
-    return at;
-}();
+// Where in the block it measures: the biquadratic interpolation is exact at
+// the bundle's points and, on a smooth surface, off by about a cubic's
+// remainder between them, t (t - 1/2) (t - 1) in each axis, whose peaks (t =
+// 0.21, 0.79) these quarter points reach to 2%, with each sign of each axis.
+constexpr std::array<Vec2, 4> kCertifyAt{Vec2(0.25, 0.25), Vec2(0.75, 0.25), Vec2(0.25, 0.75), Vec2(0.75, 0.75)};
 
 // Whether every ray of a block over the trusted curved slab e may take its
 // chord and shift interpolated from the bundle's (SlabEnds::certified): the
 // shifts at the bundle's points (kept in e), and at kCertifyAt the
 // interpolated ends, chord and shift within the kCertify margins.
-bool certifySlab(const Projection& model, const std::array<Vec2, 4>& corners, const PixelMetric& metric, double tol,
-                 SlabEnds& e) {
+bool certifySlab(const Projection& model, const PixelMetric& metric, double tol, const SlabEnds& e) {
+    const std::array<Vec2, 4>& corners = e.corners;
     if (const BezierSurface* bz = std::get_if<BezierSurface>(&model.surface)) {
         for (const BundleEnd* end : {e.ea, e.eb}) {
             std::array<Vec2, kBundle> dirs;
@@ -72,15 +60,24 @@ bool certifySlab(const Projection& model, const std::array<Vec2, 4>& corners, co
         }
     }
     const std::array<Vec2, kBundle> X = bundlePoints(corners);
+    // The bundle's ends to the root: the plan keeps guesses that land within
+    // the guess budget, and interpolating those misses would spend the budget
+    // before the interpolation's own error is counted.
+    for (size_t k = 0; k < kBundle; ++k) {
+        const DepthInverse a = inverseFromSurfaceDepth(model, e.da, X[k], e.ea->logZs[k], metric, 0.0);
+        const DepthInverse b = inverseFromSurfaceDepth(model, e.db, X[k], e.eb->logZs[k], metric, 0.0);
+        if (!a.inv.ok() || !b.inv.ok()) return false;
+        e.pa[k] = a.inv.p, e.pb[k] = b.inv.p;
+    }
     for (size_t k = 0; k < kBundle; ++k) {
         ChordShifts sh;
-        if (!(e.curvedChord(model, X[k], e.ea->p[k], e.eb->p[k], metric, tol, true, sh) <= tol)) return false;
+        if (!(e.curvedChord(model, X[k], e.pa[k], e.pb[k], metric, tol, true, sh) <= tol)) return false;
         e.shiftA[k] = sh.a, e.shiftB[k] = sh.b;
     }
     for (const Vec2& uv : kCertifyAt) {
         const BundleWeights w(uv);
         const Vec2 x = bilinear(corners[0], corners[1], corners[2], corners[3], uv.x, uv.y);
-        const Vec3 a = bundleInterpolate(e.ea->p, w), b = bundleInterpolate(e.eb->p, w);
+        const Vec3 a = bundleInterpolate(e.pa, w), b = bundleInterpolate(e.pb, w);
         if (!(metric.pixels(model.forwardAt(e.da, a) - x) <= kCertifyEnds * tol) ||
             !(metric.pixels(model.forwardAt(e.db, b) - x) <= kCertifyEnds * tol))
             return false;
@@ -97,14 +94,20 @@ bool certifySlab(const Projection& model, const std::array<Vec2, 4>& corners, co
 
 }  // namespace
 
-void curvedSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners,
-                    const PixelMetric& metric, double tol, bool certify, SlabEnds& e) {
+void curvedSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners, bool certify,
+                    SlabEnds& e) {
     e.za = ps.za, e.zb = ps.zb;
     e.da = model.depthTerms(ps.za), e.db = model.depthTerms(ps.zb);
     const auto zc = chordCheckDepths(ps.za, ps.zb);
     for (size_t c = 0; c < zc.size(); ++c) e.dc[c] = model.depthTerms(zc[c]);
     e.ea = &ps.endA, e.eb = &ps.endB;
-    e.certified = certify && certifySlab(model, corners, metric, tol, e);
+    e.corners = corners;
+    e.checkable = certify;
+    e.check = SlabEnds::Check::NotYet;
+}
+
+bool SlabEnds::certify(const Projection& proj, const PixelMetric& metric, double tol) const {
+    return certifySlab(proj, metric, tol, *this);
 }
 
 namespace {
@@ -141,7 +144,7 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
                     chordError(model.planeInverse(e.ta, corners[k], e.za), model.planeInverse(e.tb, corners[k], e.zb),
                                corners[k], ctx.metric, kInf, forwardAt, true, &e.mean[k]);
             } else {
-                curvedSlabEnds(model, ps, corners, ctx.metric, ctx.settings.ray.tol, ctx.settings.certifySlabs, e);
+                curvedSlabEnds(model, ps, corners, ctx.settings.certifySlabs, e);
             }
         }
     }

@@ -9,7 +9,9 @@
 // of the others, guessed from the surface depths the bundle saw, must land
 // within kGuessBudget tol of X (else Newton from the guess), and each chord that
 // can reach the geometry must pass the chord test (chordError, the walker's);
-// otherwise the ray walks. A planned ray's chords are traced shifted to centre
+// otherwise the ray walks; except on a slab the planner certified
+// (SlabEnds::certified), whose chord and shift every ray takes interpolated
+// from the bundle's. A planned ray's chords are traced shifted to centre
 // their error on X (chordShift, as the walker's).
 #pragma once
 
@@ -38,13 +40,34 @@ struct SlabEnds {
     // a ray's is the corners' bilinear blend at its place in the block (exact).
     std::array<Vec2, 4> mean;
     const BundleEnd *ea = nullptr, *eb = nullptr;
-    // On a curved surface, where the planner certified the slab (planBlocks):
-    // every ray of the block takes its chord's ends (ea->p, eb->p) and their
-    // shifts (these, chordShift's at the bundle's points) interpolated
-    // (bundleInterpolate), with no surface sample, chord test or Jacobian of
-    // its own, as a plane's ray does.
-    bool certified = false;
-    std::array<Vec3, kBundle> shiftA, shiftB;
+    // On a curved surface, where the planner's check certifies the slab
+    // (certify): every ray of the block takes its chord's ends (pa, pb) and
+    // their shifts (shiftA, shiftB: chordShift's at the bundle's points)
+    // interpolated (bundleInterpolate), with no surface sample, chord test or
+    // Jacobian of its own, as a plane's ray does. The check is run at the first
+    // ray that needs the slab's ends (most rays pass most slabs on the guessed
+    // chord alone), once: a tile's slabs are traced by one thread, and the
+    // answer is the same whichever ray asks.
+    std::array<Vec2, 4> corners;  // the block's (planTile's), for the check
+    bool checkable = false;       // the check may run (RenderSettings::certifySlabs)
+    enum class Check : uint8_t { NotYet, Certified, Refused };
+    mutable Check check = Check::NotYet;
+    // The check's: the bundle's ends solved to the root (pa, pb; the plan's are
+    // guesses within the guess budget) and their chords' shifts.
+    mutable std::array<Vec3, kBundle> pa, pb, shiftA, shiftB;
+    // Whether the slab is certified, running the check where it has not run.
+    bool certified(const Projection& proj, const PixelMetric& metric, double tol) const {
+        if (check == Check::NotYet) check = checkable && certify(proj, metric, tol) ? Check::Certified : Check::Refused;
+        return check == Check::Certified;
+    }
+    bool certifiedAlready() const { return check == Check::Certified; }
+    // The check (tile_plan.cpp): the shifts at the bundle's points, and at the
+    // sixteen points of the block's quarter grid that are not the bundle's, the
+    // interpolated ends land within 0.2 tol of X, the interpolated chord passes
+    // the chord test within 0.75 tol, and the interpolated shift moves its ends'
+    // landing by at most 0.1 tol from the shift that chord takes itself; on a
+    // Bezier surface, the patch's edge clear of the bundle.
+    bool certify(const Projection& proj, const PixelMetric& metric, double tol) const;
 
     // The chord test (chordError) of X's chord from a to b, points of its curve
     // at za and zb, on a curved surface, with the terms of this slab's depths;

@@ -58,17 +58,11 @@ struct TilePlans {
 };
 
 // A trusted slab `ps` of a curved surface's plan over the block with corners
-// `corners` (planTile's), for the lean path: its depths' terms, what its
-// bundle saw, and where `certify` and the planner's check holds, `certified`
-// with the shifts at the bundle's points. The check: the chord's shift at each
-// bundle point (SlabEnds::curvedChord), and at four points between them
-// (a quarter of the way in from each corner, where a biquadratic
-// interpolation's error peaks), the interpolated ends land within 0.2 tol of X,
-// the interpolated chord passes the chord test within 0.75 tol, and the
-// interpolated shift moves its ends' landing by at most 0.1 tol from the shift
-// that chord would take itself.
-void curvedSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners,
-                    const PixelMetric& metric, double tol, bool certify, SlabEnds& e);
+// `corners` (planTile's), for the lean path: its depths' terms and what its
+// bundle saw; where `certify`, the planner's check (SlabEnds::certify) runs at
+// the first ray that needs the slab's ends.
+void curvedSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners, bool certify,
+                    SlabEnds& e);
 
 // Plans tile t into `out` (its storage reused).
 void planTileShares(const RenderContext& ctx, const TileRect& t, TilePlans& out);
