@@ -38,8 +38,10 @@ bool patchEdgesClear(const BezierSurface& bz, const std::array<Vec2, N>& dirs) {
 // lean ray's own ends keep, less a fifth for what lies between the test
 // points), the interpolated chord's error (its chord test, with a quarter of tol
 // to spare), and how far the interpolated shift may move its ends' landing from
-// the shift that chord itself takes.
-constexpr double kCertifyEnds = 0.8 * kGuessBudget, kCertifyChord = 0.75, kCertifyShift = 0.1;
+// the shift that chord itself takes (an offset that moves a block's
+// silhouettes alike: at 0.1 tol the default scene at 240x180 lost 2 silhouette
+// pixels more than it gained against a tol-0.002 render).
+constexpr double kCertifyEnds = 0.8 * kGuessBudget, kCertifyChord = 0.75, kCertifyShift = 0.05;
 // Where in the block it measures: the biquadratic interpolation is exact at
 // the bundle's points and, on a smooth surface, off by about a cubic's
 // remainder between them, t (t - 1/2) (t - 1) in each axis, whose peaks (t =
@@ -47,8 +49,9 @@ constexpr double kCertifyEnds = 0.8 * kGuessBudget, kCertifyChord = 0.75, kCerti
 constexpr std::array<Vec2, 4> kCertifyAt{Vec2(0.25, 0.25), Vec2(0.75, 0.25), Vec2(0.25, 0.75), Vec2(0.75, 0.75)};
 
 // Whether every ray of a block over the trusted curved slab e may take its
-// chord and shift interpolated from the bundle's (SlabEnds::certified): the
-// shifts at the bundle's points (kept in e), and at kCertifyAt the
+// chord and shift interpolated from the bundle's (SlabEnds::certify): on a
+// Bezier surface the patch's edge clear of the bundle, the bundle's ends solved
+// to the root and their chords' shifts (kept in e), and at kCertifyAt the
 // interpolated ends, chord and shift within the kCertify margins.
 bool certifySlab(const Projection& model, const PixelMetric& metric, double tol, const SlabEnds& e) {
     const std::array<Vec2, 4>& corners = e.corners;

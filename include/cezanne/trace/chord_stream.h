@@ -61,12 +61,12 @@ struct SlabEnds {
         return check == Check::Certified;
     }
     bool certifiedAlready() const { return check == Check::Certified; }
-    // The check (tile_plan.cpp): the shifts at the bundle's points, and at the
-    // sixteen points of the block's quarter grid that are not the bundle's, the
+    // The check (tile_plan.cpp): on a Bezier surface the patch's edge clear of
+    // the bundle; the bundle's ends solved to the root and their shifts; and at
+    // the four points a quarter of the way in from the block's corners, the
     // interpolated ends land within 0.2 tol of X, the interpolated chord passes
     // the chord test within 0.75 tol, and the interpolated shift moves its ends'
-    // landing by at most 0.1 tol from the shift that chord takes itself; on a
-    // Bezier surface, the patch's edge clear of the bundle.
+    // landing by at most 0.05 tol from the shift that chord takes itself.
     bool certify(const Projection& proj, const PixelMetric& metric, double tol) const;
 
     // The chord test (chordError) of X's chord from a to b, points of its curve
