@@ -227,9 +227,12 @@ BareTrace traceBareGBuffer(const ResolvedScene& rs, const EmbreeScene& scene, do
     const int W = rs.width, H = rs.height;
     const Projection& proj = rs.projections.at(0).model;
     if (!proj.raysAreStraight() || !proj.nConstant() || proj.n[0] != -1.0 || !proj.centerConstant() ||
-        proj.C[0] != Vec2(0.0))
-        throw RenderError("bare G-buffer loop: the default projection must be central (n = -1, C = 0)");
+        proj.C[0] != Vec2(0.0) || !std::holds_alternative<PlaneSurface>(proj.surface))
+        throw RenderError("bare G-buffer loop: the default projection must be central (n = -1, C = 0) on a plane");
     out = Image(W, H);
+    // On a plane T at one depth is a scaling shared by every ray: its terms once
+    // (at z = 1, where each pixel's direction is taken), as cezanne's near ends.
+    const Projection::PlaneTerms terms = proj.planeTerms(1.0);
     const PixelMetric metric(rs.window, W, H);
     const Shader shader(rs, nullptr);  // its background only
     const Vec3 background = shader.background();
@@ -257,9 +260,8 @@ BareTrace traceBareGBuffer(const ResolvedScene& rs, const EmbreeScene& scene, do
                     const bool in = i < W && j < H;
                     // cezanne's sample at the pixel center, and its ray (z = 1 on it)
                     X[k] = metric.screenPoint(i + 0.5, j + 0.5);
-                    const Inverse inv = proj.inverse(X[k], 1.0);
-                    valid[k] = in && inv.ok() ? -1 : 0;
-                    dir[k] = valid[k] ? inv.p : Vec3(0, 0, 1);
+                    valid[k] = in ? -1 : 0;
+                    dir[k] = in ? proj.planeInverse(terms, X[k], 1.0) : Vec3(0, 0, 1);
                     setLane(rh, k, dir[k], tnear, tfar);
                 }
                 P::intersect(valid, target, &ctx, &rh);
@@ -284,9 +286,11 @@ BareTrace traceBareGBuffer(const ResolvedScene& rs, const EmbreeScene& scene, do
                     if (!h) continue;
                     ++hits;
                     const Vec3 p = double(hit.t) * dir[k];
+                    // T is the same at every point of a straight warped ray: the
+                    // residual of the hit is that of its direction's point.
                     writeGBuffer(px, rs.camera,
                                  {p, hit.normal, glm::normalize(dir[k]), hit.objectId, hit.instanceId, 0,
-                                  metric.pixels(proj.forward(p) - X[k])});
+                                  metric.pixels(proj.planeForward(terms, dir[k]) - X[k])});
                 }
             }
         tileHits[size_t(tile)] = hits;

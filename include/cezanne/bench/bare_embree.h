@@ -66,8 +66,11 @@ private:
 // channel, through the same writeGBuffer: coverage and color (1 for a hit, the
 // background else), Z, P and N in world space (N the interpolated vertex normal,
 // faced, from EmbreeScene::decode), the ids, and the residual |T(H) - X| in
-// pixels, by one forward() of the hit (exact rays: the cheapest correct
-// residual). Same pixel centers (1 spp) and depth range as the render.
+// pixels, the cheapest correct way: T is the same along a straight warped ray,
+// so it is that of the ray's point at z = 1, whose plane terms (a scaling)
+// serve every pixel, as for cezanne's own near ends; the directions are the
+// same terms' inverse. Same pixel centers (1 spp) and depth range as the render.
+// Requires a central projection on a plane.
 BareTrace traceBareGBuffer(const ResolvedScene& rs, const EmbreeScene& scene, double z0, double z1,
                            Image& out);
 
