@@ -13,6 +13,7 @@
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <chrono>
 #include <numeric>
 
@@ -52,6 +53,9 @@ RenderContext::RenderContext(const ResolvedScene& rs_, const EmbreeScene& scene_
       tfar(1.0f + settings_.ray.chordOverlap), P(int(rs_.projections.size())), grid(tileGrid(rs_, settings_)),
       footprints(rs_, settings_.footprint), filter(rs_.scene->render), pad(filter.margin()),
       zBack(rs_.zFar > 0.0 ? rs_.zFar : rs_.camera.lookAtDepth) {
+    inTile = std::any_of(rs.projections.begin(), rs.projections.end(), [](const ResolvedProjection& rp) {
+        return !std::holds_alternative<PlaneSurface>(rp.model.surface);
+    });
     ranges.resize(size_t(P));
     bounds.resize(size_t(P));
     for (int p = 0; p < P; ++p) {
@@ -99,7 +103,9 @@ void tileSamples(const RenderContext& ctx, const TileRect& t, std::vector<Sample
                         sm->i = i, sm->j = j, sm->offset = o;
                         sm->X = ctx.metric.screenPoint(i + o.x, j + o.y);
                         sm->block = block;
-                        sm->inTile = Vec2((i + o.x - t.i0 + ctx.pad) / w, (j + o.y - t.j0 + ctx.pad) / h);
+                        // Its divisions only where they are read (2% of a perspective render).
+                        sm->inTile = ctx.inTile ? Vec2((i + o.x - t.i0 + ctx.pad) / w, (j + o.y - t.j0 + ctx.pad) / h)
+                                                : Vec2(0.0);
                     }
                 }
             }

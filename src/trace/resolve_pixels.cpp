@@ -42,7 +42,8 @@ void resolvePixels(const RenderContext& ctx, const Shader& shader, const TileRec
         Pixel& pixel = out.out[at];
         if (out.crypto) ranker.rank(spp, &out.crypto[at * kCryptoRanks]);
         px.writeColor(pixel, spp);
-        const SampleResult& center = results[first + size_t(px.center())];
+        // One sample a pixel is its own center: not waiting on the distances.
+        const SampleResult& center = results[first + size_t(spp == 1 ? 0 : px.center())];
         const WarpedRayHit& h = center.hit;
         pixel.flags = float(h.flags);
         if (h.flags & kFlagFold) ++ts.fold;

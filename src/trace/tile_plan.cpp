@@ -232,13 +232,7 @@ NearEnds::Verdict NearEnds::quickCheck(const Vec2& X, const Vec2& guess, Inverse
     return miss - err > budget_ ? Verdict::Newton : Verdict::Measure;
 }
 
-Inverse NearEnds::operator()(const Vec2& X, const Vec2& inTile, double* miss) const {
-    if (plane_) {  // the same bits as inverse() and forward(), with the terms once
-        const Vec2 s = model_.planeSkewed(planeTerms_, X);
-        const Inverse a{InverseStatus::Ok, s, model_.unskew(s, z0_)};
-        if (miss) *miss = ctx_.metric.pixels(model_.planeForward(planeTerms_, a.p) - X);
-        return a;
-    }
+Inverse NearEnds::solved(const Vec2& X, const Vec2& inTile, double* miss) const {
     if (miss) *miss = -1.0;
     if (!starts_) return model_.inverse(X, z0_);
     const auto& q = grid_;

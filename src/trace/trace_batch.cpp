@@ -15,8 +15,11 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
     const double farScale = rp.model.raysAreStraight() ? rp.model.straightScale(z0, z1) : 1.0;
     ChordStream& cs = sc.chords;
     cs.clear();
+    // The default projection's picture is not placed: its X as it is, without
+    // invert's division (3 to 4% of a perspective render's CPU).
+    const bool placed = !rp.placement.identity();
     for (size_t k = 0; k < n; ++k) {
-        const Vec2 X = rp.placement.invert(samples[k].X);
+        const Vec2 X = placed ? rp.placement.invert(samples[k].X) : samples[k].X;
         if (share == Share::Plans) {
             const auto& bs = plans.blockSlabs[size_t(p * ctx.blocksPerTile + samples[k].block)];
             if (!bs.lean) sc.toWalker.push_back(uint32_t(k));

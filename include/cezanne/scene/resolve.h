@@ -59,6 +59,8 @@ struct Similarity {
 
     Vec2 apply(const Vec2& Xi) const { return cd + k * (R * (Xi - ci)); }
     Vec2 invert(const Vec2& Xd) const { return ci + glm::transpose(R) * (Xd - cd) / k; }
+    // Whether apply and invert give X back as it is (to the sign of a zero).
+    bool identity() const { return ci == Vec2(0.0) && cd == Vec2(0.0) && R == Mat2(1.0) && k == 1.0; }
 };
 
 struct ResolvedProjection {

@@ -32,6 +32,7 @@ struct RenderContext {
     PixelFilter filter;
     double pad;
     double zBack;  // where a miss looks when the background varies (missDirection)
+    bool inTile;   // whether a sample's inTile is read: only on a curved surface (NearEnds)
 
     RenderContext(const ResolvedScene& rs, const EmbreeScene& scene, const RenderSettings& settings);
     // The direction a miss at screen point X looks along, for a varying background
@@ -53,7 +54,7 @@ struct Sample {
     Vec2 offset;  // in the pixel
     Vec2 X;       // screen point
     int block;    // its block of the tile's plans
-    Vec2 inTile;  // where in the tile, [0, 1]^2
+    Vec2 inTile;  // where in the tile, [0, 1]^2 (0 where RenderContext::inTile is false)
 };
 
 // A tile's samples, spp a pixel, a pixel's consecutive: the pixels in squares of

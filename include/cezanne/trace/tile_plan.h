@@ -76,9 +76,25 @@ public:
     // `inTile`: the ray's place in the tile ([0, 1]^2); `miss`, where not null:
     // |T - X| there in pixels where known at no cost, which T keeps along the
     // whole straight ray (else negative).
-    Inverse operator()(const Vec2& X, const Vec2& inTile, double* miss = nullptr) const;
+    Inverse operator()(const Vec2& X, const Vec2& inTile, double* miss = nullptr) const {
+        return plane_ ? onPlane(X, miss) : solved(X, inTile, miss);
+    }
 
 private:
+    // On a plane: the same bits as inverse() and forward(), with the terms once.
+    // Inline, and field by field into the object returned: through the call, a
+    // braced Inverse copied out stalled on store forwarding (13% of a
+    // perspective render's CPU, still life, 640x480).
+    Inverse onPlane(const Vec2& X, double* miss) const {
+        Inverse a;
+        a.status = InverseStatus::Ok;
+        a.s = model_.planeSkewed(planeTerms_, X);
+        a.p = model_.unskew(a.s, z0_);
+        if (miss) *miss = ctx_.metric.pixels(model_.planeForward(planeTerms_, a.p) - X);
+        return a;
+    }
+    Inverse solved(const Vec2& X, const Vec2& inTile, double* miss) const;
+
     const RenderContext& ctx_;
     const Projection& model_;
     const std::array<Vec2, kGridNodes>& grid_;
