@@ -40,6 +40,67 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
     cs.trace(sub, plans.slabEnds[size_t(p)], sc.hits.data(), sc.toWalker, sc.toRefine);
 }
 
+// Straight rays of subset p: one chord each, one stream, with no per-ray walk
+// state (ChordStream's records and waves cost 15 to 20% of a perspective
+// render). Each ray ends as ChordStream ends it: clear of the box, a miss
+// without a chord; traced, a miss or a hit accepted by testHit, else refined.
+void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, int p, BatchScratch& sc,
+                   const Sample* samples, size_t n) {
+    const ResolvedProjection& rp = ctx.rs.projections[size_t(p)];
+    const Projection& proj = rp.model;
+    const EyeBox& bounds = ctx.bounds[size_t(p)];
+    const double z0 = ctx.ranges[size_t(p)][0], z1 = ctx.ranges[size_t(p)][1];
+    const double farScale = proj.straightScale(z0, z1);
+    const bool placed = !rp.placement.identity();  // as traceLean
+    sc.straight.clear();
+    if (sc.stream.size() < n) sc.stream.resize(n);
+    for (size_t k = 0; k < n; ++k) {
+        const Vec2 X = placed ? rp.placement.invert(samples[k].X) : samples[k].X;
+        double miss;
+        const Inverse a = nearEnds(X, samples[k].inTile, &miss);
+        WarpedRayHit& h = sc.hits[k];
+        if (!a.ok()) {  // as the walker ends it: no curve
+            h = WarpedRayHit{};
+            h.flags = kFlagNoInverse | (a.status == InverseStatus::Fold ? kFlagFold : 0u);
+            continue;
+        }
+        const Vec3 b = proj.alongStraightRayScaled(a, farScale, z1).p;
+        if (chordClear(bounds, a.p, b)) {
+            h = WarpedRayHit{};
+            continue;
+        }
+        // Traced unshifted (ChordShifts{}: + 0, as ChordStream adds it).
+        const Vec3 org = a.p + Vec3(0.0);
+        EmbreeScene::setSegment(sc.stream[sc.straight.size()], org, b + Vec3(0.0) - org, ctx.tfar);
+        StraightChord& c = sc.straight.emplace_back();
+        c.sample = uint32_t(k), c.X = X, c.a = a.p, c.b = b, c.residual = miss;
+    }
+    if (!sc.straight.empty()) ctx.scene.intersectStream(p, sc.stream.data(), sc.straight.size());
+    const double tol = ctx.settings.ray.tol;
+    for (size_t c = 0; c < sc.straight.size(); ++c) {
+        const StraightChord& r = sc.straight[c];
+        WarpedRayHit& h = sc.hits[r.sample];
+        SegmentHit hit;
+        if (!ctx.scene.decode(p, sc.stream[c], hit)) {
+            h = WarpedRayHit{};
+            h.chords = h.rays = 1;
+            continue;
+        }
+        const HitTest test = testHit(proj, ctx.metric, r.X, r.a + Vec3(0.0), r.b + Vec3(0.0), hit.t, tol, r.residual);
+        if (!test.accepted) {
+            sc.toRefine.push_back({r.sample, 0, 0, r.a, r.b, ChordShifts{}, hit, 1});
+            continue;
+        }
+        h = WarpedRayHit{};
+        h.hit = true;
+        h.segment = hit;
+        h.p = test.p;
+        h.direction = glm::normalize(r.b - r.a);
+        h.residual = test.residual;
+        h.chords = h.rays = 1;
+    }
+}
+
 }  // namespace
 
 void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& plans, BatchScratch& sc,
@@ -61,7 +122,10 @@ void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& pl
         sc.toRefine.clear();
         // The lean path first, for the rays whose chords are known; the others,
         // and lean rays whose hit needs refining, walk.
-        if (ctx.settings.chordStreams && z1 > z0 && (rp.model.raysAreStraight() || share == Share::Plans))
+        const bool lean = ctx.settings.chordStreams && z1 > z0;
+        if (lean && rp.model.raysAreStraight() && share != Share::Plans)
+            traceStraight(ctx, nearEnds, p, sc, samples, n);
+        else if (lean && (rp.model.raysAreStraight() || share == Share::Plans))
             traceLean(ctx, t, plans, nearEnds, p, sc, samples, n);
         else
             for (size_t k = 0; k < n; ++k) sc.toWalker.push_back(uint32_t(k));

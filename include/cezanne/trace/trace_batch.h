@@ -16,12 +16,22 @@ namespace cz {
 // Samples a batch at most: the stream of one wave.
 constexpr size_t kBatch = 256;
 
+// A straight ray of the lean path: its one chord, from a to b, as traced.
+struct StraightChord {
+    uint32_t sample;
+    Vec2 X;
+    Vec3 a, b;
+    double residual;  // |T(a) - X| in pixels where known (NearEnds), else negative
+};
+
 // One thread's buffers, reused batch after batch.
 struct BatchScratch {
     std::vector<LayeredHit> keys;      // each sample's front hit so far
     std::vector<unsigned> missFlags;   // folds and empty curves of subsets that missed
     std::vector<WarpedRayHit> hits;    // per sample, this subset's
     ChordStream chords;
+    std::vector<StraightChord> straight;  // straight rays' chords that can reach the geometry
+    std::vector<RTCRayHit> stream;        // ... as Embree traces them, in the same order
     std::vector<uint32_t> toWalker;             // samples that walk
     std::vector<ChordStream::Refine> toRefine;  // lean rays the walker picks up at a hit
     WalkerBatch walkers;
