@@ -215,19 +215,6 @@ bool EmbreeScene::finishHit(const RTCRayHit& rh, const Subset& s, SegmentHit& hi
     return true;
 }
 
-void EmbreeScene::setSegment(RTCRayHit& rh, const Vec3& org, const Vec3& dir, float tfar) {
-    rh.ray.org_x = float(org.x), rh.ray.org_y = float(org.y), rh.ray.org_z = float(org.z);
-    rh.ray.dir_x = float(dir.x), rh.ray.dir_y = float(dir.y), rh.ray.dir_z = float(dir.z);
-    rh.ray.tnear = 0.0f;
-    rh.ray.tfar = tfar;  // overwritten on a hit: set for every segment
-    rh.ray.time = 0.0f;
-    rh.ray.mask = 0xFFFFFFFFu;  // masks are compiled in: all bits, or rays miss
-    rh.ray.id = 0;
-    rh.ray.flags = 0;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-}
-
 void EmbreeScene::intersectStream(int p, RTCRayHit* rays, size_t count) const {
     const Subset& s = p < 0 ? world_ : subsets_[size_t(p)];
     RTCIntersectContext ctx;

@@ -87,6 +87,8 @@ void tileSamples(const RenderContext& ctx, const TileRect& t, std::vector<Sample
     out.resize(size_t(t.i1 - t.i0) * size_t(t.j1 - t.j0) * size_t(spp));
     Sample* sm = out.data();
     const double w = t.i1 - t.i0 + 2.0 * ctx.pad, h = t.j1 - t.j0 + 2.0 * ctx.pad;
+    // One sample a pixel sits where samplePosition puts every single sample.
+    const Vec2 single = ctx.filter.offset(samplePosition(0, 1, 0, ctx.settings.seed));
     // Pixels in kQuad x kQuad squares, the squares in rows: Embree packs a stream's
     // consecutive rays into packets, and a square's rays stay closer together than
     // a row's.
@@ -98,8 +100,9 @@ void tileSamples(const RenderContext& ctx, const TileRect& t, std::vector<Sample
                     const uint32_t pixelIndex = uint32_t(j) * uint32_t(W) + uint32_t(i);
                     const int block = blockRow + (i - t.i0) / ctx.B;
                     for (int s = 0; s < spp; ++s, ++sm) {  // field by field: no temporary to copy
-                        const Vec2 o = ctx.filter.offset(
-                            samplePosition(uint32_t(s), uint32_t(spp), pixelIndex, ctx.settings.seed));
+                        const Vec2 o = spp == 1 ? single
+                                                : ctx.filter.offset(samplePosition(uint32_t(s), uint32_t(spp),
+                                                                                   pixelIndex, ctx.settings.seed));
                         sm->i = i, sm->j = j, sm->offset = o;
                         sm->X = ctx.metric.screenPoint(i + o.x, j + o.y);
                         sm->block = block;

@@ -57,7 +57,20 @@ public:
                    SegmentHit& hit) const;
     // A coherent stream: fills rays[k] for a segment org + t dir (t in [0, tfar]);
     // intersectStream() traces them all in subset `p`; decode() reads one back.
-    static void setSegment(RTCRayHit& ray, const Vec3& org, const Vec3& dir, float tfar);
+    // Inline: through a call, its loads of org and dir just stored by the caller
+    // stalled on store forwarding (7% of a perspective render's CPU).
+    static void setSegment(RTCRayHit& rh, const Vec3& org, const Vec3& dir, float tfar) {
+        rh.ray.org_x = float(org.x), rh.ray.org_y = float(org.y), rh.ray.org_z = float(org.z);
+        rh.ray.dir_x = float(dir.x), rh.ray.dir_y = float(dir.y), rh.ray.dir_z = float(dir.z);
+        rh.ray.tnear = 0.0f;
+        rh.ray.tfar = tfar;  // overwritten on a hit: set for every segment
+        rh.ray.time = 0.0f;
+        rh.ray.mask = 0xFFFFFFFFu;  // masks are compiled in: all bits, or rays miss
+        rh.ray.id = 0;
+        rh.ray.flags = 0;
+        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    }
     void intersectStream(int p, RTCRayHit* rays, size_t count) const;
     bool decode(int p, const RTCRayHit& ray, SegmentHit& hit) const {
         return finishHit(ray, p < 0 ? world_ : subsets_[size_t(p)], hit);
