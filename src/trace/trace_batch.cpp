@@ -52,12 +52,15 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, int p, Ba
     const double z0 = ctx.ranges[size_t(p)][0], z1 = ctx.ranges[size_t(p)][1];
     const double farScale = proj.straightScale(z0, z1);
     const bool placed = !rp.placement.identity();  // as traceLean
+    const bool plane = nearEnds.plane();
     sc.straight.clear();
     if (sc.stream.size() < n) sc.stream.resize(n);
     for (size_t k = 0; k < n; ++k) {
         const Vec2 X = placed ? rp.placement.invert(samples[k].X) : samples[k].X;
-        double miss;
-        const Inverse a = nearEnds(X, samples[k].inTile, &miss);
+        // On a plane the miss is measured at the hit alone (below): its division
+        // and square root, waited on here, were 6% of a perspective render.
+        double miss = -1.0;
+        const Inverse a = nearEnds(X, samples[k].inTile, plane ? nullptr : &miss);
         WarpedRayHit& h = sc.hits[k];
         if (!a.ok()) {  // as the walker ends it: no curve
             h = WarpedRayHit{};
@@ -86,7 +89,8 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, int p, Ba
             h.chords = h.rays = 1;
             continue;
         }
-        const HitTest test = testHit(proj, ctx.metric, r.X, r.a + Vec3(0.0), r.b + Vec3(0.0), hit.t, tol, r.residual);
+        const double known = plane ? nearEnds.planeMiss(r.X, r.a) : r.residual;
+        const HitTest test = testHit(proj, ctx.metric, r.X, r.a + Vec3(0.0), r.b + Vec3(0.0), hit.t, tol, known);
         if (!test.accepted) {
             sc.toRefine.push_back({r.sample, 0, 0, r.a, r.b, ChordShifts{}, hit, 1});
             continue;

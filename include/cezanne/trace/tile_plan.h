@@ -79,6 +79,12 @@ public:
     Inverse operator()(const Vec2& X, const Vec2& inTile, double* miss = nullptr) const {
         return plane_ ? onPlane(X, miss) : solved(X, inTile, miss);
     }
+    // On a plane, the miss operator() gives for X and its near end p: for a
+    // caller that needs it only where the ray hits.
+    bool plane() const { return plane_; }
+    double planeMiss(const Vec2& X, const Vec3& p) const {
+        return ctx_.metric.pixels(model_.planeForward(planeTerms_, p) - X);
+    }
 
 private:
     // On a plane: the same bits as inverse() and forward(), with the terms once.
@@ -90,7 +96,7 @@ private:
         a.status = InverseStatus::Ok;
         a.s = model_.planeSkewed(planeTerms_, X);
         a.p = model_.unskew(a.s, z0_);
-        if (miss) *miss = ctx_.metric.pixels(model_.planeForward(planeTerms_, a.p) - X);
+        if (miss) *miss = planeMiss(X, a.p);
         return a;
     }
     Inverse solved(const Vec2& X, const Vec2& inTile, double* miss) const;

@@ -21,7 +21,7 @@ struct StraightChord {
     uint32_t sample;
     Vec2 X;
     Vec3 a, b;
-    double residual;  // |T(a) - X| in pixels where known (NearEnds), else negative
+    double residual;  // |T(a) - X| in pixels where NearEnds knows it off a plane, else negative
 };
 
 // One thread's buffers, reused batch after batch.
