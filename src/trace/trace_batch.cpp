@@ -4,15 +4,13 @@
 namespace cz {
 namespace {
 
-// The lean path for subset p: straight rays' one chord each, and rays over a
-// trusted plan; the rest into sc.toWalker, hits to refine into sc.toRefine.
-void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& plans, const NearEnds& nearEnds,
-               int p, BatchScratch& sc, const Sample* samples, size_t n) {
+// The lean path for subset p's bent rays (Share::Plans): rays over a trusted
+// plan as ChordStream's records; the rest into sc.toWalker, hits to refine into
+// sc.toRefine.
+void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& plans, int p, BatchScratch& sc,
+               const Sample* samples, size_t n) {
     const ResolvedProjection& rp = ctx.rs.projections[size_t(p)];
-    const Share share = plans.share[size_t(p)];
     const bool plane = std::holds_alternative<PlaneSurface>(rp.model.surface);
-    const double z0 = ctx.ranges[size_t(p)][0], z1 = ctx.ranges[size_t(p)][1];
-    const double farScale = rp.model.raysAreStraight() ? rp.model.straightScale(z0, z1) : 1.0;
     ChordStream& cs = sc.chords;
     cs.clear();
     // The default projection's picture is not placed: its X as it is, without
@@ -20,23 +18,12 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
     const bool placed = !rp.placement.identity();
     for (size_t k = 0; k < n; ++k) {
         const Vec2 X = placed ? rp.placement.invert(samples[k].X) : samples[k].X;
-        if (share == Share::Plans) {
-            const auto& bs = plans.blockSlabs[size_t(p * ctx.blocksPerTile + samples[k].block)];
-            if (!bs.lean) sc.toWalker.push_back(uint32_t(k));
-            else cs.addPlanned(uint32_t(k), X, inBlock(ctx, t, samples[k]), bs.first, bs.count);
-            continue;
-        }
-        double miss;
-        const Inverse a = nearEnds(X, samples[k].inTile, &miss);
-        if (a.ok()) {
-            cs.addChord(uint32_t(k), X, a.p, rp.model.alongStraightRayScaled(a, farScale, z1).p, miss);
-        } else {  // as the walker ends it: no curve
-            sc.hits[k] = WarpedRayHit{};
-            sc.hits[k].flags = kFlagNoInverse | (a.status == InverseStatus::Fold ? kFlagFold : 0u);
-        }
+        const auto& bs = plans.blockSlabs[size_t(p * ctx.blocksPerTile + samples[k].block)];
+        if (!bs.lean) sc.toWalker.push_back(uint32_t(k));
+        else cs.addPlanned(uint32_t(k), X, inBlock(ctx, t, samples[k]), bs.first, bs.count);
     }
     const ChordStream::Subset sub{&ctx.scene,       p, &rp.model, &ctx.bounds[size_t(p)], &ctx.metric,
-                                  ctx.settings.ray.tol, ctx.tfar, share == Share::Plans && !plane};
+                                  ctx.settings.ray.tol, ctx.tfar, !plane};
     cs.trace(sub, plans.slabEnds[size_t(p)], sc.hits.data(), sc.toWalker, sc.toRefine);
 }
 
@@ -127,10 +114,10 @@ void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& pl
         // The lean path first, for the rays whose chords are known; the others,
         // and lean rays whose hit needs refining, walk.
         const bool lean = ctx.settings.chordStreams && z1 > z0;
-        if (lean && rp.model.raysAreStraight() && share != Share::Plans)
+        if (lean && rp.model.raysAreStraight())
             traceStraight(ctx, nearEnds, p, sc, samples, n);
-        else if (lean && (rp.model.raysAreStraight() || share == Share::Plans))
-            traceLean(ctx, t, plans, nearEnds, p, sc, samples, n);
+        else if (lean && share == Share::Plans)  // bent rays are planned, straight ones not (tilePlannable)
+            traceLean(ctx, t, plans, p, sc, samples, n);
         else
             for (size_t k = 0; k < n; ++k) sc.toWalker.push_back(uint32_t(k));
         const WalkerBatch::Subset ws{&ctx, &t, &plans, &nearEnds, p};
