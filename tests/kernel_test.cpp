@@ -1,7 +1,10 @@
 // The tracer kernel's shared pieces: the one chord test (quarter points where the
 // midpoint holds) and the chord's shift, the one hit-acceptance test, and the
 // hit-loss counts.
+#include "cezanne/bench/bare_embree.h"
+#include "cezanne/bench/bench_scenes.h"
 #include "cezanne/bench/hit_loss.h"
+#include "cezanne/bench/measure.h"
 #include "cezanne/scene/parse.h"
 #include "cezanne/trace/plan_cache.h"
 #include "cezanne/trace/render.h"
@@ -9,6 +12,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -304,4 +308,40 @@ TEST(Kernel, PlanCacheReusesPlansWhileTheProjectionStays) {
     EXPECT_TRUE(sameBytes(other, renderImage(rs, embree, set, nullptr)));
     cache.clear();
     EXPECT_EQ(cache.plannedTiles(), 0u);
+}
+
+// The bench's bare loop that writes the G-buffer writes what the tracer's
+// visibility render writes, pixel for pixel: the honest limit it stands for.
+TEST(Kernel, BareGBufferLoopWritesWhatTheRenderWrites) {
+    auto w = BenchWorld::make(makeBenchScene("still-life", 160, 120));
+    RenderSettings set;
+    set.ray.tol = 0.05;
+    set.shade = false;
+    set.quiet = true;
+    const Image vis = renderImage(w->rs, *w->embree, set, nullptr);
+    const auto range = w->embree->subsetDepthRange(0);
+    Image bare;
+    const BareTrace t =
+        traceBareGBuffer(w->rs, *w->embree, std::max(range[0], w->rs.nearClip), range[1], bare);
+    ASSERT_EQ(bare.pixels.size(), vis.pixels.size());
+    long hits = 0, same = 0;
+    for (size_t k = 0; k < vis.pixels.size(); ++k) {
+        const Pixel &a = vis.pixels[k], &b = bare.pixels[k];
+        if (a.objectId != b.objectId || a.instanceId != b.instanceId) continue;
+        ++same;
+        EXPECT_EQ(a.a, b.a);
+        EXPECT_EQ(a.r, b.r);
+        if (a.objectId < 0) continue;
+        ++hits;
+        EXPECT_NEAR(a.z, b.z, 1e-4 * std::abs(a.z));
+        EXPECT_NEAR(a.px, b.px, 1e-3) << k;
+        EXPECT_NEAR(a.nx, b.nx, 1e-4) << k;
+        EXPECT_NEAR(a.ny, b.ny, 1e-4) << k;
+        EXPECT_NEAR(a.nz, b.nz, 1e-4) << k;
+        EXPECT_LT(b.residual, 1e-6);
+        EXPECT_EQ(a.projectionId, b.projectionId);
+    }
+    EXPECT_GT(hits, long(vis.pixels.size()) / 2);
+    EXPECT_GE(t.hits, hits);
+    EXPECT_GE(double(same), 0.999 * double(vis.pixels.size()));
 }
