@@ -14,7 +14,7 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
     ChordStream& cs = sc.chords;
     cs.clear();
     // The default projection's picture is not placed: its X as it is, without
-    // invert's division (3 to 4% of a perspective render's CPU).
+    // invert's division (3 to 4% of a perspective render's CPU, on its straight rays).
     const bool placed = !rp.placement.identity();
     for (size_t k = 0; k < n; ++k) {
         const Vec2 X = placed ? rp.placement.invert(samples[k].X) : samples[k].X;
