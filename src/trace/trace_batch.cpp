@@ -4,37 +4,92 @@
 namespace cz {
 namespace {
 
-// The lean path for subset p: straight rays' one chord each, and rays over a
-// trusted plan; the rest into sc.toWalker, hits to refine into sc.toRefine.
-void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& plans, const NearEnds& nearEnds,
-               int p, BatchScratch& sc, const Sample* samples, size_t n) {
+// The lean path for subset p's bent rays (Share::Plans): rays over a trusted
+// plan as ChordStream's records; the rest into sc.toWalker, hits to refine into
+// sc.toRefine.
+void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& plans, int p, BatchScratch& sc,
+               const Sample* samples, size_t n) {
     const ResolvedProjection& rp = ctx.rs.projections[size_t(p)];
-    const Share share = plans.share[size_t(p)];
     const bool plane = std::holds_alternative<PlaneSurface>(rp.model.surface);
-    const double z0 = ctx.ranges[size_t(p)][0], z1 = ctx.ranges[size_t(p)][1];
-    const double farScale = rp.model.raysAreStraight() ? rp.model.straightScale(z0, z1) : 1.0;
     ChordStream& cs = sc.chords;
     cs.clear();
+    // The default projection's picture is not placed: its X as it is, without
+    // invert's division (3 to 4% of a perspective render's CPU, on its straight rays).
+    const bool placed = !rp.placement.identity();
     for (size_t k = 0; k < n; ++k) {
-        const Vec2 X = rp.placement.invert(samples[k].X);
-        if (share == Share::Plans) {
-            const auto& bs = plans.blockSlabs[size_t(p * ctx.blocksPerTile + samples[k].block)];
-            if (!bs.lean) sc.toWalker.push_back(uint32_t(k));
-            else cs.addPlanned(uint32_t(k), X, inBlock(ctx, t, samples[k]), bs.first, bs.count);
-            continue;
-        }
-        double miss;
-        const Inverse a = nearEnds(X, samples[k].inTile, &miss);
-        if (a.ok()) {
-            cs.addChord(uint32_t(k), X, a.p, rp.model.alongStraightRayScaled(a, farScale, z1).p, miss);
-        } else {  // as the walker ends it: no curve
-            sc.hits[k] = WarpedRayHit{};
-            sc.hits[k].flags = kFlagNoInverse | (a.status == InverseStatus::Fold ? kFlagFold : 0u);
-        }
+        const Vec2 X = placed ? rp.placement.invert(samples[k].X) : samples[k].X;
+        const auto& bs = plans.blockSlabs[size_t(p * ctx.blocksPerTile + samples[k].block)];
+        if (!bs.lean) sc.toWalker.push_back(uint32_t(k));
+        else cs.addPlanned(uint32_t(k), X, inBlock(ctx, t, samples[k]), bs.first, bs.count);
     }
     const ChordStream::Subset sub{&ctx.scene,       p, &rp.model, &ctx.bounds[size_t(p)], &ctx.metric,
-                                  ctx.settings.ray.tol, ctx.tfar, share == Share::Plans && !plane};
+                                  ctx.settings.ray.tol, ctx.tfar, !plane};
     cs.trace(sub, plans.slabEnds[size_t(p)], sc.hits.data(), sc.toWalker, sc.toRefine);
+}
+
+// Straight rays of subset p: one chord each, one stream, with no per-ray walk
+// state (ChordStream's records and waves cost 15 to 20% of a perspective
+// render). Each ray ends as ChordStream ends it: clear of the box, a miss
+// without a chord; traced, a miss or a hit accepted by testHit, else refined.
+void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, int p, BatchScratch& sc,
+                   const Sample* samples, size_t n) {
+    const ResolvedProjection& rp = ctx.rs.projections[size_t(p)];
+    const Projection& proj = rp.model;
+    const EyeBox& bounds = ctx.bounds[size_t(p)];
+    const double z0 = ctx.ranges[size_t(p)][0], z1 = ctx.ranges[size_t(p)][1];
+    const double farScale = proj.straightScale(z0, z1);
+    const bool placed = !rp.placement.identity();  // as traceLean
+    const bool plane = nearEnds.plane();
+    sc.straight.clear();
+    if (sc.stream.size() < n) sc.stream.resize(n);
+    for (size_t k = 0; k < n; ++k) {
+        const Vec2 X = placed ? rp.placement.invert(samples[k].X) : samples[k].X;
+        // On a plane the miss is measured at the hit alone (below): its division
+        // and square root, waited on here, were 6% of a perspective render.
+        double miss = -1.0;
+        const Inverse a = nearEnds(X, samples[k].inTile, plane ? nullptr : &miss);
+        WarpedRayHit& h = sc.hits[k];
+        if (!a.ok()) {  // as the walker ends it: no curve
+            h = WarpedRayHit{};
+            h.flags = kFlagNoInverse | (a.status == InverseStatus::Fold ? kFlagFold : 0u);
+            continue;
+        }
+        const Vec3 b = proj.alongStraightRayScaled(a, farScale, z1).p;
+        if (chordClear(bounds, a.p, b)) {
+            h = WarpedRayHit{};
+            continue;
+        }
+        // Traced unshifted (ChordShifts{}: + 0, as ChordStream adds it).
+        const Vec3 org = a.p + Vec3(0.0);
+        EmbreeScene::setSegment(sc.stream[sc.straight.size()], org, b + Vec3(0.0) - org, ctx.tfar);
+        StraightChord& c = sc.straight.emplace_back();
+        c.sample = uint32_t(k), c.X = X, c.a = a.p, c.b = b, c.residual = miss;
+    }
+    if (!sc.straight.empty()) ctx.scene.intersectStream(p, sc.stream.data(), sc.straight.size());
+    const double tol = ctx.settings.ray.tol;
+    for (size_t c = 0; c < sc.straight.size(); ++c) {
+        const StraightChord& r = sc.straight[c];
+        WarpedRayHit& h = sc.hits[r.sample];
+        SegmentHit hit;
+        if (!ctx.scene.decode(p, sc.stream[c], hit)) {
+            h = WarpedRayHit{};
+            h.chords = h.rays = 1;
+            continue;
+        }
+        const double known = plane ? nearEnds.planeMiss(r.X, r.a) : r.residual;
+        const HitTest test = testHit(proj, ctx.metric, r.X, r.a + Vec3(0.0), r.b + Vec3(0.0), hit.t, tol, known);
+        if (!test.accepted) {
+            sc.toRefine.push_back({r.sample, 0, 0, r.a, r.b, ChordShifts{}, hit, 1});
+            continue;
+        }
+        h = WarpedRayHit{};
+        h.hit = true;
+        h.segment = hit;
+        h.p = test.p;
+        h.direction = glm::normalize(r.b - r.a);
+        h.residual = test.residual;
+        h.chords = h.rays = 1;
+    }
 }
 
 }  // namespace
@@ -58,8 +113,11 @@ void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& pl
         sc.toRefine.clear();
         // The lean path first, for the rays whose chords are known; the others,
         // and lean rays whose hit needs refining, walk.
-        if (ctx.settings.chordStreams && z1 > z0 && (rp.model.raysAreStraight() || share == Share::Plans))
-            traceLean(ctx, t, plans, nearEnds, p, sc, samples, n);
+        const bool lean = ctx.settings.chordStreams && z1 > z0;
+        if (lean && rp.model.raysAreStraight())
+            traceStraight(ctx, nearEnds, p, sc, samples, n);
+        else if (lean && share == Share::Plans)  // bent rays are planned, straight ones not (tilePlannable)
+            traceLean(ctx, t, plans, p, sc, samples, n);
         else
             for (size_t k = 0; k < n; ++k) sc.toWalker.push_back(uint32_t(k));
         const WalkerBatch::Subset ws{&ctx, &t, &plans, &nearEnds, p};
