@@ -305,3 +305,83 @@ TEST(Kernel, PlanCacheReusesPlansWhileTheProjectionStays) {
     cache.clear();
     EXPECT_EQ(cache.plannedTiles(), 0u);
 }
+
+// The fold scene at its own size (96x72): a cylinder with n = -2, where the
+// curves of the rays off its axis end at a fold before the far depth.
+// (The resolved scene keeps pointers into the scene.)
+struct FoldScene {
+    Scene scene = loadScene(std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "validation" / "fold.toml");
+    ResolvedScene rs = resolveScene(scene);
+};
+
+// A block whose bundle meets a fold gets a plan up to the nearest fold end its
+// bundle sees (planTile's walkFrom), where it used to get none: trusted slabs
+// only, all short of walkFrom, and every ray of the block still has its curve
+// there, so that it can walk on from it.
+TEST(Kernel, FoldBlocksArePlannedUpToTheNearestFoldEnd) {
+    const FoldScene fold;
+    const ResolvedScene& rs = fold.rs;
+    const EmbreeScene es(rs);
+    const Projection& model = rs.projections[0].model;
+    ASSERT_TRUE(model.curvesMonotone());
+    const int W = rs.width, H = rs.height;
+    const PixelMetric metric{rs.window, W, H};
+    const WarpedRaySettings set;
+    const auto range = es.subsetDepthRange(0);
+    const double z0 = std::max(range[0], rs.nearClip), z1 = range[1];
+    const auto b = es.subsetBounds(0);
+    const EyeBox box{b[0], b[1], &es.subsetCells(0)};
+    auto near = [&](const Vec3& c, double r) { return es.anyWithin(0, c, r); };
+    auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+    int cut = 0, slabs = 0;
+    for (int bj = 0; bj < H; bj += 16)
+        for (int bi = 0; bi < W; bi += 16) {
+            const std::array<Vec2, 4> corners{X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+            std::vector<PlannedSlab> plan, walked;
+            double walkFrom = 0.0;
+            ASSERT_TRUE(planTile(model, corners, z0, z1, box, metric, set, near, plan, &walkFrom));
+            if (!(walkFrom < z1)) continue;
+            ++cut;
+            // Without walkFrom a fold block gets no plan (its rays walk from z0).
+            EXPECT_FALSE(planTile(model, corners, z0, z1, box, metric, set, near, walked));
+            EXPECT_GT(walkFrom, z0);
+            for (const PlannedSlab& ps : plan) {
+                EXPECT_TRUE(ps.trusted);
+                EXPECT_LE(ps.zb, walkFrom);
+                ++slabs;
+            }
+            for (int a = 0; a <= 8; ++a)
+                for (int c = 0; c <= 8; ++c)
+                    EXPECT_TRUE(model.inverse(X(bi + 2 * a, bj + 2 * c), walkFrom).ok()) << bi << "," << bj;
+        }
+    EXPECT_GE(cut, 24);  // of the 30 blocks (all 30 now)
+    EXPECT_GT(slabs, 0);
+}
+
+// A planned fold block flags the pixels the walk flags, and draws the same
+// objects: the fold scene rendered with plans against every ray walking on its
+// own (planTiles off). The lean chords are not the walk's, so a silhouette
+// pixel or two may differ.
+TEST(Kernel, FoldPlansFlagThePixelsTheWalkFlags) {
+    const FoldScene fold;
+    const ResolvedScene& rs = fold.rs;
+    const EmbreeScene es(rs);
+    RenderSettings set;
+    set.quiet = true;
+    RenderStats planned, walked;
+    const Image a = renderImage(rs, es, set, &planned);
+    set.planTiles = false;
+    const Image w = renderImage(rs, es, set, &walked);
+    ASSERT_EQ(a.pixels.size(), w.pixels.size());
+    EXPECT_GT(walked.foldPixels, 1000);
+    EXPECT_EQ(planned.foldPixels, walked.foldPixels);
+    EXPECT_LT(planned.walkedRays, walked.walkedRays);
+    int flagDiff = 0, idDiff = 0;
+    for (size_t k = 0; k < a.pixels.size(); ++k) {
+        flagDiff += (int(a.pixels[k].flags) & kFlagFold) != (int(w.pixels[k].flags) & kFlagFold);
+        idDiff += a.pixels[k].objectId != w.pixels[k].objectId;
+    }
+    EXPECT_EQ(flagDiff, 0);
+    EXPECT_LE(idDiff, 3);
+    for (const Pixel& px : a.pixels) ASSERT_FALSE(std::isnan(px.z) || std::isnan(px.r)) << "NaN";
+}

@@ -7,22 +7,23 @@ namespace cz {
 // store forwarding.
 void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b, double residual) {
     Ray& r = rays_.emplace_back();
-    r.a = a, r.b = b, r.X = X, r.residual = residual;
+    r.a = a, r.b = b, r.X = X, r.residual = residual, r.onward = kInf;
     r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = true, r.bent = false;
     r.traced = r.joined = false;
     r.shift = {};
 }
 
 void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first,
-                             uint32_t count) {
+                             uint32_t count, double onward) {
     Ray& r = rays_.emplace_back();
-    r.X = X, r.uv = uv, r.residual = -1.0;
+    r.X = X, r.uv = uv, r.residual = -1.0, r.onward = onward;
     r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = r.hasB = false;
     r.bent = true, r.traced = r.joined = false;
 }
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
-                        std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine) {
+                        std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine,
+                        std::vector<Onward>& toOnward) {
     const Projection& proj = *s.proj;
     // A planned ray's point at one end of a slab on a curved surface, guessed
     // from the bundle's surface depths and checked; false: the ray walks.
@@ -122,6 +123,10 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                 toWalker.push_back(ray.sample);
                 continue;
             }
+            if (!ray.loaded && ray.onward < kInf) {  // past the plan's end at a fold: on alone
+                toOnward.push_back({ray.sample, ray.onward, ray.chords});
+                continue;
+            }
             if (!ray.loaded) {  // walked to the end: a miss
                 WarpedRayHit& h = out[ray.sample];
                 h = WarpedRayHit{};
@@ -159,6 +164,8 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
             h.direction = glm::normalize(ray.b - ray.a);
             h.residual = test.residual;
             h.chords = h.rays = ray.chords;
+            // Flagged as the walk flags a ray whose curve ends at a fold before z1.
+            if (ray.onward < kInf && proj.inverse(ray.X, s.z1).status == InverseStatus::Fold) h.flags |= kFlagFold;
         }
     }
 }

@@ -29,9 +29,11 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
         auto& plan = out.plans[size_t(p * ctx.blocksPerTile + b)];
         auto& bs = out.blockSlabs[size_t(p * ctx.blocksPerTile + b)];
         const auto corners = cornersOf(ctx, p, bi0, std::min(t.i1, bi0 + B), bj0, std::min(t.j1, bj0 + B));
+        double walkFrom = z1;  // short of z1 where the block's rays end at a fold (planTile)
         if (!planTile(model, corners, z0, z1, ctx.bounds[size_t(p)], ctx.metric, ctx.settings.ray,
-                      SubsetNear{&ctx.scene, p}, plan))
+                      SubsetNear{&ctx.scene, p}, plan, &walkFrom))
             continue;  // no plan: its rays walk on their own
+        bs.walkFrom = walkFrom;
         if (!std::all_of(plan.begin(), plan.end(), [](const PlannedSlab& ps) { return ps.trusted; })) continue;
         auto& ends = out.slabEnds[size_t(p)];
         bs.first = uint32_t(ends.size()), bs.count = uint32_t(plan.size()), bs.lean = true;

@@ -20,7 +20,8 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
         if (share == Share::Plans) {
             const auto& bs = plans.blockSlabs[size_t(p * ctx.blocksPerTile + samples[k].block)];
             if (!bs.lean) sc.toWalker.push_back(uint32_t(k));
-            else cs.addPlanned(uint32_t(k), X, inBlock(ctx, t, samples[k]), bs.first, bs.count);
+            else cs.addPlanned(uint32_t(k), X, inBlock(ctx, t, samples[k]), bs.first, bs.count,
+                               bs.walkFrom < z1 ? bs.walkFrom : kInf);
             continue;
         }
         double miss;
@@ -33,8 +34,8 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
         }
     }
     const ChordStream::Subset sub{&ctx.scene,       p, &rp.model, &ctx.bounds[size_t(p)], &ctx.metric,
-                                  ctx.settings.ray.tol, ctx.tfar, share == Share::Plans && !plane};
-    cs.trace(sub, plans.slabEnds[size_t(p)], sc.hits.data(), sc.toWalker, sc.toRefine);
+                                  ctx.settings.ray.tol, ctx.tfar, share == Share::Plans && !plane, z1};
+    cs.trace(sub, plans.slabEnds[size_t(p)], sc.hits.data(), sc.toWalker, sc.toRefine, sc.toOnward);
 }
 
 }  // namespace
@@ -56,6 +57,7 @@ void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& pl
         const NearEnds nearEnds(ctx, plans, p);
         sc.toWalker.clear();
         sc.toRefine.clear();
+        sc.toOnward.clear();
         // The lean path first, for the rays whose chords are known; the others,
         // and lean rays whose hit needs refining, walk.
         if (ctx.settings.chordStreams && z1 > z0 && (rp.model.raysAreStraight() || share == Share::Plans))
@@ -63,7 +65,7 @@ void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& pl
         else
             for (size_t k = 0; k < n; ++k) sc.toWalker.push_back(uint32_t(k));
         const WalkerBatch::Subset ws{&ctx, &t, &plans, &nearEnds, p};
-        sc.walkers.start(ws, samples, sc.toWalker, sc.toRefine);
+        sc.walkers.start(ws, samples, sc.toWalker, sc.toRefine, sc.toOnward);
         ts.walkedRays += long(sc.walkers.run(ws, sc.hits.data()));
         // Composite: the front hit by depth and layer.
         for (size_t k = 0; k < n; ++k) {

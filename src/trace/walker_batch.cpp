@@ -4,7 +4,8 @@
 namespace cz {
 
 void WalkerBatch::start(const Subset& s, const Sample* samples, const std::vector<uint32_t>& walk,
-                        const std::vector<ChordStream::Refine>& refine) {
+                        const std::vector<ChordStream::Refine>& refine,
+                        const std::vector<ChordStream::Onward>& onward) {
     const RenderContext& ctx = *s.ctx;
     const ResolvedProjection& rp = ctx.rs.projections[size_t(s.p)];
     const Share share = s.plans->share[size_t(s.p)];
@@ -13,7 +14,7 @@ void WalkerBatch::start(const Subset& s, const Sample* samples, const std::vecto
     const EyeBox& bounds = ctx.bounds[size_t(s.p)];
     const SubsetNear near{&ctx.scene, s.p};
     walkers_.clear();
-    walkers_.reserve(walk.size() + refine.size());
+    walkers_.reserve(walk.size() + refine.size() + onward.size());
     sample_.clear();
     for (uint32_t k : walk) {
         sample_.push_back(k);
@@ -37,6 +38,11 @@ void WalkerBatch::start(const Subset& s, const Sample* samples, const std::vecto
             rest = s.plans->plans[block].data() + (r.next - s.plans->blockSlabs[block].first);
         walkers_.emplace_back(rp.model, X, r.a, r.b, r.shift, r.hit, r.chords, rest, size_t(r.end - r.next), z1, bounds,
                               ctx.metric, ctx.settings.ray, near);
+    }
+    for (const ChordStream::Onward& o : onward) {
+        sample_.push_back(o.sample);
+        const Vec2 X = rp.placement.invert(samples[o.sample].X);
+        walkers_.emplace_back(rp.model, X, o.z, z1, bounds, ctx.metric, ctx.settings.ray, near).pickedUp(o.chords);
     }
 }
 

@@ -52,6 +52,7 @@ public:
         double tol;
         float tfar;   // 1 + the chord overlap
         bool curved;  // planned rays guess and check their ends (a curved surface)
+        double z1 = kInf;  // the far depth (where a ray that walks on would fold: its flag)
     };
 
     void clear() { rays_.clear(); }
@@ -62,7 +63,10 @@ public:
     void addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b, double residual = -1.0);
     // A bent ray over slabs [first, first + count) of the `slabs` given to trace();
     // uv: where it is in its block, [0, 1]^2 from corner 0 (planTile's order).
-    void addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first, uint32_t count);
+    // `onward`, where finite: its plan stops there, short of the far depth, at
+    // a fold (planTile's walkFrom); a ray that misses its slabs walks on from it.
+    void addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first, uint32_t count,
+                    double onward = kInf);
     bool empty() const { return rays_.empty(); }
 
     // A ray whose hit needs refining: the chord that hit, its slabs still to walk
@@ -75,12 +79,21 @@ public:
         int chords;
     };
 
+    // A ray that missed every slab of a plan that stops at a fold (`onward`):
+    // it walks on its own from depth z, after `chords` chords.
+    struct Onward {
+        uint32_t sample;
+        double z;
+        int chords;
+    };
+
     // Traces every ray added, wave after wave, into out[sample]. Rays the lean
     // path cannot finish are left to the walker, their out[] untouched: those
     // whose ends or chords are not within tol (curved surfaces) by sample in
-    // `toWalker`, those whose hit needs refining in `toRefine`.
+    // `toWalker`, those whose hit needs refining in `toRefine`, those that walk
+    // on past a plan cut at a fold in `toOnward`.
     void trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
-               std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine);
+               std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine, std::vector<Onward>& toOnward);
 
 private:
     struct Ray {
@@ -88,6 +101,7 @@ private:
         ChordShifts shift;  // a bent ray's chord is traced shifted by these (chordShift)
         Vec2 X, uv;
         double residual;  // a straight ray's, where known (addChord)
+        double onward;    // where a planned ray walks on from after its slabs (addPlanned), or inf
         uint32_t sample;
         uint32_t next, end;  // slabs still to walk
         int chords;

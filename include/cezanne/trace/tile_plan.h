@@ -49,9 +49,13 @@ struct TilePlans {
     // The lean path: per subset, the trusted plans' slabs with their terms, and
     // per block where its plan's slabs are in them (not lean: some slab is not
     // trusted, or there is no plan, so its rays walk).
+    // `walkFrom`: where the plan stops short of the far depth at a fold
+    // (planTile), the depth from which each ray that missed its slabs walks on
+    // its own; else the far depth.
     struct BlockSlabs {
         uint32_t first = 0, count = 0;
         bool lean = false;
+        double walkFrom = kInf;
     };
     std::vector<std::vector<SlabEnds>> slabEnds;
     std::vector<BlockSlabs> blockSlabs;

@@ -24,6 +24,7 @@ struct BatchScratch {
     ChordStream chords;
     std::vector<uint32_t> toWalker;             // samples that walk
     std::vector<ChordStream::Refine> toRefine;  // lean rays the walker picks up at a hit
+    std::vector<ChordStream::Onward> toOnward;  // lean rays that walk on past a plan cut at a fold
     WalkerBatch walkers;
 };
 

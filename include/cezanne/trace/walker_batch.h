@@ -27,9 +27,10 @@ public:
 
     // Starts the walks: `walk`, batch samples whose rays walk from their start
     // (over the block's plan on a plane, else on their own); `refine`, lean rays
-    // picked up at a hit to refine.
+    // picked up at a hit to refine; `onward`, lean rays that missed a plan cut
+    // at a fold, picked up at its end.
     void start(const Subset& s, const Sample* samples, const std::vector<uint32_t>& walk,
-               const std::vector<ChordStream::Refine>& refine);
+               const std::vector<ChordStream::Refine>& refine, const std::vector<ChordStream::Onward>& onward);
     // Walks them all; each walk's result into hits[its sample]. Returns how many walked.
     size_t run(const Subset& s, WarpedRayHit* hits);
 

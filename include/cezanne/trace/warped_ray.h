@@ -386,6 +386,27 @@ bool ballOccupied(const Near& near, const Vec3& c, double r, const std::optional
 // its chords (ChordStream), and walks on its own where they are not within tol.
 inline bool tilePlannable(const Projection& proj) { return !proj.raysAreStraight(); }
 
+// Where the curves of a block's rays, whose bundle is X, are sure to reach
+// without folding, where they end at a fold before z1 and that end is exact: on
+// the radial problem with n < -1 and n, C constant (curvesMonotone), where
+// foldDepth is exact and the end's depth falls as the distance of X from the
+// axis (|X| on a sphere, |X_x| on a cylinder) grows. That distance, convex in
+// X, is greatest over the block at a corner, so the nearest of the bundle's
+// ends is the block's; it is taken a millionth short (where its inverse still
+// holds). NaN where no point of the bundle folds before z1 or the end is not
+// exact there.
+template <size_t N>
+double foldPlanEnd(const Projection& proj, const std::array<Vec2, N>& X, double z0, double z1) {
+    if (!proj.curvesMonotone()) return std::numeric_limits<double>::quiet_NaN();
+    double zEnd = kInf;
+    for (const Vec2& x : X) {
+        const double zf = proj.foldDepth(x, z0, x, z1);
+        if (zf < zEnd) zEnd = zf;
+    }
+    const double z = zEnd * (1.0 - 1e-6);
+    return z > z0 && z < z1 ? z : std::numeric_limits<double>::quiet_NaN();
+}
+
 namespace detail {
 
 // planTile over a bundle of N points: the 4 corners on a plane, kBundle on a
@@ -393,7 +414,7 @@ namespace detail {
 template <size_t N, class Near>
 bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1,
                 const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
-                const Near& near, std::vector<PlannedSlab>& out) {
+                const Near& near, std::vector<PlannedSlab>& out, double* walkFrom) {
     constexpr bool plane = N == 4;
     // The bundle: the corners, and on a curved surface the center and the edges'
     // midpoints too (kBundle's order), whose surface depths interpolate.
@@ -552,8 +573,19 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
             }
         }
     };
-    node(node, at(z0, nullptr, nullptr), at(z1, nullptr, nullptr), 0, -1, std::nullopt);
+    // Where the bundle's curves end at a fold before z1 and that end is exact
+    // (foldPlanEnd), the plan stops just short of the nearest end, and the
+    // block's rays walk on their own from its first slab that is not trusted.
+    const double zEnd = walkFrom ? foldPlanEnd(proj, X, z0, z1) : kNaN;
+    if (walkFrom) *walkFrom = z1;
+    const bool cut = zEnd < z1;
+    node(node, at(z0, nullptr, nullptr), at(cut ? zEnd : z1, nullptr, nullptr), 0, -1, std::nullopt);
     if (!whole) return false;
+    if (cut) {
+        const auto untrusted = std::find_if(pieces.begin(), pieces.end(), [](const Piece& q) { return !q.slab.trusted; });
+        *walkFrom = untrusted == pieces.end() ? zEnd : untrusted->slab.za;
+        pieces.erase(untrusted, pieces.end());
+    }
 
     // Consecutive trusted slabs become one where that one chord is still within
     // tol at every point (across a dropped gap too: nothing there to hit).
@@ -586,15 +618,22 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
 // does. False (and no plan) where a point of the bundle has no inverse at some
 // depth, on a curved surface: its rays walk on their own. Only valid where
 // tilePlannable().
+//
+// `walkFrom`, where given: a curved surface's plan may stop short of z1 where
+// the block's rays end at a fold whose depth is exact (foldPlanEnd). It then
+// covers [z0, *walkFrom) with trusted slabs only (up to the nearest fold end,
+// cut at its first slab that is not trusted), and each ray walks on its own
+// from *walkFrom, past the slabs; elsewhere *walkFrom = z1.
 template <class Near>
 bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1,
               const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
-              const Near& near, std::vector<PlannedSlab>& out) {
+              const Near& near, std::vector<PlannedSlab>& out, double* walkFrom = nullptr) {
     out.clear();
+    if (walkFrom) *walkFrom = z1;
     if (!(z1 > z0)) return true;
     if (std::holds_alternative<PlaneSurface>(proj.surface))
-        return detail::planBundle<4>(proj, corners, z0, z1, bounds, metric, set, near, out);
-    return detail::planBundle<kBundle>(proj, corners, z0, z1, bounds, metric, set, near, out);
+        return detail::planBundle<4>(proj, corners, z0, z1, bounds, metric, set, near, out, nullptr);
+    return detail::planBundle<kBundle>(proj, corners, z0, z1, bounds, metric, set, near, out, walkFrom);
 }
 
 template <class Near>
@@ -658,6 +697,15 @@ public:
             stack_[top_++] = {cb, curve(z1), 0, false};
         }
         startRefine(ca, cb, shift, h);
+    }
+
+    // A walk built over [z0, z1] that goes on from a plan whose `chords`
+    // chords, over [.., z0], missed (a plan cut at a fold, planTile's
+    // walkFrom): its counts go on from them, and its curve is known to exist.
+    void pickedUp(int chords) {
+        out_.chords += chords;
+        out_.rays += chords;
+        anyInverse_ = true;
     }
 
     // The next segment org + t dir (t in [0, 1 + overlap]) to intersect; false
