@@ -385,3 +385,48 @@ TEST(Kernel, FoldPlansFlagThePixelsTheWalkFlags) {
     EXPECT_LE(idDiff, 3);
     for (const Pixel& px : a.pixels) ASSERT_FALSE(std::isnan(px.z) || std::isnan(px.r)) << "NaN";
 }
+
+// A ray picked up past a plan cut at a fold whose walk foldTailClear says ends
+// at once gets from the walk just that: a miss flagged as a fold, no chord.
+// Every ray of the fold scene's cut blocks, picked up at its block's walkFrom.
+TEST(Kernel, FoldTailClearIsTheWalksOwnEnd) {
+    const FoldScene fold;
+    const ResolvedScene& rs = fold.rs;
+    const EmbreeScene es(rs);
+    const Projection& model = rs.projections[0].model;
+    const int W = rs.width, H = rs.height;
+    const PixelMetric metric{rs.window, W, H};
+    const WarpedRaySettings set;
+    const auto range = es.subsetDepthRange(0);
+    const double z0 = std::max(range[0], rs.nearClip), z1 = range[1];
+    const auto b = es.subsetBounds(0);
+    const EyeBox box{b[0], b[1], &es.subsetCells(0)};
+    auto near = [&](const Vec3& c, double r) { return es.anyWithin(0, c, r); };
+    auto intersect = [&](const Vec3& o, const Vec3& d, SegmentHit& h) {
+        return es.intersect(0, o, d, 0.0f, 1.0f + set.chordOverlap, h);
+    };
+    auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+    int clear = 0, walked = 0;
+    for (int bj = 0; bj < H; bj += 16)
+        for (int bi = 0; bi < W; bi += 16) {
+            const std::array<Vec2, 4> corners{X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+            std::vector<PlannedSlab> plan;
+            double walkFrom = z1;
+            if (!planTile(model, corners, z0, z1, box, metric, set, near, plan, &walkFrom) || !(walkFrom < z1)) continue;
+            for (int j = bj; j < std::min(bj + 16, H); ++j)
+                for (int i = bi; i < std::min(bi + 16, W); ++i) {
+                    const Vec2 x = X(i + 0.5, j + 0.5);
+                    const WarpedRayHit h = traceWarpedRay(model, x, walkFrom, z1, box, metric, set, intersect, near);
+                    if (!foldTailClear(model, x, walkFrom, z1, box)) {
+                        ++walked;
+                        continue;
+                    }
+                    ++clear;
+                    EXPECT_FALSE(h.hit) << i << "," << j;
+                    EXPECT_EQ(h.flags, unsigned(kFlagFold)) << i << "," << j;
+                    EXPECT_EQ(h.chords, 0) << i << "," << j;
+                }
+        }
+    EXPECT_GT(clear, 1000);
+    EXPECT_GT(walked, 0);
+}

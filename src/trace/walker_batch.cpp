@@ -39,9 +39,18 @@ void WalkerBatch::start(const Subset& s, const Sample* samples, const std::vecto
         walkers_.emplace_back(rp.model, X, r.a, r.b, r.shift, r.hit, r.chords, rest, size_t(r.end - r.next), z1, bounds,
                               ctx.metric, ctx.settings.ray, near);
     }
+    ended_.clear();
     for (const ChordStream::Onward& o : onward) {
-        sample_.push_back(o.sample);
         const Vec2 X = rp.placement.invert(samples[o.sample].X);
+        // Most end at the fold in empty space: the walk's first steps, without a walker.
+        if (foldTailClear(rp.model, X, o.z, z1, bounds)) {
+            WarpedRayHit h;
+            h.flags = kFlagFold;
+            h.chords = h.rays = o.chords;
+            ended_.push_back({o.sample, h});
+            continue;
+        }
+        sample_.push_back(o.sample);
         walkers_.emplace_back(rp.model, X, o.z, z1, bounds, ctx.metric, ctx.settings.ray, near).pickedUp(o.chords);
     }
 }
@@ -67,7 +76,8 @@ size_t WalkerBatch::run(const Subset& s, WarpedRayHit* hits) {
         }
     }
     for (size_t w = 0; w < nw; ++w) hits[sample_[w]] = walkers_[w].result();
-    return nw;
+    for (const auto& [k, h] : ended_) hits[k] = h;
+    return nw + ended_.size();
 }
 
 }  // namespace cz

@@ -9,6 +9,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <utility>
 #include <vector>
 
 namespace cz {
@@ -39,6 +40,7 @@ private:
     std::vector<uint32_t> sample_;  // each walker's batch sample
     std::vector<RTCRayHit> stream_;
     std::vector<uint32_t> owner_;  // each segment's walker
+    std::vector<std::pair<uint32_t, WarpedRayHit>> ended_;  // walks that ended at once (foldTailClear), by sample
 };
 
 }  // namespace cz

@@ -392,9 +392,17 @@ inline bool tilePlannable(const Projection& proj) { return !proj.raysAreStraight
 // foldDepth is exact and the end's depth falls as the distance of X from the
 // axis (|X| on a sphere, |X_x| on a cylinder) grows. That distance, convex in
 // X, is greatest over the block at a corner, so the nearest of the bundle's
-// ends is the block's; it is taken a millionth short (where its inverse still
-// holds). NaN where no point of the bundle folds before z1 or the end is not
-// exact there.
+// ends is the block's; the plan stops kFoldPlanShort of the depth short of it.
+// NaN where no point of the bundle folds before z1 or the end is not exact
+// there.
+//
+// Why short of it: near its end a curve's distance from the axis goes as the
+// square root of the depth left, the bundle's curves spread apart, and the
+// plan there is many short slabs that each ray checks; past the cut each ray
+// walks on its own, and most of those walks end at once (foldTailClear). On
+// fold.toml at 640x480 on 1 thread, user CPU best of 6, interleaved: a
+// millionth short 0.48 s, a hundredth 0.44, 3% 0.44, a tenth 0.43.
+constexpr double kFoldPlanShort = 0.03;
 template <size_t N>
 double foldPlanEnd(const Projection& proj, const std::array<Vec2, N>& X, double z0, double z1) {
     if (!proj.curvesMonotone()) return std::numeric_limits<double>::quiet_NaN();
@@ -403,7 +411,7 @@ double foldPlanEnd(const Projection& proj, const std::array<Vec2, N>& X, double 
         const double zf = proj.foldDepth(x, z0, x, z1);
         if (zf < zEnd) zEnd = zf;
     }
-    const double z = zEnd * (1.0 - 1e-6);
+    const double z = zEnd * (1.0 - kFoldPlanShort);
     return z > z0 && z < z1 ? z : std::numeric_limits<double>::quiet_NaN();
 }
 
@@ -574,8 +582,9 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
         }
     };
     // Where the bundle's curves end at a fold before z1 and that end is exact
-    // (foldPlanEnd), the plan stops just short of the nearest end, and the
-    // block's rays walk on their own from its first slab that is not trusted.
+    // (foldPlanEnd), the plan stops short of the nearest end, and the block's
+    // rays walk on their own from there, or from its first slab that is not
+    // trusted.
     const double zEnd = walkFrom ? foldPlanEnd(proj, X, z0, z1) : kNaN;
     if (walkFrom) *walkFrom = z1;
     const bool cut = zEnd < z1;
@@ -634,6 +643,46 @@ bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double
     if (std::holds_alternative<PlaneSurface>(proj.surface))
         return detail::planBundle<4>(proj, corners, z0, z1, bounds, metric, set, near, out, nullptr);
     return detail::planBundle<kBundle>(proj, corners, z0, z1, bounds, metric, set, near, out, walkFrom);
+}
+
+// Whether the curve between its points a and b surely misses the geometry,
+// where its coordinates are monotone in z (Projection::curvesMonotone): the box
+// of the two ends, which holds the curve, and every chord between its points,
+// padded as chordClear pads a chord (Embree's overlap and float rounding), is
+// clear. With the skew, s is monotone and p = s + k (z - zk): the box of s,
+// plus the box of the skew's offsets at the two depths.
+inline bool monotoneCurveClear(const Projection& proj, const EyeBox& bounds, const Vec3& a, const Vec3& b) {
+    const Vec2 sa = proj.skew(a), sb = proj.skew(b);
+    const Vec3 ka = a - Vec3(sa, a.z), kb = b - Vec3(sb, b.z);
+    auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+    const double pad = 1e-6 * std::max(norm(a), norm(b)) + 2e-5 * norm(b - a);
+    const Vec3 lo = Vec3(std::min(sa.x, sb.x), std::min(sa.y, sb.y), std::min(a.z, b.z)) + minOf(ka, kb);
+    const Vec3 hi = Vec3(std::max(sa.x, sb.x), std::max(sa.y, sb.y), std::max(a.z, b.z)) + maxOf(ka, kb);
+    return boxClear(bounds, lo - pad, hi + pad);
+}
+
+// Where the fold end's probes go either side of foldDepth's guess (the walk's
+// bracket is then within its billionth of the depth).
+constexpr double kFoldProbe = 4e-10;
+
+// Whether the walk of X's curve over [z0, z1] (WarpedRayWalker), where the
+// curve is monotone (Projection::curvesMonotone) and z0 is on it, ends at
+// once: the walk's own first steps, without a walker. The curve folds before
+// z1; foldDepth's end, probed either side as the walk probes it, brackets the
+// end within the walk's billionth; and the box of the curve from z0 to there is
+// clear of the geometry. Then the walk's result is a miss flagged as a fold, and
+// nothing else (a ray picked up past a plan cut at a fold: most of them end so).
+inline bool foldTailClear(const Projection& proj, const Vec2& X, double z0, double z1, const EyeBox& bounds) {
+    const Inverse a = proj.inverse(X, z0);
+    if (!a.ok() || !(std::abs(z1 - z0) > 1e-9 * z0) || proj.inverse(X, z1).status != InverseStatus::Fold)
+        return false;
+    const double zf = proj.foldDepth(X, z0, a.s, z1);
+    if (!std::isfinite(zf)) return false;
+    const double zg = zf * (1.0 - kFoldProbe), zb = zf * (1.0 + kFoldProbe);
+    if (!(zg > z0 && zb < z1 && std::abs(zb - zg) <= 1e-9 * zg)) return false;
+    const Inverse g = proj.inverse(X, zg);
+    if (!g.ok() || proj.inverse(X, zb).ok()) return false;
+    return monotoneCurveClear(proj, bounds, a.p, g.p);
 }
 
 template <class Near>
@@ -838,21 +887,7 @@ private:
         return bounds_.smallAgainst(radius) && !ballOccupied(near_, mid, radius, witness_, witness_);
     }
 
-    // Whether the curve between its points a and b surely misses the geometry,
-    // where its coordinates are monotone in z (monotone_): the box of the two
-    // ends, which holds the curve, and every chord between its points, padded as
-    // chordClear pads a chord (Embree's overlap and float rounding), is clear.
-    // With the skew, s is monotone and p = s + k (z - zk): the box of s, plus the
-    // box of the skew's offsets at the two depths.
-    bool curveClear(const Vec3& a, const Vec3& b) const {
-        const Vec2 sa = proj_.skew(a), sb = proj_.skew(b);
-        const Vec3 ka = a - Vec3(sa, a.z), kb = b - Vec3(sb, b.z);
-        auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
-        const double pad = 1e-6 * std::max(norm(a), norm(b)) + 2e-5 * norm(b - a);
-        const Vec3 lo = Vec3(std::min(sa.x, sb.x), std::min(sa.y, sb.y), std::min(a.z, b.z)) + minOf(ka, kb);
-        const Vec3 hi = Vec3(std::max(sa.x, sb.x), std::max(sa.y, sb.y), std::max(a.z, b.z)) + maxOf(ka, kb);
-        return boxClear(bounds_, lo - pad, hi + pad);
-    }
+    bool curveClear(const Vec3& a, const Vec3& b) const { return monotoneCurveClear(proj_, bounds_, a, b); }
 
     void push(const CurvePoint& a, const CurvePoint& b, int depth) { stack_[top_++] = {a, b, depth, false}; }
 
@@ -877,7 +912,7 @@ private:
         const double zf = proj_.foldDepth(X_, good.z, proj_.skew(good.p), bad.z);
         if (!std::isfinite(zf)) return;
         const double toward = bad.z > good.z ? 1.0 : -1.0;
-        for (const double z : {zf * (1.0 - toward * 4e-10), zf * (1.0 + toward * 4e-10)}) {
+        for (const double z : {zf * (1.0 - toward * kFoldProbe), zf * (1.0 + toward * kFoldProbe)}) {
             if (!((z - good.z) * toward > 0.0 && (bad.z - z) * toward > 0.0)) continue;
             const CurvePoint m = curve(z);
             (m.ok ? good : bad) = m;
