@@ -542,9 +542,17 @@ double Projection::foldDepth(const Vec2& X, double zGood, const Vec2& sGood, dou
     if (nConstant() && centerConstant() && radialAt(C[0])) {
         const double nz = n[0];
         if (!(nz < -1.0)) return nan;
-        const double t2 = -1.0 / (1.0 + nz), logTop = 0.5 * std::log(t2) + 0.5 * nz * std::log1p(t2);
-        // log w(z) = log w(1) - (1 + n) log z.
-        const double zf = std::exp((radialLogW(X, nz, 1.0) - logTop) / (1.0 + nz));
+        double zf;
+        if (nz == -2.0) {
+            // w = r z / R^2 (radialInverse's), its top 1/2: no log or exp.
+            const bool sphere = std::holds_alternative<SphereSurface>(surface);
+            const double radius = sphere ? std::get<SphereSurface>(surface).radius : std::get<CylinderSurface>(surface).radius;
+            zf = 0.5 * radius * radius / (sphere ? glm::length(X) : std::abs(X.x));
+        } else {
+            const double t2 = -1.0 / (1.0 + nz), logTop = 0.5 * std::log(t2) + 0.5 * nz * std::log1p(t2);
+            // log w(z) = log w(1) - (1 + n) log z.
+            zf = std::exp((radialLogW(X, nz, 1.0) - logTop) / (1.0 + nz));
+        }
         return zf > zLo && zf < zHi ? zf : nan;
     }
     // H and H' at (u, z): the half-line of depth z (C and n may vary with it).

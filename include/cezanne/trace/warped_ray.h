@@ -668,21 +668,24 @@ constexpr double kFoldProbe = 4e-10;
 // Whether the walk of X's curve over [z0, z1] (WarpedRayWalker), where the
 // curve is monotone (Projection::curvesMonotone) and z0 is on it, ends at
 // once: the walk's own first steps, without a walker. The curve folds before
-// z1; foldDepth's end, probed either side as the walk probes it, brackets the
-// end within the walk's billionth; and the box of the curve from z0 to there is
-// clear of the geometry. Then the walk's result is a miss flagged as a fold, and
-// nothing else (a ray picked up past a plan cut at a fold: most of them end so).
+// z1; foldDepth's end (exact there), probed either side as the walk probes it,
+// brackets the end within the walk's billionth; and the box of the curve from
+// z0 to there is clear of the geometry. Then the walk's result is a miss
+// flagged as a fold, and nothing else (a ray picked up past a plan cut at a
+// fold: most of them end so). The inverses at the far probe and at z1, which
+// the walk takes, are not taken: both lie past the exact end by at least the
+// probe's 4e-10 of the depth, where the radial equation has no root by a margin
+// far above its rounding, so both fold.
 inline bool foldTailClear(const Projection& proj, const Vec2& X, double z0, double z1, const EyeBox& bounds) {
+    if (!(std::abs(z1 - z0) > 1e-9 * z0)) return false;
     const Inverse a = proj.inverse(X, z0);
-    if (!a.ok() || !(std::abs(z1 - z0) > 1e-9 * z0) || proj.inverse(X, z1).status != InverseStatus::Fold)
-        return false;
+    if (!a.ok()) return false;
     const double zf = proj.foldDepth(X, z0, a.s, z1);
     if (!std::isfinite(zf)) return false;
     const double zg = zf * (1.0 - kFoldProbe), zb = zf * (1.0 + kFoldProbe);
     if (!(zg > z0 && zb < z1 && std::abs(zb - zg) <= 1e-9 * zg)) return false;
     const Inverse g = proj.inverse(X, zg);
-    if (!g.ok() || proj.inverse(X, zb).ok()) return false;
-    return monotoneCurveClear(proj, bounds, a.p, g.p);
+    return g.ok() && monotoneCurveClear(proj, bounds, a.p, g.p);
 }
 
 template <class Near>
