@@ -400,8 +400,8 @@ inline bool tilePlannable(const Projection& proj) { return !proj.raysAreStraight
 // square root of the depth left, the bundle's curves spread apart, and the
 // plan there is many short slabs that each ray checks; past the cut each ray
 // walks on its own, and most of those walks end at once (foldTailClear). On
-// fold.toml at 640x480 on 1 thread, user CPU best of 6, interleaved: a
-// millionth short 0.48 s, a hundredth 0.44, 3% 0.44, a tenth 0.43.
+// fold.toml at 640x480 on 1 thread, render time best of 7, interleaved: a
+// thousandth short 0.223 s, a hundredth 0.207, 3% 0.198, a tenth 0.198.
 constexpr double kFoldPlanShort = 0.03;
 template <size_t N>
 double foldPlanEnd(const Projection& proj, const std::array<Vec2, N>& X, double z0, double z1) {
