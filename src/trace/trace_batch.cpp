@@ -11,6 +11,7 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
                const Sample* samples, size_t n) {
     const ResolvedProjection& rp = ctx.rs.projections[size_t(p)];
     const bool plane = std::holds_alternative<PlaneSurface>(rp.model.surface);
+    const double z1 = ctx.ranges[size_t(p)][1];
     ChordStream& cs = sc.chords;
     cs.clear();
     // The default projection's picture is not placed: its X as it is, without
@@ -20,11 +21,12 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
         const Vec2 X = placed ? rp.placement.invert(samples[k].X) : samples[k].X;
         const auto& bs = plans.blockSlabs[size_t(p * ctx.blocksPerTile + samples[k].block)];
         if (!bs.lean) sc.toWalker.push_back(uint32_t(k));
-        else cs.addPlanned(uint32_t(k), X, inBlock(ctx, t, samples[k]), bs.first, bs.count);
+        else cs.addPlanned(uint32_t(k), X, inBlock(ctx, t, samples[k]), bs.first, bs.count,
+                           bs.walkFrom < z1 ? bs.walkFrom : kInf);
     }
     const ChordStream::Subset sub{&ctx.scene,       p, &rp.model, &ctx.bounds[size_t(p)], &ctx.metric,
-                                  ctx.settings.ray.tol, ctx.tfar, !plane};
-    cs.trace(sub, plans.slabEnds[size_t(p)], sc.hits.data(), sc.toWalker, sc.toRefine);
+                                  ctx.settings.ray.tol, ctx.tfar, !plane, z1};
+    cs.trace(sub, plans.slabEnds[size_t(p)], sc.hits.data(), sc.toWalker, sc.toRefine, sc.toOnward);
 }
 
 // Straight rays of subset p: one chord each, one stream, with no per-ray walk
@@ -111,6 +113,7 @@ void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& pl
         const NearEnds nearEnds(ctx, plans, p);
         sc.toWalker.clear();
         sc.toRefine.clear();
+        sc.toOnward.clear();
         // The lean path first, for the rays whose chords are known; the others,
         // and lean rays whose hit needs refining, walk.
         const bool lean = ctx.settings.chordStreams && z1 > z0;
@@ -121,7 +124,7 @@ void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& pl
         else
             for (size_t k = 0; k < n; ++k) sc.toWalker.push_back(uint32_t(k));
         const WalkerBatch::Subset ws{&ctx, &t, &plans, &nearEnds, p};
-        sc.walkers.start(ws, samples, sc.toWalker, sc.toRefine);
+        sc.walkers.start(ws, samples, sc.toWalker, sc.toRefine, sc.toOnward);
         ts.walkedRays += long(sc.walkers.run(ws, sc.hits.data()));
         // Composite: the front hit by depth and layer.
         for (size_t k = 0; k < n; ++k) {

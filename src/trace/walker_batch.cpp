@@ -4,7 +4,8 @@
 namespace cz {
 
 void WalkerBatch::start(const Subset& s, const Sample* samples, const std::vector<uint32_t>& walk,
-                        const std::vector<ChordStream::Refine>& refine) {
+                        const std::vector<ChordStream::Refine>& refine,
+                        const std::vector<ChordStream::Onward>& onward) {
     const RenderContext& ctx = *s.ctx;
     const ResolvedProjection& rp = ctx.rs.projections[size_t(s.p)];
     const Share share = s.plans->share[size_t(s.p)];
@@ -13,7 +14,7 @@ void WalkerBatch::start(const Subset& s, const Sample* samples, const std::vecto
     const EyeBox& bounds = ctx.bounds[size_t(s.p)];
     const SubsetNear near{&ctx.scene, s.p};
     walkers_.clear();
-    walkers_.reserve(walk.size() + refine.size());
+    walkers_.reserve(walk.size() + refine.size() + onward.size());
     sample_.clear();
     for (uint32_t k : walk) {
         sample_.push_back(k);
@@ -38,6 +39,20 @@ void WalkerBatch::start(const Subset& s, const Sample* samples, const std::vecto
         walkers_.emplace_back(rp.model, X, r.a, r.b, r.shift, r.hit, r.chords, rest, size_t(r.end - r.next), z1, bounds,
                               ctx.metric, ctx.settings.ray, near);
     }
+    ended_.clear();
+    for (const ChordStream::Onward& o : onward) {
+        const Vec2 X = rp.placement.invert(samples[o.sample].X);
+        // Most end at the fold in empty space: the walk's first steps, without a walker.
+        if (foldTailClear(rp.model, X, o.z, z1, bounds)) {
+            WarpedRayHit h;
+            h.flags = kFlagFold;
+            h.chords = h.rays = o.chords;
+            ended_.push_back({o.sample, h});
+            continue;
+        }
+        sample_.push_back(o.sample);
+        walkers_.emplace_back(rp.model, X, o.z, z1, bounds, ctx.metric, ctx.settings.ray, near).pickedUp(o.chords);
+    }
 }
 
 size_t WalkerBatch::run(const Subset& s, WarpedRayHit* hits) {
@@ -61,7 +76,8 @@ size_t WalkerBatch::run(const Subset& s, WarpedRayHit* hits) {
         }
     }
     for (size_t w = 0; w < nw; ++w) hits[sample_[w]] = walkers_[w].result();
-    return nw;
+    for (const auto& [k, h] : ended_) hits[k] = h;
+    return nw + ended_.size();
 }
 
 }  // namespace cz

@@ -397,6 +397,35 @@ bool ballOccupied(const Near& near, const Vec3& c, double r, const std::optional
 // its chords (ChordStream), and walks on its own where they are not within tol.
 inline bool tilePlannable(const Projection& proj) { return !proj.raysAreStraight(); }
 
+// Where the curves of a block's rays, whose bundle is X, are sure to reach
+// without folding, where they end at a fold before z1 and that end is exact: on
+// the radial problem with n < -1 and n, C constant (curvesMonotone), where
+// foldDepth is exact and the end's depth falls as the distance of X from the
+// axis (|X| on a sphere, |X_x| on a cylinder) grows. That distance, convex in
+// X, is greatest over the block at a corner, so the nearest of the bundle's
+// ends is the block's; the plan stops kFoldPlanShort of the depth short of it.
+// NaN where no point of the bundle folds before z1 or the end is not exact
+// there.
+//
+// Why short of it: near its end a curve's distance from the axis goes as the
+// square root of the depth left, the bundle's curves spread apart, and the
+// plan there is many short slabs that each ray checks; past the cut each ray
+// walks on its own, and most of those walks end at once (foldTailClear). On
+// fold.toml at 640x480 on 1 thread, render time best of 7, interleaved: a
+// thousandth short 0.223 s, a hundredth 0.207, 3% 0.198, a tenth 0.198.
+constexpr double kFoldPlanShort = 0.03;
+template <size_t N>
+double foldPlanEnd(const Projection& proj, const std::array<Vec2, N>& X, double z0, double z1) {
+    if (!proj.curvesMonotone()) return std::numeric_limits<double>::quiet_NaN();
+    double zEnd = kInf;
+    for (const Vec2& x : X) {
+        const double zf = proj.foldDepth(x, z0, x, z1);
+        if (zf < zEnd) zEnd = zf;
+    }
+    const double z = zEnd * (1.0 - kFoldPlanShort);
+    return z > z0 && z < z1 ? z : std::numeric_limits<double>::quiet_NaN();
+}
+
 namespace detail {
 
 // planTile over a bundle of N points: the 4 corners on a plane, kBundle on a
@@ -404,7 +433,7 @@ namespace detail {
 template <size_t N, class Near>
 bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1,
                 const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
-                const Near& near, std::vector<PlannedSlab>& out) {
+                const Near& near, std::vector<PlannedSlab>& out, double* walkFrom) {
     constexpr bool plane = N == 4;
     // The bundle: the corners, and on a curved surface the center and the edges'
     // midpoints too (kBundle's order), whose surface depths interpolate.
@@ -418,6 +447,14 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
         std::array<double, N> logZs;  // curved surfaces: the surface depth each point saw
     };
     bool whole = true;  // every point of the bundle has its inverse so far
+    // Where the bundle's curves end at a fold before z1 and that end is exact
+    // (foldPlanEnd), the plan stops short of the nearest end, and the block's
+    // rays walk on their own from there, or from its first slab that is not
+    // trusted. Such a plan's points take the inverse's closed form (there
+    // inverseClosed): cheaper than a guess from the surface depth and its check
+    // (fold.toml at 640x480, 2 threads: 0.102 against 0.108 s, best of 7).
+    const double zEnd = walkFrom ? foldPlanEnd(proj, X, z0, z1) : kNaN;
+    const bool cut = zEnd < z1;
     // The bundle's points at depth z; on a curved surface by Newton from where
     // the surface depths seen at a and b (interpolated in log z) put them.
     auto at = [&](double z, const Ends* a, const Ends* b) {
@@ -442,7 +479,9 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
                 double between = kNaN;
                 // Between a and b: the surface depth interpolated in log z, kept
                 // where it lands within budget, else for Newton.
-                if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
+                if (cut) {
+                    g = {proj.inverse(X[k], z)};
+                } else if (a && b && std::isfinite(a->logZs[k]) && std::isfinite(b->logZs[k])) {
                     between = logZsBetween(a->z, a->logZs[k], b->z, b->logZs[k], z);
                     g = inverseFromSurfaceDepth(proj, t, X[k], between + lastMiss, metric, budget);
                 }
@@ -559,8 +598,14 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
             }
         }
     };
-    node(node, at(z0, nullptr, nullptr), at(z1, nullptr, nullptr), 0, -1, std::nullopt);
+    if (walkFrom) *walkFrom = z1;
+    node(node, at(z0, nullptr, nullptr), at(cut ? zEnd : z1, nullptr, nullptr), 0, -1, std::nullopt);
     if (!whole) return false;
+    if (cut) {
+        const auto untrusted = std::find_if(pieces.begin(), pieces.end(), [](const Piece& q) { return !q.slab.trusted; });
+        *walkFrom = untrusted == pieces.end() ? zEnd : untrusted->slab.za;
+        pieces.erase(untrusted, pieces.end());
+    }
 
     // Consecutive trusted slabs become one where that one chord is still within
     // tol at every point (across a dropped gap too: nothing there to hit).
@@ -593,15 +638,65 @@ bool planBundle(const Projection& proj, const std::array<Vec2, 4>& corners, doub
 // does. False (and no plan) where a point of the bundle has no inverse at some
 // depth, on a curved surface: its rays walk on their own. Only valid where
 // tilePlannable().
+//
+// `walkFrom`, where given: a curved surface's plan may stop short of z1 where
+// the block's rays end at a fold whose depth is exact (foldPlanEnd). It then
+// covers [z0, *walkFrom) with trusted slabs only (up to the nearest fold end,
+// cut at its first slab that is not trusted), and each ray walks on its own
+// from *walkFrom, past the slabs; elsewhere *walkFrom = z1.
 template <class Near>
 bool planTile(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1,
               const EyeBox& bounds, const PixelMetric& metric, const WarpedRaySettings& set,
-              const Near& near, std::vector<PlannedSlab>& out) {
+              const Near& near, std::vector<PlannedSlab>& out, double* walkFrom = nullptr) {
     out.clear();
+    if (walkFrom) *walkFrom = z1;
     if (!(z1 > z0)) return true;
     if (std::holds_alternative<PlaneSurface>(proj.surface))
-        return detail::planBundle<4>(proj, corners, z0, z1, bounds, metric, set, near, out);
-    return detail::planBundle<kBundle>(proj, corners, z0, z1, bounds, metric, set, near, out);
+        return detail::planBundle<4>(proj, corners, z0, z1, bounds, metric, set, near, out, nullptr);
+    return detail::planBundle<kBundle>(proj, corners, z0, z1, bounds, metric, set, near, out, walkFrom);
+}
+
+// Whether the curve between its points a and b surely misses the geometry,
+// where its coordinates are monotone in z (Projection::curvesMonotone): the box
+// of the two ends, which holds the curve, and every chord between its points,
+// padded as chordClear pads a chord (Embree's overlap and float rounding), is
+// clear. With the skew, s is monotone and p = s + k (z - zk): the box of s,
+// plus the box of the skew's offsets at the two depths.
+inline bool monotoneCurveClear(const Projection& proj, const EyeBox& bounds, const Vec3& a, const Vec3& b) {
+    const Vec2 sa = proj.skew(a), sb = proj.skew(b);
+    const Vec3 ka = a - Vec3(sa, a.z), kb = b - Vec3(sb, b.z);
+    auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+    const double pad = 1e-6 * std::max(norm(a), norm(b)) + 2e-5 * norm(b - a);
+    const Vec3 lo = Vec3(std::min(sa.x, sb.x), std::min(sa.y, sb.y), std::min(a.z, b.z)) + minOf(ka, kb);
+    const Vec3 hi = Vec3(std::max(sa.x, sb.x), std::max(sa.y, sb.y), std::max(a.z, b.z)) + maxOf(ka, kb);
+    return boxClear(bounds, lo - pad, hi + pad);
+}
+
+// Where the fold end's probes go either side of foldDepth's guess (the walk's
+// bracket is then within its billionth of the depth).
+constexpr double kFoldProbe = 4e-10;
+
+// Whether the walk of X's curve over [z0, z1] (WarpedRayWalker), where the
+// curve is monotone (Projection::curvesMonotone) and z0 is on it, ends at
+// once: the walk's own first steps, without a walker. The curve folds before
+// z1; foldDepth's end (exact there), probed either side as the walk probes it,
+// brackets the end within the walk's billionth; and the box of the curve from
+// z0 to there is clear of the geometry. Then the walk's result is a miss
+// flagged as a fold, and nothing else (a ray picked up past a plan cut at a
+// fold: most of them end so). The inverses at the far probe and at z1, which
+// the walk takes, are not taken: both lie past the exact end by at least the
+// probe's 4e-10 of the depth, where the radial equation has no root by a margin
+// far above its rounding, so both fold.
+inline bool foldTailClear(const Projection& proj, const Vec2& X, double z0, double z1, const EyeBox& bounds) {
+    if (!(std::abs(z1 - z0) > 1e-9 * z0)) return false;
+    const Inverse a = proj.inverse(X, z0);
+    if (!a.ok()) return false;
+    const double zf = proj.foldDepth(X, z0, a.s, z1);
+    if (!std::isfinite(zf)) return false;
+    const double zg = zf * (1.0 - kFoldProbe), zb = zf * (1.0 + kFoldProbe);
+    if (!(zg > z0 && zb < z1 && std::abs(zb - zg) <= 1e-9 * zg)) return false;
+    const Inverse g = proj.inverse(X, zg);
+    return g.ok() && monotoneCurveClear(proj, bounds, a.p, g.p);
 }
 
 template <class Near>
@@ -665,6 +760,15 @@ public:
             stack_[top_++] = {cb, curve(z1), 0, false};
         }
         startRefine(ca, cb, shift, h);
+    }
+
+    // A walk built over [z0, z1] that goes on from a plan whose `chords`
+    // chords, over [.., z0], missed (a plan cut at a fold, planTile's
+    // walkFrom): its counts go on from them, and its curve is known to exist.
+    void pickedUp(int chords) {
+        out_.chords += chords;
+        out_.rays += chords;
+        anyInverse_ = true;
     }
 
     // The next segment org + t dir (t in [0, 1 + overlap]) to intersect; false
@@ -797,21 +901,7 @@ private:
         return bounds_.smallAgainst(radius) && !ballOccupied(near_, mid, radius, witness_, witness_);
     }
 
-    // Whether the curve between its points a and b surely misses the geometry,
-    // where its coordinates are monotone in z (monotone_): the box of the two
-    // ends, which holds the curve, and every chord between its points, padded as
-    // chordClear pads a chord (Embree's overlap and float rounding), is clear.
-    // With the skew, s is monotone and p = s + k (z - zk): the box of s, plus the
-    // box of the skew's offsets at the two depths.
-    bool curveClear(const Vec3& a, const Vec3& b) const {
-        const Vec2 sa = proj_.skew(a), sb = proj_.skew(b);
-        const Vec3 ka = a - Vec3(sa, a.z), kb = b - Vec3(sb, b.z);
-        auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
-        const double pad = 1e-6 * std::max(norm(a), norm(b)) + 2e-5 * norm(b - a);
-        const Vec3 lo = Vec3(std::min(sa.x, sb.x), std::min(sa.y, sb.y), std::min(a.z, b.z)) + minOf(ka, kb);
-        const Vec3 hi = Vec3(std::max(sa.x, sb.x), std::max(sa.y, sb.y), std::max(a.z, b.z)) + maxOf(ka, kb);
-        return boxClear(bounds_, lo - pad, hi + pad);
-    }
+    bool curveClear(const Vec3& a, const Vec3& b) const { return monotoneCurveClear(proj_, bounds_, a, b); }
 
     void push(const CurvePoint& a, const CurvePoint& b, int depth) { stack_[top_++] = {a, b, depth, false}; }
 
@@ -836,7 +926,7 @@ private:
         const double zf = proj_.foldDepth(X_, good.z, proj_.skew(good.p), bad.z);
         if (!std::isfinite(zf)) return;
         const double toward = bad.z > good.z ? 1.0 : -1.0;
-        for (const double z : {zf * (1.0 - toward * 4e-10), zf * (1.0 + toward * 4e-10)}) {
+        for (const double z : {zf * (1.0 - toward * kFoldProbe), zf * (1.0 + toward * kFoldProbe)}) {
             if (!((z - good.z) * toward > 0.0 && (bad.z - z) * toward > 0.0)) continue;
             const CurvePoint m = curve(z);
             (m.ok ? good : bad) = m;
