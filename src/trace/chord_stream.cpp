@@ -5,20 +5,12 @@ namespace cz {
 
 // Field by field into the grown array: a braced temporary copied in stalls on
 // store forwarding.
-void ChordStream::addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b, double residual) {
-    Ray& r = rays_.emplace_back();
-    r.a = a, r.b = b, r.X = X, r.residual = residual, r.onward = kInf;
-    r.sample = sample, r.next = r.end = 0, r.chords = 0, r.loaded = r.hasB = true, r.bent = false;
-    r.traced = r.joined = false;
-    r.shift = {};
-}
-
 void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uint32_t first,
                              uint32_t count, double onward) {
     Ray& r = rays_.emplace_back();
-    r.X = X, r.uv = uv, r.residual = -1.0, r.onward = onward;
+    r.X = X, r.uv = uv, r.onward = onward;
     r.sample = sample, r.next = first, r.end = first + count, r.chords = 0, r.loaded = r.hasB = false;
-    r.bent = true, r.traced = r.joined = false;
+    r.traced = r.joined = false;
 }
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
@@ -92,34 +84,32 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     // On a curved surface the plan's trust is the bundle's: check
                     // this ray's chord (docs/projection.md's chord error). A bent
                     // chord's three points give its shift (chordShift).
-                    if (ray.bent) {
-                        const SlabEnds& e = slabs[ray.next - 1];
-                        const Vec3 lastEnd = ray.shift.b;
-                        Vec2 mean(0.0);
-                        if (s.curved && e.certifiedAlready()) {
-                            // Certified (planBlocks): the shift interpolated, no test.
-                            ray.shift.a = bundleInterpolate(e.shiftA, w);
-                            ray.shift.b = bundleInterpolate(e.shiftB, w);
-                        } else if (s.curved) {
-                            walks = e.curvedChord(proj, ray.X, ray.a, ray.b, *s.metric, s.tol, !ray.joined,
-                                                  ray.shift) > s.tol;
-                        } else {
-                            // A plane: T is a scaling by g at each depth, J = g I, and
-                            // the mean error is the corners' blend (SlabEnds::mean).
-                            const double u = ray.uv.x, v = ray.uv.y;
-                            mean = (1.0 - v) * ((1.0 - u) * e.mean[0] + u * e.mean[1]) +
-                                   v * ((1.0 - u) * e.mean[2] + u * e.mean[3]);
-                            auto jacobianAt = [&](int end, const Vec3&) {
-                                const Projection::PlaneTerms& t = end ? e.tb : e.ta;
-                                return Mat2(t.identity ? 1.0 : t.g);
-                            };
-                            ray.shift = chordShifts(ray.a, ray.b, mean, jacobianAt, !ray.joined);
-                        }
-                        // On from where the chord traced last ended, as the walker
-                        // (no gap for a surface to slip through).
-                        if (ray.joined) ray.shift.a = lastEnd;
-                        ray.traced = true;
+                    const SlabEnds& e = slabs[ray.next - 1];
+                    const Vec3 lastEnd = ray.shift.b;
+                    Vec2 mean(0.0);
+                    if (s.curved && e.certifiedAlready()) {
+                        // Certified (planBlocks): the shift interpolated, no test.
+                        ray.shift.a = bundleInterpolate(e.shiftA, w);
+                        ray.shift.b = bundleInterpolate(e.shiftB, w);
+                    } else if (s.curved) {
+                        walks = e.curvedChord(proj, ray.X, ray.a, ray.b, *s.metric, s.tol, !ray.joined,
+                                              ray.shift) > s.tol;
+                    } else {
+                        // A plane: T is a scaling by g at each depth, J = g I, and
+                        // the mean error is the corners' blend (SlabEnds::mean).
+                        const double u = ray.uv.x, v = ray.uv.y;
+                        mean = (1.0 - v) * ((1.0 - u) * e.mean[0] + u * e.mean[1]) +
+                               v * ((1.0 - u) * e.mean[2] + u * e.mean[3]);
+                        auto jacobianAt = [&](int end, const Vec3&) {
+                            const Projection::PlaneTerms& t = end ? e.tb : e.ta;
+                            return Mat2(t.identity ? 1.0 : t.g);
+                        };
+                        ray.shift = chordShifts(ray.a, ray.b, mean, jacobianAt, !ray.joined);
                     }
+                    // On from where the chord traced last ended, as the walker
+                    // (no gap for a surface to slip through).
+                    if (ray.joined) ray.shift.a = lastEnd;
+                    ray.traced = true;
                     break;
                 }
                 ray.traced = false;
@@ -157,13 +147,13 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
             }
             // The walker's acceptance test (refineStep): within tol, or refine.
             const HitTest test =
-                testHit(proj, *s.metric, ray.X, ray.a + ray.shift.a, ray.b + ray.shift.b, hit.t, s.tol, ray.residual);
+                testHit(proj, *s.metric, ray.X, ray.a + ray.shift.a, ray.b + ray.shift.b, hit.t, s.tol);
             if (!test.accepted) {
                 Refine& rf = toRefine.emplace_back(
                     Refine{ray.sample, ray.next, ray.end, ray.a, ray.b, ray.shift, hit, ray.chords});
                 // The walker refines on the curve: a certified chord's ends solved now
                 // (few rays refine), its shift taken so that it is the chord traced.
-                if (ray.bent && s.curved && slabs[ray.next - 1].certifiedAlready()) {
+                if (s.curved && slabs[ray.next - 1].certifiedAlready()) {
                     const SlabEnds& e = slabs[ray.next - 1];
                     const BundleWeights w(ray.uv);
                     Vec3 qa, qb;
@@ -176,11 +166,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
             }
             WarpedRayHit& h = out[ray.sample];
             h = WarpedRayHit{};
-            h.hit = true;
-            h.segment = hit;
-            h.p = test.p;
-            h.direction = glm::normalize(ray.b - ray.a);
-            h.residual = test.residual;
+            recordHit(h, hit, test, ray.a, ray.b);
             h.chords = h.rays = ray.chords;
             // Flagged as the walk flags a ray whose curve ends at a fold before z1.
             if (ray.onward < kInf && proj.inverse(ray.X, s.z1).status == InverseStatus::Fold) h.flags |= kFlagFold;

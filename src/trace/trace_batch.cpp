@@ -85,11 +85,7 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, int p, Ba
             continue;
         }
         h = WarpedRayHit{};
-        h.hit = true;
-        h.segment = hit;
-        h.p = test.p;
-        h.direction = glm::normalize(r.b - r.a);
-        h.residual = test.residual;
+        recordHit(h, hit, test, r.a, r.b);
         h.chords = h.rays = 1;
     }
 }

@@ -1,6 +1,6 @@
-// The tracer's lean path: warped rays whose chords are all known before any is
-// traced (straight rays: one chord; bent rays over a tile plan that is trusted
-// throughout, planTile), walked as one coherent stream of small ray records,
+// The tracer's lean path for bent rays: warped rays whose chords are all known
+// before any is traced (over a tile plan that is trusted throughout, planTile;
+// straight rays have their own, trace_batch.cpp), walked as one coherent stream of small ray records,
 // with no per-ray subdivision state. A ray whose hit is not within tol goes to
 // the WarpedRayWalker at that chord, so every ray ends as the walker would end it.
 // On a curved surface a planned ray also checks what the plan cannot promise
@@ -108,11 +108,6 @@ public:
     };
 
     void clear() { rays_.clear(); }
-    // A straight warped ray: its one chord, from a to b. T is constant along a
-    // straight warped ray, so every point of the chord lands where a does:
-    // `residual`, |T(a) - X| in pixels where the caller measured it, is its hit's
-    // residual (negative: measured at the hit).
-    void addChord(uint32_t sample, const Vec2& X, const Vec3& a, const Vec3& b, double residual = -1.0);
     // A bent ray over slabs [first, first + count) of the `slabs` given to trace();
     // uv: where it is in its block, [0, 1]^2 from corner 0 (planTile's order).
     // `onward`, where finite: its plan stops there, short of the far depth, at
@@ -152,14 +147,12 @@ private:
         Vec3 a, b;  // the current chord (when `loaded`), points of the curve
         ChordShifts shift;  // a bent ray's chord is traced shifted by these (chordShift)
         Vec2 X, uv;
-        double residual;  // a straight ray's, where known (addChord)
         double onward;    // where a planned ray walks on from after its slabs (addPlanned), or inf
         uint32_t sample;
         uint32_t next, end;  // slabs still to walk
         int chords;
         bool loaded;  // a, b are the chord to trace next
         bool hasB;    // b is the far end of the last chord loaded
-        bool bent;    // a planned ray (addPlanned), not a straight one
         bool traced;  // the last chord loaded was traced (its shift.b is where it ended)
         bool joined;  // the chord loaded goes on from the one traced last
     };

@@ -338,6 +338,17 @@ inline HitTest testHit(const Projection& proj, const PixelMetric& metric, const 
     return {H, r, r <= tol};
 }
 
+// What an accepted hit records in a ray's result, the same on every path (the
+// walker's refinement, both lean paths): the chord from a to b that hit, the
+// hit point and residual of its test.
+inline void recordHit(WarpedRayHit& out, const SegmentHit& hit, const HitTest& test, const Vec3& a, const Vec3& b) {
+    out.hit = true;
+    out.segment = hit;
+    out.p = test.p;
+    out.direction = glm::normalize(b - a);
+    out.residual = test.residual;
+}
+
 // Split in the middle of log z where a slab spans more than a factor 2 (the
 // curves are power laws in z near the eye), else in the middle.
 inline double splitDepth(double za, double zb) {
@@ -1028,11 +1039,7 @@ private:
         }
         if (accept) {
             if (r > set_.tol) out_.flags |= kFlagUnrefined;
-            out_.hit = true;
-            out_.segment = h;
-            out_.p = H;
-            out_.direction = glm::normalize(rb_.p - ra_.p);
-            out_.residual = r;
+            recordHit(out_, h, test, ra_.p, rb_.p);
             state_ = State::Done;
             finish();
             return;
