@@ -155,20 +155,37 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
     }
 }
 
+// Straight rays on a plane: the box of the tile's rays' points at depth z, grown
+// into [lo, hi]. They are affine in X, so the corner rays' points bound them.
+void growByTileDepth(const RenderContext& ctx, const TileRect& t, int p, double z, Vec3& lo, Vec3& hi) {
+    const Projection& model = ctx.rs.projections[size_t(p)].model;
+    const Projection::PlaneTerms terms = model.planeTerms(z);
+    for (const Vec2& x : cornersOf(ctx, p, t.i0, t.i1, t.j0, t.j1)) {
+        const Vec3 q = model.planeInverse(terms, x, z);
+        lo = minOf(lo, q), hi = maxOf(hi, q);
+    }
+}
+// ... and padded for rounding.
+Vec3 roundingPad(const Vec3& lo, const Vec3& hi) { return 1e-9 * (glm::abs(lo) + glm::abs(hi)); }
+
 // Straight rays on a plane: whether the box of the corner rays' ends misses the subset.
 bool tileMisses(const RenderContext& ctx, const TileRect& t, int p) {
-    const Projection& model = ctx.rs.projections[size_t(p)].model;
-    const auto X = cornersOf(ctx, p, t.i0, t.i1, t.j0, t.j1);
     Vec3 lo(kInf), hi(-kInf);
-    for (double z : {ctx.ranges[size_t(p)][0], ctx.ranges[size_t(p)][1]}) {
-        const Projection::PlaneTerms terms = model.planeTerms(z);
-        for (const Vec2& x : X) {
-            const Vec3 q = model.planeInverse(terms, x, z);
-            lo = minOf(lo, q), hi = maxOf(hi, q);
-        }
-    }
-    const Vec3 pad = 1e-9 * (glm::abs(lo) + glm::abs(hi));
+    for (double z : ctx.ranges[size_t(p)]) growByTileDepth(ctx, t, p, z, lo, hi);
+    const Vec3 pad = roundingPad(lo, hi);
     return boxClear(ctx.bounds[size_t(p)], lo - pad, hi + pad);
+}
+
+// Straight rays on a plane: whether every ray's near end lies in the subset's
+// box across the view (x and y). Then no chord is clear of the box (a chord's
+// box holds its near end), so traceStraight need not test each.
+bool tileChordsMeet(const RenderContext& ctx, const TileRect& t, int p) {
+    const EyeBox& box = ctx.bounds[size_t(p)];
+    Vec3 lo(kInf), hi(-kInf);
+    growByTileDepth(ctx, t, p, ctx.ranges[size_t(p)][0], lo, hi);
+    const Vec3 pad = roundingPad(lo, hi);
+    lo -= pad, hi += pad;
+    return lo.x >= box.lo.x && hi.x <= box.hi.x && lo.y >= box.lo.y && hi.y <= box.hi.y;
 }
 
 // Straight rays on a Bezier surface (n = -1, C = 0): whether the patch's slopes
@@ -254,6 +271,7 @@ void planTileShares(const RenderContext& ctx, const TileRect& t, TilePlans& out)
     out.nearGrid.resize(size_t(P));
     out.nearDir.resize(size_t(P));
     out.nearSmooth.assign(size_t(P), 0);
+    out.chordsMeet.assign(size_t(P), 0);
     out.slabEnds.resize(size_t(P));
     out.blockSlabs.assign(size_t(P) * size_t(ctx.blocksPerTile), {});
     for (auto& ends : out.slabEnds) ends.clear();
@@ -268,6 +286,7 @@ void planTileShares(const RenderContext& ctx, const TileRect& t, TilePlans& out)
             share = Share::Plans;
         } else if (ctx.settings.planTiles && plane && z1 > z0) {
             if (tileMisses(ctx, t, p)) share = Share::Culled;
+            else out.chordsMeet[size_t(p)] = tileChordsMeet(ctx, t, p);
         } else if (model.raysAreStraight() && model.n[0] != 0.0 &&
                    std::holds_alternative<BezierSurface>(model.surface)) {
             bool smooth = false;

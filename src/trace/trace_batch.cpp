@@ -33,7 +33,8 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
 // state (ChordStream's records and waves cost 15 to 20% of a perspective
 // render). Each ray ends as ChordStream ends it: clear of the box, a miss
 // without a chord; traced, a miss or a hit accepted by testHit, else refined.
-void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, int p, BatchScratch& sc,
+// `meet`: no chord of the batch is clear of the box (TilePlans::chordsMeet).
+void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, bool meet, int p, BatchScratch& sc,
                    const Sample* samples, size_t n) {
     const ResolvedProjection& rp = ctx.rs.projections[size_t(p)];
     const Projection& proj = rp.model;
@@ -57,7 +58,7 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, int p, Ba
             continue;
         }
         const Vec3 b = proj.alongStraightRayScaled(a, farScale, z1).p;
-        if (chordClear(bounds, a.p, b)) {
+        if (!meet && chordClear(bounds, a.p, b)) {
             h = WarpedRayHit{};
             continue;
         }
@@ -114,7 +115,7 @@ void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& pl
         // and lean rays whose hit needs refining, walk.
         const bool lean = ctx.settings.chordStreams && z1 > z0;
         if (lean && rp.model.raysAreStraight())
-            traceStraight(ctx, nearEnds, p, sc, samples, n);
+            traceStraight(ctx, nearEnds, plans.chordsMeet[size_t(p)], p, sc, samples, n);
         else if (lean && share == Share::Plans)  // bent rays are planned, straight ones not (tilePlannable)
             traceLean(ctx, t, plans, p, sc, samples, n);
         else

@@ -46,6 +46,10 @@ struct TilePlans {
     // other node is solved and rays interpolate biquadratically in those 3 x 3
     // (else bilinearly in their cell of all the nodes).
     std::vector<uint8_t> nearSmooth;
+    // Straight rays on a plane: whether every near end of the tile lies in the
+    // subset's box across the view, so that no chord is clear of the box and
+    // traceStraight skips the test (chordClear, 8% of a perspective render).
+    std::vector<uint8_t> chordsMeet;
     // The lean path: per subset, the trusted plans' slabs with their terms, and
     // per block where its plan's slabs are in them (not lean: some slab is not
     // trusted, or there is no plan, so its rays walk).
