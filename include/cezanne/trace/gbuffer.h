@@ -15,12 +15,16 @@ public:
     // Sample `s` at `offset` in the pixel ([0, 1]^2) with its color; true where it
     // is the nearest the center so far (the first of equals): its G-buffer is the pixel's.
     bool add(int s, const Vec2& offset, const Vec3& color, bool hit) {
-        colorSum_ += color;
-        covered_ += hit;
+        addColor(color, hit);
         const double d = glm::length(offset - Vec2(0.5));
         if (!(d < bestDist_)) return false;
         bestDist_ = d, center_ = s;
         return true;
+    }
+    // Its color and coverage alone: for a caller that knows which is the center.
+    void addColor(const Vec3& color, bool hit) {
+        colorSum_ += color;
+        covered_ += hit;
     }
     int center() const { return center_; }  // -1 before any sample
     // The color average and the coverage of `spp` samples into px.
