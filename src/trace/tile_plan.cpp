@@ -185,7 +185,7 @@ bool tileChordsMeet(const RenderContext& ctx, const TileRect& t, int p) {
     growByTileDepth(ctx, t, p, ctx.ranges[size_t(p)][0], lo, hi);
     const Vec3 pad = roundingPad(lo, hi);
     lo -= pad, hi += pad;
-    return lo.x >= box.lo.x && hi.x <= box.hi.x && lo.y >= box.lo.y && hi.y <= box.hi.y;
+    return !box.cells && insideAcross(box, lo, hi);
 }
 
 // Straight rays on a Bezier surface (n = -1, C = 0): whether the patch's slopes

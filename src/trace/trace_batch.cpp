@@ -34,6 +34,11 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
 // render). Each ray ends as ChordStream ends it: clear of the box, a miss
 // without a chord; traced, a miss or a hit accepted by testHit, else refined.
 // `meet`: no chord of the batch is clear of the box (TilePlans::chordsMeet).
+// `Plane`: the near ends' surface is a plane (NearEnds::plane), a loop of its
+// own, so that each near end stays in registers (through NearEnds' call for a
+// curved surface it went to memory, and reading it back into the chord's record
+// stalled on store forwarding: 9% of a perspective render's CPU).
+template <bool Plane>
 void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, bool meet, int p, BatchScratch& sc,
                    const Sample* samples, size_t n) {
     const ResolvedProjection& rp = ctx.rs.projections[size_t(p)];
@@ -42,7 +47,6 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, bool meet
     const double z0 = ctx.ranges[size_t(p)][0], z1 = ctx.ranges[size_t(p)][1];
     const double farScale = proj.straightScale(z0, z1);
     const bool placed = !rp.placement.identity();  // as traceLean
-    const bool plane = nearEnds.plane();
     sc.straight.clear();
     if (sc.stream.size() < n) sc.stream.resize(n);
     for (size_t k = 0; k < n; ++k) {
@@ -50,7 +54,9 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, bool meet
         // On a plane the miss is measured at the hit alone (below): its division
         // and square root, waited on here, were 6% of a perspective render.
         double miss = -1.0;
-        const Inverse a = nearEnds(X, samples[k].inTile, plane ? nullptr : &miss);
+        Inverse a;
+        if constexpr (Plane) a = nearEnds.onPlane(X, nullptr);
+        else a = nearEnds(X, samples[k].inTile, &miss);
         WarpedRayHit& h = sc.hits[k];
         if (!a.ok()) {  // as the walker ends it: no curve
             h = WarpedRayHit{};
@@ -58,7 +64,9 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, bool meet
             continue;
         }
         const Vec3 b = proj.alongStraightRayScaled(a, farScale, z1).p;
-        if (!meet && chordClear(bounds, a.p, b)) {
+        // Its near end in the box across the view: not clear of it (insideAcross),
+        // a few comparisons for chordClear's thirty operations.
+        if (!meet && !(!bounds.cells && insideAcross(bounds, a.p, a.p)) && chordClear(bounds, a.p, b)) {
             h = WarpedRayHit{};
             continue;
         }
@@ -79,7 +87,7 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, bool meet
             h.chords = h.rays = 1;
             continue;
         }
-        const double known = plane ? nearEnds.planeMiss(r.X, r.a) : r.residual;
+        const double known = Plane ? nearEnds.planeMiss(r.X, r.a) : r.residual;
         const HitTest test = testHit(proj, ctx.metric, r.X, r.a + Vec3(0.0), r.b + Vec3(0.0), hit.t, tol, known);
         if (!test.accepted) {
             sc.toRefine.push_back({r.sample, 0, 0, r.a, r.b, ChordShifts{}, hit, 1});
@@ -115,7 +123,8 @@ void traceBatch(const RenderContext& ctx, const TileRect& t, const TilePlans& pl
         // and lean rays whose hit needs refining, walk.
         const bool lean = ctx.settings.chordStreams && z1 > z0;
         if (lean && rp.model.raysAreStraight())
-            traceStraight(ctx, nearEnds, plans.chordsMeet[size_t(p)], p, sc, samples, n);
+            (nearEnds.plane() ? traceStraight<true> : traceStraight<false>)(ctx, nearEnds, plans.chordsMeet[size_t(p)],
+                                                                             p, sc, samples, n);
         else if (lean && share == Share::Plans)  // bent rays are planned, straight ones not (tilePlannable)
             traceLean(ctx, t, plans, p, sc, samples, n);
         else

@@ -36,6 +36,13 @@ inline Vec2 bilinear(const Vec2& q00, const Vec2& q10, const Vec2& q01, const Ve
     return (1.0 - v) * ((1.0 - u) * q00 + u * q10) + v * ((1.0 - u) * q01 + u * q11);
 }
 
+// Whether the box [lo, hi] lies in `box` across the view (x and y). A chord's
+// box (chordClear's) holds its near end, so a chord whose near end lies so is
+// never clear of a box without cells (straight rays' boxes have none).
+inline bool insideAcross(const EyeBox& box, const Vec3& lo, const Vec3& hi) {
+    return lo.x >= box.lo.x && hi.x <= box.hi.x && lo.y >= box.lo.y && hi.y <= box.hi.y;
+}
+
 // A tile's plans, per subset (and per subset and block: index p * blocksPerTile + b).
 struct TilePlans {
     std::vector<Share> share;
@@ -101,7 +108,6 @@ public:
         return ctx_.metric.pixels(model_.planeForward(planeTerms_, p) - X);
     }
 
-private:
     // On a plane: the same bits as inverse() and forward(), with the terms once.
     // Inline, and field by field into the object returned: through the call, a
     // braced Inverse copied out stalled on store forwarding (13% of a
@@ -114,6 +120,8 @@ private:
         if (miss) *miss = planeMiss(X, a.p);
         return a;
     }
+
+private:
     Inverse solved(const Vec2& X, const Vec2& inTile, double* miss) const;
 
     const RenderContext& ctx_;
