@@ -8,6 +8,7 @@
 #include "cezanne/scene/parse.h"
 #include "cezanne/trace/plan_cache.h"
 #include "cezanne/trace/render.h"
+#include "cezanne/trace/tile_plan.h"
 #include "cezanne/trace/warped_ray.h"
 
 #include <gtest/gtest.h>
@@ -308,6 +309,71 @@ TEST(Kernel, PlanCacheReusesPlansWhileTheProjectionStays) {
     EXPECT_TRUE(sameBytes(other, renderImage(rs, embree, set, nullptr)));
     cache.clear();
     EXPECT_EQ(cache.plannedTiles(), 0u);
+}
+
+// Straight rays on a plane: a tile planning marks as chordsMeet (its near ends
+// in the box across the view) holds no ray whose chord is clear of the box, so
+// traceStraight may skip the test; and a ray whose own near end lies so
+// (insideAcross) is not clear either. The scene's objects leave tiles of both
+// kinds, and rays clear of the box.
+TEST(Kernel, ChordsThatMeetTheBoxAreNotClearOfIt) {
+    static const char* kScene = R"([image]
+width = 96
+height = 64
+[camera]
+eye = [0, 0, 0]
+look_at = [0, 0, -5]
+fov = 50
+[[object]]
+shape = "sphere"
+center = [0.4, 0.2, -6]
+radius = 1.5
+[[object]]
+shape = "box"
+min = [-2.5, -1.5, -8]
+max = [-0.5, 0.5, -7]
+)";
+    const Scene scene = parseScene(kScene, "meet.toml", ".");
+    const ResolvedScene rs = resolveScene(scene);
+    const EmbreeScene embree(rs);
+    RenderSettings set;
+    set.quiet = true;
+    const RenderContext ctx(rs, embree, set);
+    const Projection& proj = rs.projections[0].model;
+    const double z0 = ctx.ranges[0][0], z1 = ctx.ranges[0][1];
+    int meetTiles = 0, otherTiles = 0;
+    long clearRays = 0, insideRays = 0;
+    TilePlans plans;
+    std::vector<Sample> samples;
+    for (int tile = 0; tile < ctx.grid.count(); ++tile) {
+        const TileRect t{ctx.grid.x0(tile), ctx.grid.x0(tile) + ctx.grid.tileWidth(tile), ctx.grid.y0(tile),
+                         ctx.grid.y0(tile) + ctx.grid.tileHeight(tile)};
+        planTileShares(ctx, t, plans);
+        if (plans.share[0] == Share::Culled) continue;
+        const bool meet = plans.chordsMeet[0];
+        (meet ? meetTiles : otherTiles)++;
+        const NearEnds nearEnds(ctx, plans, 0);
+        ASSERT_TRUE(nearEnds.plane());
+        tileSamples(ctx, t, samples);
+        for (const Sample& sm : samples) {
+            const Inverse a = nearEnds(sm.X, sm.inTile);
+            ASSERT_TRUE(a.ok());
+            const Vec3 b = proj.alongStraightRayScaled(a, proj.straightScale(z0, z1), z1).p;
+            const bool clear = chordClear(ctx.bounds[0], a.p, b);
+            clearRays += clear;
+            if (meet) {
+                EXPECT_FALSE(clear) << "tile " << tile;
+            }
+            if (insideAcross(ctx.bounds[0], a.p, a.p)) {
+                ++insideRays;
+                EXPECT_FALSE(clear) << "tile " << tile;
+            }
+        }
+    }
+    EXPECT_GT(meetTiles, 0);
+    EXPECT_GT(otherTiles, 0);
+    EXPECT_GT(clearRays, 0);
+    EXPECT_GT(insideRays, 0);
 }
 
 // The bench's bare loop that writes the G-buffer writes what the tracer's
