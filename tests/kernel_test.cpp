@@ -470,3 +470,57 @@ TEST(Kernel, FoldTailClearIsTheWalksOwnEnd) {
     EXPECT_GT(clear, 1000);
     EXPECT_GT(walked, 0);
 }
+
+// The box of a cut block's tails (foldTailsBox) holds every tail that
+// foldTailClear would test: for every ray of the fold scene's cut blocks whose
+// curve folds before the far depth, its points at walkFrom and at the near
+// probe exist and lie in the box. Where the box is clear (foldTailsClear),
+// each such ray's own test agrees that its walk ends at once.
+TEST(Kernel, FoldTailsBoxHoldsEveryTail) {
+    const FoldScene fold;
+    const ResolvedScene& rs = fold.rs;
+    const EmbreeScene es(rs);
+    const Projection& model = rs.projections[0].model;
+    const int W = rs.width, H = rs.height;
+    const PixelMetric metric{rs.window, W, H};
+    const WarpedRaySettings set;
+    const auto range = es.subsetDepthRange(0);
+    const double z0 = std::max(range[0], rs.nearClip), z1 = range[1];
+    const auto b = es.subsetBounds(0);
+    const EyeBox box{b[0], b[1], &es.subsetCells(0)};
+    auto near = [&](const Vec3& c, double r) { return es.anyWithin(0, c, r); };
+    auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+    int boxes = 0, clearBlocks = 0, tails = 0, cleared = 0;
+    for (int bj = 0; bj < H; bj += 16)
+        for (int bi = 0; bi < W; bi += 16) {
+            const std::array<Vec2, 4> corners{X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+            std::vector<PlannedSlab> plan;
+            double walkFrom = z1;
+            if (!planTile(model, corners, z0, z1, box, metric, set, near, plan, &walkFrom) || !(walkFrom < z1)) continue;
+            Vec3 lo, hi;
+            if (!foldTailsBox(model, corners, walkFrom, z1, lo, hi)) continue;
+            ++boxes;
+            const bool clear = foldTailsClear(model, corners, walkFrom, z1, box);
+            clearBlocks += clear;
+            for (int j = 0; j <= 32; ++j)
+                for (int i = 0; i <= 32; ++i) {
+                    const Vec2 x = X(bi + 0.5 * i, bj + 0.5 * j);
+                    const double zg = foldProbeNear(model, x, x, walkFrom, z1);
+                    if (!std::isfinite(zg)) continue;
+                    ++tails;
+                    const Inverse a = model.inverse(x, walkFrom), g = model.inverse(x, zg);
+                    ASSERT_TRUE(a.ok() && g.ok()) << bi << "," << bj << ": " << i << "," << j;
+                    for (const Vec3& q : {a.p, g.p})
+                        EXPECT_TRUE(q.x >= lo.x && q.y >= lo.y && q.z >= lo.z && q.x <= hi.x && q.y <= hi.y && q.z <= hi.z)
+                            << bi << "," << bj << ": " << i << "," << j;
+                    if (clear) {
+                        ++cleared;
+                        EXPECT_TRUE(foldTailClear(model, x, walkFrom, z1, box)) << bi << "," << bj << ": " << i << "," << j;
+                    }
+                }
+        }
+    EXPECT_GE(boxes, 20);
+    EXPECT_GT(clearBlocks, 0);
+    EXPECT_GT(tails, 10000);
+    EXPECT_GT(cleared, 1000);
+}

@@ -132,6 +132,7 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
                       SubsetNear{&ctx.scene, p}, plan, &walkFrom))
             continue;  // no plan: its rays walk on their own
         bs.walkFrom = walkFrom;
+        bs.tailsClear = walkFrom < z1 && foldTailsClear(model, corners, walkFrom, z1, ctx.bounds[size_t(p)]);
         if (!std::all_of(plan.begin(), plan.end(), [](const PlannedSlab& ps) { return ps.trusted; })) continue;
         auto& ends = out.slabEnds[size_t(p)];
         bs.first = uint32_t(ends.size()), bs.count = uint32_t(plan.size()), bs.lean = true;

@@ -56,6 +56,10 @@ struct TilePlans {
         uint32_t first = 0, count = 0;
         bool lean = false;
         double walkFrom = kInf;
+        // Cut at a fold, and the box of every ray's tail past walkFrom is clear
+        // (foldTailsClear): a ray that misses the slabs and folds before the far
+        // depth ends at once, with no inverse.
+        bool tailsClear = false;
     };
     std::vector<std::vector<SlabEnds>> slabEnds;
     std::vector<BlockSlabs> blockSlabs;

@@ -698,16 +698,96 @@ constexpr double kFoldProbe = 4e-10;
 // the walk takes, are not taken: both lie past the exact end by at least the
 // probe's 4e-10 of the depth, where the radial equation has no root by a margin
 // far above its rounding, so both fold.
+//
+// foldProbeNear is the part without inverses: the depth of the walk's near
+// probe (kFoldProbe short of the exact end), where the curve of X, on at z0
+// (its skewed point there s0; on the radial problem any point, foldDepth
+// reading X alone), folds before z1 and the two probes bracket the end within
+// the walk's billionth; else NaN.
+inline double foldProbeNear(const Projection& proj, const Vec2& X, const Vec2& s0, double z0, double z1) {
+    constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+    const double zf = proj.foldDepth(X, z0, s0, z1);
+    if (!std::isfinite(zf)) return kNaN;
+    const double zg = zf * (1.0 - kFoldProbe), zb = zf * (1.0 + kFoldProbe);
+    return zg > z0 && zb < z1 && std::abs(zb - zg) <= 1e-9 * zg ? zg : kNaN;
+}
 inline bool foldTailClear(const Projection& proj, const Vec2& X, double z0, double z1, const EyeBox& bounds) {
     if (!(std::abs(z1 - z0) > 1e-9 * z0)) return false;
     const Inverse a = proj.inverse(X, z0);
     if (!a.ok()) return false;
-    const double zf = proj.foldDepth(X, z0, a.s, z1);
-    if (!std::isfinite(zf)) return false;
-    const double zg = zf * (1.0 - kFoldProbe), zb = zf * (1.0 + kFoldProbe);
-    if (!(zg > z0 && zb < z1 && std::abs(zb - zg) <= 1e-9 * zg)) return false;
+    const double zg = foldProbeNear(proj, X, a.s, z0, z1);
+    if (!std::isfinite(zg)) return false;
     const Inverse g = proj.inverse(X, zg);
     return g.ok() && monotoneCurveClear(proj, bounds, a.p, g.p);
+}
+
+// A box that holds the tail of every ray of a block cut at a fold, where
+// foldTailClear would test it: the curve of each X in the quadrilateral with
+// corners `corners` (planTile's) from z0 (the block's walkFrom) to its near
+// probe (foldProbeNear), padded as monotoneCurveClear pads a tail. On the
+// cylinder with C_x = 0, n < -1 and n, C constant (curvesMonotone), whose
+// curves are monotone in the depth and in X: with r = |s_x| and rho = |X_x|,
+// r = z t(w), w = rho R^n z^-(1 + n), t rising with w up to the fold's t_f
+// (t_f^2 = -1 / (1 + n)), so r rises with z and with rho, and on the principal
+// branch r <= z t_f; a tail's depths end short of the fold end of the least
+// rho, which falls as rho grows; and s_y - C_y = (X_y - C_y) / g with 1 / g =
+// (sqrt(z^2 + r^2) / R)^-n rising with z and r. So the tails' r lie between the
+// least of the corners' r at z0 and t_f times that greatest depth, their 1 / g
+// between its values at those two ends, and X_y - C_y between the corners'
+// (affine over the block). False (no box) on other surfaces, where X_x changes
+// sign over the block (its rays near the axis fold far), or where a corner has
+// no inverse at z0.
+inline bool foldTailsBox(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1, Vec3& lo,
+                         Vec3& hi) {
+    const auto* cy = std::get_if<CylinderSurface>(&proj.surface);
+    if (!cy || !proj.curvesMonotone() || !(z1 > z0) || !(z0 > 0.0)) return false;
+    const double n = proj.n[0], R = cy->radius;
+    const Vec2 C = proj.C[0];
+    const double side = corners[0].x > 0.0 ? 1.0 : -1.0;
+    double rhoMin = kInf, rLo = kInf, yLo = kInf, yHi = -kInf;
+    size_t nearest = 0;
+    for (size_t k = 0; k < 4; ++k) {
+        const Vec2& x = corners[k];
+        if (!(x.x * side > 0.0)) return false;
+        if (std::abs(x.x) < rhoMin) rhoMin = std::abs(x.x), nearest = k;
+        const Inverse a = proj.inverse(x, z0);
+        if (!a.ok()) return false;
+        rLo = std::min(rLo, std::abs(a.s.x));
+        yLo = std::min(yLo, x.y - C.y), yHi = std::max(yHi, x.y - C.y);
+    }
+    // The depths: a tail that foldProbeNear lets through ends short of z1 and
+    // of the nearest corner's fold end (to rounding: the 1e-9s).
+    const double zf = proj.foldDepth(corners[nearest], z0, corners[nearest], z1);
+    const double zHi = std::isfinite(zf) ? std::min(z1, zf * (1.0 + 1e-9)) : z1;
+    const double tf = std::sqrt(-1.0 / (1.0 + n));
+    rLo *= 1.0 - 1e-9;
+    const double rHi = zHi * tf * (1.0 + 1e-9);
+    auto invG = [&](double z, double r) { return std::pow(std::sqrt(z * z + r * r) / R, -n); };
+    const double gLo = invG(z0, rLo) * (1.0 - 1e-9), gHi = invG(zHi, rHi) * (1.0 + 1e-9);
+    const double sxLo = side > 0.0 ? rLo : -rHi, sxHi = side > 0.0 ? rHi : -rLo;
+    const double sy[4] = {yLo * gLo, yLo * gHi, yHi * gLo, yHi * gHi};
+    const double syLo = C.y + *std::min_element(sy, sy + 4), syHi = C.y + *std::max_element(sy, sy + 4);
+    // The skew moves s by k (z - zk): its offsets at the two depths, as
+    // monotoneCurveClear adds them.
+    const Vec3 ka = proj.unskew(Vec2(0.0), z0) - Vec3(0.0, 0.0, z0), kb = proj.unskew(Vec2(0.0), zHi) - Vec3(0.0, 0.0, zHi);
+    lo = Vec3(sxLo, syLo, z0) + minOf(ka, kb);
+    hi = Vec3(sxHi, syHi, zHi) + maxOf(ka, kb);
+    // monotoneCurveClear's pad, for the largest coordinates and extent in the box.
+    auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+    const double pad = 1e-6 * std::max(norm(lo), norm(hi)) + 2e-5 * norm(hi - lo);
+    lo -= pad, hi += pad;
+    return isFinite(lo) && isFinite(hi);
+}
+// Whether that box is clear of the geometry: then every ray of the block whose
+// foldProbeNear is finite ends at once, as foldTailClear would find, without
+// its inverses (both exist there: z0 and the near probe lie short of the ray's
+// own fold end, z0 by the plan's kFoldPlanShort, the probe by 4e-10 of the
+// depth, where the radial equation has its root by a margin far above its
+// rounding).
+inline bool foldTailsClear(const Projection& proj, const std::array<Vec2, 4>& corners, double z0, double z1,
+                           const EyeBox& bounds) {
+    Vec3 lo, hi;
+    return foldTailsBox(proj, corners, z0, z1, lo, hi) && boxClear(bounds, lo, hi);
 }
 
 template <class Near>
