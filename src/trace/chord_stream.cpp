@@ -14,8 +14,7 @@ void ChordStream::addPlanned(uint32_t sample, const Vec2& X, const Vec2& uv, uin
 }
 
 void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
-                        std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine,
-                        std::vector<Onward>& toOnward) {
+                        std::vector<Refine>& toRefine, std::vector<Onward>& toOnward) {
     const Projection& proj = *s.proj;
     // A planned ray's point at one end of a slab on a curved surface, guessed
     // from the bundle's surface depths and checked; false: the ray walks.
@@ -46,6 +45,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
             BundleWeights w;  // a curved plan's interpolation at this ray
             if (s.curved) w = BundleWeights(ray.uv);
             bool walks = false;
+            double walkFrom = 0.0;  // where a ray that walks takes up its walk: the slab it could not take
             for (;;) {
                 if (!ray.loaded) {
                     if (ray.next == ray.end) break;
@@ -72,7 +72,10 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                             if (shared) ray.a = ray.b;
                             walks = (!shared && !curvePoint(ray, w, e.da, e.ea->logZs, ray.a)) ||
                                     !curvePoint(ray, w, e.db, e.eb->logZs, ray.b);
-                            if (walks) break;
+                            if (walks) {
+                                walkFrom = e.za;
+                                break;
+                            }
                         }
                     }
                     ray.joined = shared && ray.traced;
@@ -94,6 +97,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     } else if (s.curved) {
                         walks = e.curvedChord(proj, ray.X, ray.a, ray.b, *s.metric, s.tol, !ray.joined,
                                               ray.shift) > s.tol;
+                        walkFrom = e.za;
                     } else {
                         // A plane: T is a scaling by g at each depth, J = g I, and
                         // the mean error is the corners' blend (SlabEnds::mean).
@@ -115,8 +119,12 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                 ray.traced = false;
                 ray.loaded = false;
             }
+            // A ray that cannot take a slab walks on its own from that slab's near
+            // depth: it missed every chord before it (each one clear of the
+            // geometry or traced and within tol), so the walk need not go over
+            // them again.
             if (walks) {
-                toWalker.push_back(ray.sample);
+                toOnward.push_back({ray.sample, walkFrom, ray.chords});
                 continue;
             }
             if (!ray.loaded && ray.onward < kInf) {  // past the plan's end at a fold: on alone

@@ -26,7 +26,7 @@ void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& pla
     }
     const ChordStream::Subset sub{&ctx.scene,       p, &rp.model, &ctx.bounds[size_t(p)], &ctx.metric,
                                   ctx.settings.ray.tol, ctx.tfar, !plane, z1};
-    cs.trace(sub, plans.slabEnds[size_t(p)], sc.hits.data(), sc.toWalker, sc.toRefine, sc.toOnward);
+    cs.trace(sub, plans.slabEnds[size_t(p)], sc.hits.data(), sc.toRefine, sc.toOnward);
 }
 
 // Straight rays of subset p: one chord each, one stream, with no per-ray walk

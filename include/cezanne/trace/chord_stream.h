@@ -9,7 +9,8 @@
 // of the others, guessed from the surface depths the bundle saw, must land
 // within kGuessBudget tol of X (else Newton from the guess), and each chord that
 // can reach the geometry must pass the chord test (chordError, the walker's);
-// otherwise the ray walks; except on a slab the planner certified
+// otherwise the ray walks on its own from that slab's near depth (it missed
+// every chord before it); except on a slab the planner certified
 // (SlabEnds::certified), whose chord and shift every ray takes interpolated
 // from the bundle's. A planned ray's chords are traced shifted to centre
 // their error on X (chordShift, as the walker's).
@@ -126,8 +127,10 @@ public:
         int chords;
     };
 
-    // A ray that missed every slab of a plan that stops at a fold (`onward`):
-    // it walks on its own from depth z, after `chords` chords.
+    // A ray that walks on its own from depth z, after `chords` chords that
+    // missed: one that missed every slab of a plan that stops at a fold
+    // (`onward`), or one that could not take the slab from z (on a curved
+    // surface, its ends or its chord not within tol).
     struct Onward {
         uint32_t sample;
         double z;
@@ -136,11 +139,11 @@ public:
 
     // Traces every ray added, wave after wave, into out[sample]. Rays the lean
     // path cannot finish are left to the walker, their out[] untouched: those
-    // whose ends or chords are not within tol (curved surfaces) by sample in
-    // `toWalker`, those whose hit needs refining in `toRefine`, those that walk
-    // on past a plan cut at a fold in `toOnward`.
+    // whose hit needs refining in `toRefine`; those that walk on in `toOnward`,
+    // past a plan cut at a fold or from the first slab whose ends or chord are
+    // not within tol (curved surfaces).
     void trace(const Subset& s, const std::vector<SlabEnds>& slabs, WarpedRayHit* out,
-               std::vector<uint32_t>& toWalker, std::vector<Refine>& toRefine, std::vector<Onward>& toOnward);
+               std::vector<Refine>& toRefine, std::vector<Onward>& toOnward);
 
 private:
     struct Ray {
