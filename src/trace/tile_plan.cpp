@@ -36,12 +36,15 @@ bool patchEdgesClear(const BezierSurface& bz, const std::array<Vec2, N>& dirs) {
 // A curved slab's certification (certifySlab): at the test points, how far the
 // interpolated ends may land from X (a fraction of tol: the guess budget a
 // lean ray's own ends keep, less a fifth for what lies between the test
-// points), the interpolated chord's error (its chord test, with a quarter of tol
-// to spare), and how far the interpolated shift may move its ends' landing from
+// points), the interpolated chord's error (its chord test, with 0.15 tol to
+// spare for what lies between the test points: with 0.25 the sphere n blend
+// refused 8% of its slabs on it, and at 0.15 the 17 x 17 grid of
+// Trace.CertifiedSlabsInterpolateWithinTol still finds no chord beyond tol),
+// and how far the interpolated shift may move its ends' landing from
 // the shift that chord itself takes (an offset that moves a block's
 // silhouettes alike: at 0.1 tol the default scene at 240x180 lost 2 silhouette
 // pixels more than it gained against a tol-0.002 render).
-constexpr double kCertifyEnds = 0.8 * kGuessBudget, kCertifyChord = 0.75, kCertifyShift = 0.05;
+constexpr double kCertifyEnds = 0.8 * kGuessBudget, kCertifyChord = 0.85, kCertifyShift = 0.05;
 // Where in the block it measures: the biquadratic interpolation is exact at
 // the bundle's points and, on a smooth surface, off by about a cubic's
 // remainder between them, t (t - 1/2) (t - 1) in each axis, whose peaks (t =

@@ -66,7 +66,7 @@ struct SlabEnds {
     // the bundle; the bundle's ends solved to the root and their shifts; and at
     // the four points a quarter of the way in from the block's corners, the
     // interpolated ends land within 0.2 tol of X, the interpolated chord passes
-    // the chord test within 0.75 tol, and the interpolated shift moves its ends'
+    // the chord test within 0.85 tol, and the interpolated shift moves its ends'
     // landing by at most 0.05 tol from the shift that chord takes itself.
     bool certify(const Projection& proj, const PixelMetric& metric, double tol) const;
 
