@@ -1,6 +1,8 @@
 // The lean path of the tracer: rays whose chords are known in advance, as streams.
 #include "cezanne/trace/chord_stream.h"
 
+#include <algorithm>
+
 namespace cz {
 
 // Field by field into the grown array: a braced temporary copied in stalls on
@@ -34,6 +36,13 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
         p = d.inv.p;
         return d.inv.ok();
     };
+    if (!s.curved) {
+        constexpr int S = SlabEnds::kClearCells;
+        for (Ray& ray : rays_) {
+            const int i = std::clamp(int(ray.uv.x * S), 0, S - 1), j = std::clamp(int(ray.uv.y * S), 0, S - 1);
+            ray.cell = uint8_t(i + S * j);
+        }
+    }
     active_.resize(rays_.size());
     for (size_t k = 0; k < rays_.size(); ++k) active_[k] = uint32_t(k);
     stream_.resize(rays_.size());
@@ -53,6 +62,12 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     // Where slabs meet, the last chord's far end is this one's near end.
                     const bool shared = ray.hasB && slabs[ray.next - 1].zb == e.za;
                     if (!s.curved) {
+                        // The ray's cell clear of the geometry over the slab: on.
+                        if (e.clearCells >> ray.cell & 1u) {
+                            ray.hasB = false;
+                            ++ray.next;
+                            continue;
+                        }
                         ray.a = shared ? ray.b : proj.planeInverse(e.ta, ray.X, e.za);
                         ray.b = proj.planeInverse(e.tb, ray.X, e.zb);
                     } else {

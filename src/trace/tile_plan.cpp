@@ -95,6 +95,47 @@ bool certifySlab(const Projection& model, const PixelMetric& metric, double tol,
     return true;
 }
 
+// SlabEnds::clearCells of a plane slab e over the block with corners
+// `corners`: on a plane a ray's ends are affine in X, and X bilinear in its uv
+// with weights >= 0, so the chord ends (chordClear's, with its overlap) of a
+// cell's rays lie in the hull of its four corner rays', and chordClear's pad,
+// convex in them, is at most theirs. Padded by a billionth of the points'
+// size on top, for the rounding of a ray's X and ends against the corners'.
+uint16_t planeClearCells(const Projection& model, const SlabEnds& e, const std::array<Vec2, 4>& corners,
+                         const EyeBox& bounds) {
+    constexpr int S = SlabEnds::kClearCells;
+    auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+    const double cs = glm::length(e.ta.c) + glm::length(e.tb.c);
+    // Each cell corner's chord: its two ends and its pad.
+    struct Corner {
+        Vec3 a, end;
+        double pad;
+    };
+    std::array<Corner, (S + 1) * (S + 1)> at;
+    for (int j = 0; j <= S; ++j)
+        for (int i = 0; i <= S; ++i) {
+            const Vec2 x = bilinear(corners[0], corners[1], corners[2], corners[3], double(i) / S, double(j) / S);
+            const Vec3 a = model.planeInverse(e.ta, x, e.za), b = model.planeInverse(e.tb, x, e.zb);
+            const Vec3 d = (1.0 + 2e-5) * (b - a);
+            Corner& c = at[size_t(i + (S + 1) * j)];
+            c.a = a, c.end = a + d;
+            c.pad = 1e-6 * (norm(a) + norm(d)) + 1e-9 * (norm(a) + norm(b) + cs + glm::length(x));
+        }
+    uint16_t clear = 0;
+    for (int j = 0; j < S; ++j)
+        for (int i = 0; i < S; ++i) {
+            Vec3 lo(kInf), hi(-kInf);
+            double pad = 0.0;
+            for (int k = 0; k < 4; ++k) {
+                const Corner& c = at[size_t(i + (k & 1) + (S + 1) * (j + (k >> 1)))];
+                lo = minOf(lo, minOf(c.a, c.end)), hi = maxOf(hi, maxOf(c.a, c.end));
+                pad = std::max(pad, c.pad);
+            }
+            if (boxClear(bounds, lo - pad, hi + pad)) clear |= uint16_t(1u << (i + S * j));
+        }
+    return clear;
+}
+
 }  // namespace
 
 void curvedSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners, bool certify,
@@ -148,6 +189,7 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
                 for (size_t k = 0; k < 4; ++k)
                     chordError(model.planeInverse(e.ta, corners[k], e.za), model.planeInverse(e.tb, corners[k], e.zb),
                                corners[k], ctx.metric, kInf, forwardAt, true, &e.mean[k]);
+                e.clearCells = planeClearCells(model, e, corners, ctx.bounds[size_t(p)]);
             } else {
                 curvedSlabEnds(model, ps, corners, ctx.settings.certifySlabs, e);
             }

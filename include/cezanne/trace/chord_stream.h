@@ -39,6 +39,15 @@ struct SlabEnds {
     // a chord's points and where they land are affine in X, and so is the mean;
     // a ray's is the corners' bilinear blend at its place in the block (exact).
     std::array<Vec2, 4> mean;
+    // On a plane, the block cut into kClearCells x kClearCells cells of [0, 1]^2
+    // (the rays' uv): bit i + kClearCells j set where the box of every chord of
+    // the cell's rays over this slab, padded as chordClear pads one chord and
+    // for rounding, misses the geometry (planeClearCells, tile_plan.cpp). A ray
+    // of such a cell passes the slab with no end worked out and no box test of
+    // its own: its own chord, inside that box, would pass chordClear too, so
+    // the picture is the same.
+    static constexpr int kClearCells = 4;
+    uint16_t clearCells = 0;
     const BundleEnd *ea = nullptr, *eb = nullptr;
     // On a curved surface, where the planner's check certifies the slab
     // (certify): every ray of the block takes its chord's ends (pa, pb) and
@@ -151,6 +160,7 @@ private:
         uint32_t sample;
         uint32_t next, end;  // slabs still to walk
         int chords;
+        uint8_t cell;  // on a plane, its cell of the block (SlabEnds::clearCells)
         bool loaded;  // a, b are the chord to trace next
         bool hasB;    // b is the far end of the last chord loaded
         bool traced;  // the last chord loaded was traced (its shift.b is where it ended)
