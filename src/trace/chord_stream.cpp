@@ -115,11 +115,16 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                         const double u = ray.uv.x, v = ray.uv.y;
                         mean = (1.0 - v) * ((1.0 - u) * e.mean[0] + u * e.mean[1]) +
                                v * ((1.0 - u) * e.mean[2] + u * e.mean[3]);
-                        auto jacobianAt = [&](int end, const Vec3&) {
-                            const Projection::PlaneTerms& t = end ? e.tb : e.ta;
-                            return Mat2(t.identity ? 1.0 : t.g);
-                        };
-                        ray.shift = chordShifts(ray.a, ray.b, mean, jacobianAt, !ray.joined);
+                        if (e.sameShiftTest) {  // chordShifts' result, its tests known to hold
+                            ray.shift.a = ray.joined ? Vec3(0.0) : Vec3(-(e.fa * mean.x), -(e.fa * mean.y), 0.0);
+                            ray.shift.b = Vec3(-(e.fb * mean.x), -(e.fb * mean.y), 0.0);
+                        } else {
+                            auto jacobianAt = [&](int end, const Vec3&) {
+                                const Projection::PlaneTerms& t = end ? e.tb : e.ta;
+                                return Mat2(t.identity ? 1.0 : t.g);
+                            };
+                            ray.shift = chordShifts(ray.a, ray.b, mean, jacobianAt, !ray.joined);
+                        }
                     }
                     // On from where the chord traced last ended, as the walker
                     // (no gap for a surface to slip through).

@@ -136,6 +136,28 @@ uint16_t planeClearCells(const Projection& model, const SlabEnds& e, const std::
     return clear;
 }
 
+// SlabEnds::fa, fb and sameShiftTest of a plane slab e whose corner means are
+// set: chordShift's inverse of J = g I at each end, and whether its tests
+// (J invertible; the shift finite and within a quarter of the chord's length)
+// hold for every ray of the block. A ray's mean is the corners' blend, so its
+// length is at most the corners' largest (to rounding: the margin); a chord's
+// length is at least its depth span zb - za (as computed: its z is exact).
+void planeShiftTerms(SlabEnds& e) {
+    auto inverseOf = [](const Projection::PlaneTerms& t, double& f) {
+        const Mat2 J(t.identity ? 1.0 : t.g);
+        const double det = J[0][0] * J[1][1] - J[1][0] * J[0][1];
+        if (!(std::abs(det) > 0.0) || !std::isfinite(det)) return false;
+        const Mat2 inv = glm::inverse(J);
+        f = inv[0][0];
+        return std::isfinite(f) && inv[1][1] == f && inv[1][0] == 0.0 && inv[0][1] == 0.0;
+    };
+    double most = 0.0;
+    for (const Vec2& m : e.mean) most = std::max(most, isFinite(m) ? glm::length(m) : kInf);
+    const double limit = 0.25 * std::abs(e.zb - e.za);
+    e.sameShiftTest = inverseOf(e.ta, e.fa) && inverseOf(e.tb, e.fb) &&
+                      std::abs(e.fa) * most * (1.0 + 1e-9) <= limit && std::abs(e.fb) * most * (1.0 + 1e-9) <= limit;
+}
+
 }  // namespace
 
 void curvedSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners, bool certify,
@@ -190,6 +212,7 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
                     chordError(model.planeInverse(e.ta, corners[k], e.za), model.planeInverse(e.tb, corners[k], e.zb),
                                corners[k], ctx.metric, kInf, forwardAt, true, &e.mean[k]);
                 e.clearCells = planeClearCells(model, e, corners, ctx.bounds[size_t(p)]);
+                planeShiftTerms(e);
             } else {
                 curvedSlabEnds(model, ps, corners, ctx.settings.certifySlabs, e);
             }

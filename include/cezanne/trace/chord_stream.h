@@ -48,6 +48,16 @@ struct SlabEnds {
     // the picture is the same.
     static constexpr int kClearCells = 4;
     uint16_t clearCells = 0;
+    // On a plane, chordShift for every ray of the block at once: J = g I at
+    // each end, so the shift is -(J^-1 mean) with J^-1 = f I, f being
+    // glm::inverse's diagonal (fa, fb: the same bits as chordShift's), and
+    // `sameShiftTest` where chordShift's tests hold for every ray of the block:
+    // J invertible at both ends, and the largest shift over the block (|mean|
+    // is convex in X, so a corner's, with a margin for rounding) within a
+    // quarter of the slab's depth, which no chord of it is shorter than
+    // (planeShiftTerms, tile_plan.cpp). Elsewhere a ray takes chordShifts.
+    double fa = 0.0, fb = 0.0;
+    bool sameShiftTest = false;
     const BundleEnd *ea = nullptr, *eb = nullptr;
     // On a curved surface, where the planner's check certifies the slab
     // (certify): every ray of the block takes its chord's ends (pa, pb) and
