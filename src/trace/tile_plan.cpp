@@ -202,7 +202,10 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
             SlabEnds& e = ends.emplace_back();
             e.za = ps.za, e.zb = ps.zb;
             if (plane) {
-                e.ta = model.planeTerms(ps.za), e.tb = model.planeTerms(ps.zb);
+                // Where it meets the slab before, that one's far terms are its near ones.
+                const bool meets = &e != &ends[bs.first] && (&e - 1)->zb == ps.za;
+                e.ta = meets ? (&e - 1)->tb : model.planeTerms(ps.za);
+                e.tb = model.planeTerms(ps.zb);
                 const auto zc = chordCheckDepths(ps.za, ps.zb);
                 for (size_t c = 0; c < zc.size(); ++c) e.pc[c] = model.planeTerms(zc[c]);
                 // The chord's mean error at the corners: affine in X on a plane,
