@@ -554,6 +554,68 @@ TEST(Trace, CertifiedSlabsInterpolateWithinTol) {
     EXPECT_GT(refusedOff, 10);
 }
 
+// A plane slab's lean terms (planeSlabEnds) change nothing a ray of its
+// block would do: on a 17 x 17 grid of rays of each 16x16 block, with the
+// scene's box and occupied cells, a ray whose cell is clear (clearCells) has
+// its own chord clear too (chordClear), and where the slab's shift test is
+// decided once (sameShiftTest) the shift -(f mean) is chordShifts' own, bit
+// for bit. Inverse and an n blend, each with a skew.
+TEST(Trace, PlaneSlabTermsMatchTheRaysOwn) {
+    int clearRays = 0, shiftRays = 0;
+    for (const std::string proj : {"preset = \"inverse\"\nskew = [0.2, 0.1, 1]\nskew_pivot = 5",
+                                   "n = [1, 0, -1, -1]\nskew = [0.1, -0.2, 1]\nskew_pivot = 4"}) {
+        const int W = 128, H = 96;
+        const Scene scene = parseScene(sphereScene(proj, W, H), "test.toml", ".");
+        const ResolvedScene rs = resolveScene(scene);
+        const EmbreeScene es(rs);
+        const Projection& model = rs.projections[0].model;
+        ASSERT_TRUE(std::holds_alternative<PlaneSurface>(model.surface));
+        const PixelMetric metric{rs.window, W, H};
+        const WarpedRaySettings set;
+        const auto range = es.subsetDepthRange(0);
+        const auto bb = es.subsetBounds(0);
+        const EyeBox box{bb[0], bb[1], &es.subsetCells(0)};
+        auto near = [&](const Vec3& c, double r) { return es.anyWithin(0, c, r); };
+        auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+        constexpr int S = SlabEnds::kClearCells;
+        for (int bj = 0; bj < H; bj += 16)
+            for (int bi = 0; bi < W; bi += 16) {
+                const std::array<Vec2, 4> corners{X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+                std::vector<PlannedSlab> plan;
+                ASSERT_TRUE(planTile(model, corners, std::max(range[0], rs.nearClip), range[1], box, metric, set,
+                                     near, plan));
+                std::vector<SlabEnds> ends(plan.size());
+                for (size_t k = 0; k < plan.size(); ++k)
+                    planeSlabEnds(model, plan[k], corners, metric, box, k ? &ends[k - 1] : nullptr, ends[k]);
+                for (const SlabEnds& e : ends)
+                    for (int a = 0; a <= 16; ++a)
+                        for (int b = 0; b <= 16; ++b) {
+                            const double u = a / 16.0, v = b / 16.0;
+                            const Vec2 x = X(bi + 16 * u, bj + 16 * v);
+                            const Vec3 pa = model.planeInverse(e.ta, x, e.za), pb = model.planeInverse(e.tb, x, e.zb);
+                            const int cell = std::min(int(u * S), S - 1) + S * std::min(int(v * S), S - 1);
+                            if (e.clearCells >> cell & 1u) {
+                                ++clearRays;
+                                EXPECT_TRUE(chordClear(box, pa, pb)) << proj << " block " << bi << "," << bj;
+                            }
+                            if (!e.sameShiftTest) continue;
+                            ++shiftRays;
+                            const Vec2 m = (1.0 - v) * ((1.0 - u) * e.mean[0] + u * e.mean[1]) +
+                                           v * ((1.0 - u) * e.mean[2] + u * e.mean[3]);
+                            auto J = [&](int end, const Vec3&) {
+                                const Projection::PlaneTerms& t = end ? e.tb : e.ta;
+                                return Mat2(t.identity ? 1.0 : t.g);
+                            };
+                            const ChordShifts own = chordShifts(pa, pb, m, J);
+                            EXPECT_EQ(own.a, Vec3(-(e.fa * m.x), -(e.fa * m.y), 0.0)) << proj;
+                            EXPECT_EQ(own.b, Vec3(-(e.fb * m.x), -(e.fb * m.y), 0.0)) << proj;
+                        }
+            }
+    }
+    EXPECT_GT(clearRays, 10000);
+    EXPECT_GT(shiftRays, 10000);
+}
+
 // The plan bundle's interpolation (bundleInterpolate) reproduces every
 // biquadratic in (u, v) from its values at the bundle's nine points.
 TEST(Trace, BundleInterpolationIsBiquadratic) {

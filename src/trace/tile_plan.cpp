@@ -160,6 +160,24 @@ void planeShiftTerms(SlabEnds& e) {
 
 }  // namespace
 
+void planeSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners,
+                   const PixelMetric& metric, const EyeBox& bounds, const SlabEnds* before, SlabEnds& e) {
+    e.za = ps.za, e.zb = ps.zb;
+    // Where it meets the slab before, that one's far terms are its near ones.
+    e.ta = before && before->zb == ps.za ? before->tb : model.planeTerms(ps.za);
+    e.tb = model.planeTerms(ps.zb);
+    const auto zc = chordCheckDepths(ps.za, ps.zb);
+    for (size_t c = 0; c < zc.size(); ++c) e.pc[c] = model.planeTerms(zc[c]);
+    // The chord's mean error at the corners: affine in X on a plane, so the
+    // corners give every ray's (SlabEnds::mean).
+    auto forwardAt = [&](size_t c, const Vec3& q) { return model.planeForward(e.pc[c], q); };
+    for (size_t k = 0; k < 4; ++k)
+        chordError(model.planeInverse(e.ta, corners[k], e.za), model.planeInverse(e.tb, corners[k], e.zb), corners[k],
+                   metric, kInf, forwardAt, true, &e.mean[k]);
+    e.clearCells = planeClearCells(model, e, corners, bounds);
+    planeShiftTerms(e);
+}
+
 void curvedSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners, bool certify,
                     SlabEnds& e) {
     e.za = ps.za, e.zb = ps.zb;
@@ -202,20 +220,8 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
             SlabEnds& e = ends.emplace_back();
             e.za = ps.za, e.zb = ps.zb;
             if (plane) {
-                // Where it meets the slab before, that one's far terms are its near ones.
-                const bool meets = &e != &ends[bs.first] && (&e - 1)->zb == ps.za;
-                e.ta = meets ? (&e - 1)->tb : model.planeTerms(ps.za);
-                e.tb = model.planeTerms(ps.zb);
-                const auto zc = chordCheckDepths(ps.za, ps.zb);
-                for (size_t c = 0; c < zc.size(); ++c) e.pc[c] = model.planeTerms(zc[c]);
-                // The chord's mean error at the corners: affine in X on a plane,
-                // so the corners give every ray's (SlabEnds::mean).
-                auto forwardAt = [&](size_t c, const Vec3& q) { return model.planeForward(e.pc[c], q); };
-                for (size_t k = 0; k < 4; ++k)
-                    chordError(model.planeInverse(e.ta, corners[k], e.za), model.planeInverse(e.tb, corners[k], e.zb),
-                               corners[k], ctx.metric, kInf, forwardAt, true, &e.mean[k]);
-                e.clearCells = planeClearCells(model, e, corners, ctx.bounds[size_t(p)]);
-                planeShiftTerms(e);
+                planeSlabEnds(model, ps, corners, ctx.metric, ctx.bounds[size_t(p)],
+                              &e != &ends[bs.first] ? &e - 1 : nullptr, e);
             } else {
                 curvedSlabEnds(model, ps, corners, ctx.settings.certifySlabs, e);
             }

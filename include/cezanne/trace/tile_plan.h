@@ -61,6 +61,13 @@ struct TilePlans {
     std::vector<BlockSlabs> blockSlabs;
 };
 
+// A trusted slab `ps` of a plane's plan over the block with corners `corners`
+// (planTile's), for the lean path: its depths' terms, its corners' mean errors,
+// its clear cells against `bounds` and its shift terms (SlabEnds). `before`:
+// the block's slab before it, or null.
+void planeSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners,
+                   const PixelMetric& metric, const EyeBox& bounds, const SlabEnds* before, SlabEnds& e);
+
 // A trusted slab `ps` of a curved surface's plan over the block with corners
 // `corners` (planTile's), for the lean path: its depths' terms and what its
 // bundle saw; where `certify`, the planner's check (SlabEnds::certify) runs at
