@@ -46,7 +46,7 @@ struct SlabEnds {
     // of such a cell passes the slab with no end worked out and no box test of
     // its own: its own chord, inside that box, would pass chordClear too, so
     // the picture is the same.
-    static constexpr int kClearCells = 4;
+    static constexpr int kClearCells = 2;
     uint16_t clearCells = 0;
     // On a plane, chordShift for every ray of the block at once: J = g I at
     // each end, so the shift is -(J^-1 mean) with J^-1 = f I, f being
