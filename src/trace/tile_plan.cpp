@@ -98,7 +98,88 @@ bool certifySlab(const Projection& model, const PixelMetric& metric, double tol,
     return true;
 }
 
+// SlabEnds::clearCells of a plane slab e over the block with corners
+// `corners`: on a plane a ray's ends are affine in X, and X bilinear in its uv
+// with weights >= 0, so the chord ends (chordClear's, with its overlap) of a
+// cell's rays lie in the hull of its four corner rays', and chordClear's pad,
+// convex in them, is at most theirs. Padded by a billionth of the points'
+// size on top, for the rounding of a ray's X and ends against the corners'.
+uint16_t planeClearCells(const Projection& model, const SlabEnds& e, const std::array<Vec2, 4>& corners,
+                         const EyeBox& bounds) {
+    constexpr int S = SlabEnds::kClearCells;
+    auto norm = [](const Vec3& v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+    const double cs = glm::length(e.ta.c) + glm::length(e.tb.c);
+    // Each cell corner's chord: its two ends and its pad.
+    struct Corner {
+        Vec3 a, end;
+        double pad;
+    };
+    std::array<Corner, (S + 1) * (S + 1)> at;
+    for (int j = 0; j <= S; ++j)
+        for (int i = 0; i <= S; ++i) {
+            const Vec2 x = bilinear(corners[0], corners[1], corners[2], corners[3], double(i) / S, double(j) / S);
+            const Vec3 a = model.planeInverse(e.ta, x, e.za), b = model.planeInverse(e.tb, x, e.zb);
+            const Vec3 d = (1.0 + 2e-5) * (b - a);
+            Corner& c = at[size_t(i + (S + 1) * j)];
+            c.a = a, c.end = a + d;
+            c.pad = 1e-6 * (norm(a) + norm(d)) + 1e-9 * (norm(a) + norm(b) + cs + glm::length(x));
+        }
+    uint16_t clear = 0;
+    for (int j = 0; j < S; ++j)
+        for (int i = 0; i < S; ++i) {
+            Vec3 lo(kInf), hi(-kInf);
+            double pad = 0.0;
+            for (int k = 0; k < 4; ++k) {
+                const Corner& c = at[size_t(i + (k & 1) + (S + 1) * (j + (k >> 1)))];
+                lo = minOf(lo, minOf(c.a, c.end)), hi = maxOf(hi, maxOf(c.a, c.end));
+                pad = std::max(pad, c.pad);
+            }
+            if (boxClear(bounds, lo - pad, hi + pad)) clear |= uint16_t(1u << (i + S * j));
+        }
+    return clear;
+}
+
+// SlabEnds::fa, fb and sameShiftTest of a plane slab e whose corner means are
+// set: chordShift's inverse of J = g I at each end, and whether its tests
+// (J invertible; the shift finite and within a quarter of the chord's length)
+// hold for every ray of the block. A ray's mean is the corners' blend, so its
+// length is at most the corners' largest (to rounding: the margin); a chord's
+// length is at least its depth span zb - za (as computed: its z is exact).
+void planeShiftTerms(SlabEnds& e) {
+    auto inverseOf = [](const Projection::PlaneTerms& t, double& f) {
+        const Mat2 J(t.identity ? 1.0 : t.g);
+        const double det = J[0][0] * J[1][1] - J[1][0] * J[0][1];
+        if (!(std::abs(det) > 0.0) || !std::isfinite(det)) return false;
+        const Mat2 inv = glm::inverse(J);
+        f = inv[0][0];
+        return std::isfinite(f) && inv[1][1] == f && inv[1][0] == 0.0 && inv[0][1] == 0.0;
+    };
+    double most = 0.0;
+    for (const Vec2& m : e.mean) most = std::max(most, isFinite(m) ? glm::length(m) : kInf);
+    const double limit = 0.25 * std::abs(e.zb - e.za);
+    e.sameShiftTest = inverseOf(e.ta, e.fa) && inverseOf(e.tb, e.fb) &&
+                      std::abs(e.fa) * most * (1.0 + 1e-9) <= limit && std::abs(e.fb) * most * (1.0 + 1e-9) <= limit;
+}
+
 }  // namespace
+
+void planeSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners,
+                   const PixelMetric& metric, const EyeBox& bounds, const SlabEnds* before, SlabEnds& e) {
+    e.za = ps.za, e.zb = ps.zb;
+    // Where it meets the slab before, that one's far terms are its near ones.
+    e.ta = before && before->zb == ps.za ? before->tb : model.planeTerms(ps.za);
+    e.tb = model.planeTerms(ps.zb);
+    const auto zc = chordCheckDepths(ps.za, ps.zb);
+    for (size_t c = 0; c < zc.size(); ++c) e.pc[c] = model.planeTerms(zc[c]);
+    // The chord's mean error at the corners: affine in X on a plane, so the
+    // corners give every ray's (SlabEnds::mean).
+    auto forwardAt = [&](size_t c, const Vec3& q) { return model.planeForward(e.pc[c], q); };
+    for (size_t k = 0; k < 4; ++k)
+        chordError(model.planeInverse(e.ta, corners[k], e.za), model.planeInverse(e.tb, corners[k], e.zb), corners[k],
+                   metric, kInf, forwardAt, true, &e.mean[k]);
+    e.clearCells = planeClearCells(model, e, corners, bounds);
+    planeShiftTerms(e);
+}
 
 void curvedSlabEnds(const Projection& model, const PlannedSlab& ps, const std::array<Vec2, 4>& corners, bool certify,
                     SlabEnds& e) {
@@ -143,15 +224,8 @@ void planBlocks(const RenderContext& ctx, const TileRect& t, int p, TilePlans& o
             SlabEnds& e = ends.emplace_back();
             e.za = ps.za, e.zb = ps.zb;
             if (plane) {
-                e.ta = model.planeTerms(ps.za), e.tb = model.planeTerms(ps.zb);
-                const auto zc = chordCheckDepths(ps.za, ps.zb);
-                for (size_t c = 0; c < zc.size(); ++c) e.pc[c] = model.planeTerms(zc[c]);
-                // The chord's mean error at the corners: affine in X on a plane,
-                // so the corners give every ray's (SlabEnds::mean).
-                auto forwardAt = [&](size_t c, const Vec3& q) { return model.planeForward(e.pc[c], q); };
-                for (size_t k = 0; k < 4; ++k)
-                    chordError(model.planeInverse(e.ta, corners[k], e.za), model.planeInverse(e.tb, corners[k], e.zb),
-                               corners[k], ctx.metric, kInf, forwardAt, true, &e.mean[k]);
+                planeSlabEnds(model, ps, corners, ctx.metric, ctx.bounds[size_t(p)],
+                              &e != &ends[bs.first] ? &e - 1 : nullptr, e);
             } else {
                 curvedSlabEnds(model, ps, corners, ctx.settings.certifySlabs, e);
             }
