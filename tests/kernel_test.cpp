@@ -418,6 +418,12 @@ TEST(Kernel, BareGBufferLoopWritesWhatTheRenderWrites) {
 struct FoldScene {
     Scene scene = loadScene(std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "validation" / "fold.toml");
     ResolvedScene rs = resolveScene(scene);
+    // At `scale` times its own size.
+    explicit FoldScene(int scale = 1) {
+        if (scale == 1) return;
+        scene.image.width *= scale, scene.image.height *= scale;
+        rs = resolveScene(scene);
+    }
 };
 
 // A block whose bundle meets a fold gets a plan up to the nearest fold end its
@@ -490,6 +496,36 @@ TEST(Kernel, FoldPlansFlagThePixelsTheWalkFlags) {
     EXPECT_EQ(flagDiff, 0);
     EXPECT_LE(idDiff, 3);
     for (const Pixel& px : a.pixels) ASSERT_FALSE(std::isnan(px.z) || std::isnan(px.r)) << "NaN";
+}
+
+// At twice its size, where some lean rays cannot take a slab before the plan's
+// cut and walk on from that slab: every pixel the walk hits whose 8 neighbours
+// show the same object is hit in the planned render too (a ray that walked on
+// from before the cut was once ended by the block's test of the tails past it:
+// 2 such pixels lost).
+TEST(Kernel, FoldPlansLoseNoInteriorHit) {
+    const FoldScene fold(2);
+    const ResolvedScene& rs = fold.rs;
+    const EmbreeScene es(rs);
+    RenderSettings set;
+    set.quiet = true;
+    const Image a = renderImage(rs, es, set, nullptr);
+    set.planTiles = false;
+    const Image w = renderImage(rs, es, set, nullptr);
+    const int W = rs.width, H = rs.height;
+    int interior = 0, lost = 0;
+    for (int j = 1; j + 1 < H; ++j)
+        for (int i = 1; i + 1 < W; ++i) {
+            const auto id = w.pixels[size_t(j) * W + i].objectId;
+            bool same = id >= 0;
+            for (int dj = -1; dj <= 1 && same; ++dj)
+                for (int di = -1; di <= 1; ++di) same &= w.pixels[size_t(j + dj) * W + i + di].objectId == id;
+            if (!same) continue;
+            ++interior;
+            lost += a.pixels[size_t(j) * W + i].objectId < 0;
+        }
+    EXPECT_GT(interior, 1000);
+    EXPECT_EQ(lost, 0);
 }
 
 // A ray picked up past a plan cut at a fold whose walk foldTailClear says ends

@@ -43,9 +43,11 @@ void WalkerBatch::start(const Subset& s, const Sample* samples, const std::vecto
     for (const ChordStream::Onward& o : onward) {
         const Vec2 X = rp.placement.invert(samples[o.sample].X);
         // Most end at the fold in empty space: the walk's first steps, without a
-        // walker; where the block's tails are clear together, without an inverse.
+        // walker; where the block's tails past its cut are clear together (and the
+        // ray goes on from the cut, not from a slab before it that it could not
+        // take), without an inverse.
         const auto& bs = s.plans->blockSlabs[size_t(s.p * ctx.blocksPerTile + samples[o.sample].block)];
-        const bool ends = bs.tailsClear ? std::abs(z1 - o.z) > 1e-9 * o.z && std::isfinite(foldProbeNear(rp.model, X, X, o.z, z1))
+        const bool ends = bs.tailsClear && o.z >= bs.walkFrom ? std::abs(z1 - o.z) > 1e-9 * o.z && std::isfinite(foldProbeNear(rp.model, X, X, o.z, z1))
                                         : foldTailClear(rp.model, X, o.z, z1, bounds);
         if (ends) {
             WarpedRayHit h;
