@@ -426,37 +426,48 @@ struct FoldScene {
     }
 };
 
+// The fold scene with what the tests of its cut blocks share: its Embree scene,
+// depth range and box, the point query, and screen points.
+struct FoldBlocks {
+    struct Near {
+        const EmbreeScene* es;
+        bool operator()(const Vec3& c, double r) const { return es->anyWithin(0, c, r); }
+    };
+    FoldScene fold;
+    EmbreeScene es{fold.rs};
+    const Projection& model = fold.rs.projections[0].model;
+    int W = fold.rs.width, H = fold.rs.height;
+    PixelMetric metric{fold.rs.window, W, H};
+    WarpedRaySettings set;
+    double z0 = std::max(es.subsetDepthRange(0)[0], fold.rs.nearClip), z1 = es.subsetDepthRange(0)[1];
+    EyeBox box{es.subsetBounds(0)[0], es.subsetBounds(0)[1], &es.subsetCells(0)};
+    Near near{&es};
+    Vec2 X(double i, double j) const { return fold.rs.window.screenPoint(i, j, W, H); }
+    // The corners of the 16-pixel block at (bi, bj), in planTile's order.
+    std::array<Vec2, 4> corners(int bi, int bj) const {
+        return {X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+    }
+};
+
 // A block whose bundle meets a fold gets a plan up to the nearest fold end its
 // bundle sees (planTile's walkFrom), where it used to get none: trusted slabs
 // only, all short of walkFrom, and every ray of the block still has its curve
 // there, so that it can walk on from it.
 TEST(Kernel, FoldBlocksArePlannedUpToTheNearestFoldEnd) {
-    const FoldScene fold;
-    const ResolvedScene& rs = fold.rs;
-    const EmbreeScene es(rs);
-    const Projection& model = rs.projections[0].model;
-    ASSERT_TRUE(model.curvesMonotone());
-    const int W = rs.width, H = rs.height;
-    const PixelMetric metric{rs.window, W, H};
-    const WarpedRaySettings set;
-    const auto range = es.subsetDepthRange(0);
-    const double z0 = std::max(range[0], rs.nearClip), z1 = range[1];
-    const auto b = es.subsetBounds(0);
-    const EyeBox box{b[0], b[1], &es.subsetCells(0)};
-    auto near = [&](const Vec3& c, double r) { return es.anyWithin(0, c, r); };
-    auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+    const FoldBlocks f;
+    ASSERT_TRUE(f.model.curvesMonotone());
     int cut = 0, slabs = 0;
-    for (int bj = 0; bj < H; bj += 16)
-        for (int bi = 0; bi < W; bi += 16) {
-            const std::array<Vec2, 4> corners{X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+    for (int bj = 0; bj < f.H; bj += 16)
+        for (int bi = 0; bi < f.W; bi += 16) {
+            const auto corners = f.corners(bi, bj);
             std::vector<PlannedSlab> plan, walked;
             double walkFrom = 0.0;
-            ASSERT_TRUE(planTile(model, corners, z0, z1, box, metric, set, near, plan, &walkFrom));
-            if (!(walkFrom < z1)) continue;
+            ASSERT_TRUE(planTile(f.model, corners, f.z0, f.z1, f.box, f.metric, f.set, f.near, plan, &walkFrom));
+            if (!(walkFrom < f.z1)) continue;
             ++cut;
-            // Without walkFrom a fold block gets no plan (its rays walk from z0).
-            EXPECT_FALSE(planTile(model, corners, z0, z1, box, metric, set, near, walked));
-            EXPECT_GT(walkFrom, z0);
+            // Without walkFrom a fold block gets no plan (its rays walk from f.z0).
+            EXPECT_FALSE(planTile(f.model, corners, f.z0, f.z1, f.box, f.metric, f.set, f.near, walked));
+            EXPECT_GT(walkFrom, f.z0);
             for (const PlannedSlab& ps : plan) {
                 EXPECT_TRUE(ps.trusted);
                 EXPECT_LE(ps.zb, walkFrom);
@@ -464,7 +475,7 @@ TEST(Kernel, FoldBlocksArePlannedUpToTheNearestFoldEnd) {
             }
             for (int a = 0; a <= 8; ++a)
                 for (int c = 0; c <= 8; ++c)
-                    EXPECT_TRUE(model.inverse(X(bi + 2 * a, bj + 2 * c), walkFrom).ok()) << bi << "," << bj;
+                    EXPECT_TRUE(f.model.inverse(f.X(bi + 2 * a, bj + 2 * c), walkFrom).ok()) << bi << "," << bj;
         }
     EXPECT_GE(cut, 24);  // of the 30 blocks (all 30 now)
     EXPECT_GT(slabs, 0);
@@ -532,34 +543,22 @@ TEST(Kernel, FoldPlansLoseNoInteriorHit) {
 // at once gets from the walk just that: a miss flagged as a fold, no chord.
 // Every ray of the fold scene's cut blocks, picked up at its block's walkFrom.
 TEST(Kernel, FoldTailClearIsTheWalksOwnEnd) {
-    const FoldScene fold;
-    const ResolvedScene& rs = fold.rs;
-    const EmbreeScene es(rs);
-    const Projection& model = rs.projections[0].model;
-    const int W = rs.width, H = rs.height;
-    const PixelMetric metric{rs.window, W, H};
-    const WarpedRaySettings set;
-    const auto range = es.subsetDepthRange(0);
-    const double z0 = std::max(range[0], rs.nearClip), z1 = range[1];
-    const auto b = es.subsetBounds(0);
-    const EyeBox box{b[0], b[1], &es.subsetCells(0)};
-    auto near = [&](const Vec3& c, double r) { return es.anyWithin(0, c, r); };
+    const FoldBlocks f;
     auto intersect = [&](const Vec3& o, const Vec3& d, SegmentHit& h) {
-        return es.intersect(0, o, d, 0.0f, 1.0f + set.chordOverlap, h);
+        return f.es.intersect(0, o, d, 0.0f, 1.0f + f.set.chordOverlap, h);
     };
-    auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
     int clear = 0, walked = 0;
-    for (int bj = 0; bj < H; bj += 16)
-        for (int bi = 0; bi < W; bi += 16) {
-            const std::array<Vec2, 4> corners{X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+    for (int bj = 0; bj < f.H; bj += 16)
+        for (int bi = 0; bi < f.W; bi += 16) {
+            const auto corners = f.corners(bi, bj);
             std::vector<PlannedSlab> plan;
-            double walkFrom = z1;
-            if (!planTile(model, corners, z0, z1, box, metric, set, near, plan, &walkFrom) || !(walkFrom < z1)) continue;
-            for (int j = bj; j < std::min(bj + 16, H); ++j)
-                for (int i = bi; i < std::min(bi + 16, W); ++i) {
-                    const Vec2 x = X(i + 0.5, j + 0.5);
-                    const WarpedRayHit h = traceWarpedRay(model, x, walkFrom, z1, box, metric, set, intersect, near);
-                    if (!foldTailClear(model, x, walkFrom, z1, box)) {
+            double walkFrom = f.z1;
+            if (!planTile(f.model, corners, f.z0, f.z1, f.box, f.metric, f.set, f.near, plan, &walkFrom) || !(walkFrom < f.z1)) continue;
+            for (int j = bj; j < std::min(bj + 16, f.H); ++j)
+                for (int i = bi; i < std::min(bi + 16, f.W); ++i) {
+                    const Vec2 x = f.X(i + 0.5, j + 0.5);
+                    const WarpedRayHit h = traceWarpedRay(f.model, x, walkFrom, f.z1, f.box, f.metric, f.set, intersect, f.near);
+                    if (!foldTailClear(f.model, x, walkFrom, f.z1, f.box)) {
                         ++walked;
                         continue;
                     }
@@ -579,45 +578,33 @@ TEST(Kernel, FoldTailClearIsTheWalksOwnEnd) {
 // probe exist and lie in the box. Where the box is clear (foldTailsClear),
 // each such ray's own test agrees that its walk ends at once.
 TEST(Kernel, FoldTailsBoxHoldsEveryTail) {
-    const FoldScene fold;
-    const ResolvedScene& rs = fold.rs;
-    const EmbreeScene es(rs);
-    const Projection& model = rs.projections[0].model;
-    const int W = rs.width, H = rs.height;
-    const PixelMetric metric{rs.window, W, H};
-    const WarpedRaySettings set;
-    const auto range = es.subsetDepthRange(0);
-    const double z0 = std::max(range[0], rs.nearClip), z1 = range[1];
-    const auto b = es.subsetBounds(0);
-    const EyeBox box{b[0], b[1], &es.subsetCells(0)};
-    auto near = [&](const Vec3& c, double r) { return es.anyWithin(0, c, r); };
-    auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+    const FoldBlocks f;
     int boxes = 0, clearBlocks = 0, tails = 0, cleared = 0;
-    for (int bj = 0; bj < H; bj += 16)
-        for (int bi = 0; bi < W; bi += 16) {
-            const std::array<Vec2, 4> corners{X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+    for (int bj = 0; bj < f.H; bj += 16)
+        for (int bi = 0; bi < f.W; bi += 16) {
+            const auto corners = f.corners(bi, bj);
             std::vector<PlannedSlab> plan;
-            double walkFrom = z1;
-            if (!planTile(model, corners, z0, z1, box, metric, set, near, plan, &walkFrom) || !(walkFrom < z1)) continue;
+            double walkFrom = f.z1;
+            if (!planTile(f.model, corners, f.z0, f.z1, f.box, f.metric, f.set, f.near, plan, &walkFrom) || !(walkFrom < f.z1)) continue;
             Vec3 lo, hi;
-            if (!foldTailsBox(model, corners, walkFrom, z1, lo, hi)) continue;
+            if (!foldTailsBox(f.model, corners, walkFrom, f.z1, lo, hi)) continue;
             ++boxes;
-            const bool clear = foldTailsClear(model, corners, walkFrom, z1, box);
+            const bool clear = foldTailsClear(f.model, corners, walkFrom, f.z1, f.box);
             clearBlocks += clear;
             for (int j = 0; j <= 32; ++j)
                 for (int i = 0; i <= 32; ++i) {
-                    const Vec2 x = X(bi + 0.5 * i, bj + 0.5 * j);
-                    const double zg = foldProbeNear(model, x, x, walkFrom, z1);
+                    const Vec2 x = f.X(bi + 0.5 * i, bj + 0.5 * j);
+                    const double zg = foldProbeNear(f.model, x, x, walkFrom, f.z1);
                     if (!std::isfinite(zg)) continue;
                     ++tails;
-                    const Inverse a = model.inverse(x, walkFrom), g = model.inverse(x, zg);
+                    const Inverse a = f.model.inverse(x, walkFrom), g = f.model.inverse(x, zg);
                     ASSERT_TRUE(a.ok() && g.ok()) << bi << "," << bj << ": " << i << "," << j;
                     for (const Vec3& q : {a.p, g.p})
                         EXPECT_TRUE(q.x >= lo.x && q.y >= lo.y && q.z >= lo.z && q.x <= hi.x && q.y <= hi.y && q.z <= hi.z)
                             << bi << "," << bj << ": " << i << "," << j;
                     if (clear) {
                         ++cleared;
-                        EXPECT_TRUE(foldTailClear(model, x, walkFrom, z1, box)) << bi << "," << bj << ": " << i << "," << j;
+                        EXPECT_TRUE(foldTailClear(f.model, x, walkFrom, f.z1, f.box)) << bi << "," << bj << ": " << i << "," << j;
                     }
                 }
         }
