@@ -435,6 +435,26 @@ TEST(Trace, OccupancyCullsWithoutChangingThePicture) {
     }
 }
 
+// The test sphere scene under a projection, with what a test of its blocks'
+// plans needs: its Embree scene and depth range, a box that drops nothing (every
+// slab end is checked), a point query that finds geometry everywhere, and
+// screen points.
+struct SphereBlocks {
+    int W, H;
+    Scene scene;
+    ResolvedScene rs = resolveScene(scene);
+    EmbreeScene es{rs};
+    const Projection& model = rs.projections[0].model;
+    PixelMetric metric{rs.window, W, H};
+    WarpedRaySettings set;
+    std::array<double, 2> range = es.subsetDepthRange(0);
+    EyeBox box;
+    SphereBlocks(const std::string& projection, int w, int h)
+        : W(w), H(h), scene(parseScene(sphereScene(projection, w, h), "test.toml", ".")) {}
+    static bool near(const Vec3&, double) { return true; }
+    Vec2 X(double i, double j) const { return rs.window.screenPoint(i, j, W, H); }
+};
+
 // A curved plan's pad (BundleEnd) bounds how far a ray's eye point at a slab end
 // strays from the one interpolated from the bundle: ChordStream passes a slab
 // without solving its ends where the padded guessed chord is clear, so a pad
@@ -445,24 +465,14 @@ TEST(Trace, OccupancyCullsWithoutChangingThePicture) {
 TEST(Trace, CurvedPlanPadsBoundTheInterpolation) {
     for (const std::string proj : {"preset = \"spherical\"\nn = [1, 0, -1, -1]",
                                    "preset = \"spherical\"\ncenter = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]"}) {
-        const int W = 64, H = 48;
-        const Scene scene = parseScene(sphereScene(proj, W, H), "test.toml", ".");
-        const ResolvedScene rs = resolveScene(scene);
-        const EmbreeScene es(rs);
-        const Projection& model = rs.projections[0].model;
-        const PixelMetric metric{rs.window, W, H};
-        const WarpedRaySettings set;
-        const auto range = es.subsetDepthRange(0);
-        const EyeBox box;  // nothing dropped: every slab end is checked
-        auto near = [](const Vec3&, double) { return true; };
-        auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+        const SphereBlocks f(proj, 64, 48);
         double worst = 0.0;
         int ends = 0;
-        for (int bj = 0; bj < H; bj += 16)
-            for (int bi = 0; bi < W; bi += 16) {
-                const std::array<Vec2, 4> corners{X(bi, bj), X(bi + 16, bj), X(bi, bj + 16), X(bi + 16, bj + 16)};
+        for (int bj = 0; bj < f.H; bj += 16)
+            for (int bi = 0; bi < f.W; bi += 16) {
+                const std::array<Vec2, 4> corners{f.X(bi, bj), f.X(bi + 16, bj), f.X(bi, bj + 16), f.X(bi + 16, bj + 16)};
                 std::vector<PlannedSlab> plan;
-                if (!planTile(model, corners, std::max(range[0], rs.nearClip), range[1], box, metric, set, near, plan))
+                if (!planTile(f.model, corners, std::max(f.range[0], f.rs.nearClip), f.range[1], f.box, f.metric, f.set, f.near, plan))
                     continue;
                 for (const PlannedSlab& ps : plan)
                     for (const auto& [z, end] : {std::pair{ps.za, &ps.endA}, std::pair{ps.zb, &ps.endB}}) {
@@ -470,7 +480,7 @@ TEST(Trace, CurvedPlanPadsBoundTheInterpolation) {
                         for (int a = 0; a <= 8; ++a)
                             for (int b = 0; b <= 8; ++b) {
                                 const Vec2 uv(a / 8.0, b / 8.0);
-                                const Inverse inv = model.inverse(X(bi + 16 * uv.x, bj + 16 * uv.y), z);
+                                const Inverse inv = f.model.inverse(f.X(bi + 16 * uv.x, bj + 16 * uv.y), z);
                                 if (!inv.ok()) continue;
                                 worst = std::max(worst, glm::length(bundleInterpolate(end->p, uv) - inv.p) / end->pad);
                             }
@@ -498,46 +508,36 @@ TEST(Trace, CertifiedSlabsInterpolateWithinTol) {
     for (const std::string& proj : {std::string("preset = \"spherical\"\nn = [1, 0, -1, -1]"),
                                     std::string("preset = \"spherical\"\ncenter = [[0,0],[0.3,0],[0.9,0.4],[1.8,1.0]]"),
                                     bezier}) {
-        const int W = 128, H = 96;
-        const Scene scene = parseScene(sphereScene(proj, W, H), "test.toml", ".");
-        const ResolvedScene rs = resolveScene(scene);
-        const EmbreeScene es(rs);
-        const Projection& model = rs.projections[0].model;
-        const PixelMetric metric{rs.window, W, H};
-        const WarpedRaySettings set;
-        const double tol = set.tol;
-        const auto range = es.subsetDepthRange(0);
-        const EyeBox box;  // nothing dropped: every slab is checked
-        auto near = [](const Vec3&, double) { return true; };
-        auto X = [&](double i, double j) { return rs.window.screenPoint(i, j, W, H); };
+        const SphereBlocks f(proj, 128, 96);
+        const double tol = f.set.tol;
         for (const int B : {16, 32, 64})
-            for (int bj = 0; bj + B <= H; bj += B)
-                for (int bi = 0; bi + B <= W; bi += B) {
-                    const std::array<Vec2, 4> corners{X(bi, bj), X(bi + B, bj), X(bi, bj + B), X(bi + B, bj + B)};
+            for (int bj = 0; bj + B <= f.H; bj += B)
+                for (int bi = 0; bi + B <= f.W; bi += B) {
+                    const std::array<Vec2, 4> corners{f.X(bi, bj), f.X(bi + B, bj), f.X(bi, bj + B), f.X(bi + B, bj + B)};
                     std::vector<PlannedSlab> plan;
-                    if (!planTile(model, corners, std::max(range[0], rs.nearClip), range[1], box, metric, set, near,
+                    if (!planTile(f.model, corners, std::max(f.range[0], f.rs.nearClip), f.range[1], f.box, f.metric, f.set, f.near,
                                   plan))
                         continue;
                     for (const PlannedSlab& ps : plan) {
                         if (!ps.trusted) continue;
                         SlabEnds e;
-                        curvedSlabEnds(model, ps, corners, true, e);
-                        const bool certified = e.certified(model, metric, tol);
+                        curvedSlabEnds(f.model, ps, corners, true, e);
+                        const bool certified = e.certified(f.model, f.metric, tol);
                         bool off = false;
                         for (int a = 0; a <= 16; ++a)
                             for (int b = 0; b <= 16; ++b) {
                                 const Vec2 uv(a / 16.0, b / 16.0);
                                 const BundleWeights w(uv);
-                                const Vec2 x = X(bi + B * uv.x, bj + B * uv.y);
+                                const Vec2 x = f.X(bi + B * uv.x, bj + B * uv.y);
                                 const Vec3 pa = bundleInterpolate(certified ? e.pa : ps.endA.p, w),
                                            pb = bundleInterpolate(certified ? e.pb : ps.endB.p, w);
-                                const double ends = std::max(metric.pixels(model.forward(pa) - x),
-                                                             metric.pixels(model.forward(pb) - x));
-                                const double chord = chordError(model, pa, pb, x, metric, kInf);
+                                const double ends = std::max(f.metric.pixels(f.model.forward(pa) - x),
+                                                             f.metric.pixels(f.model.forward(pb) - x));
+                                const double chord = chordError(f.model, pa, pb, x, f.metric, kInf);
                                 double traced = 0.0;
                                 if (certified)
-                                    traced = chordError(model, pa + bundleInterpolate(e.shiftA, w),
-                                                        pb + bundleInterpolate(e.shiftB, w), x, metric, kInf);
+                                    traced = chordError(f.model, pa + bundleInterpolate(e.shiftA, w),
+                                                        pb + bundleInterpolate(e.shiftB, w), x, f.metric, kInf);
                                 off |= ends > kGuessBudget * tol || chord > tol;
                                 if (certified) {
                                     EXPECT_LE(ends, kGuessBudget * tol) << proj << " block " << bi << "," << bj << " at " << uv.x << "," << uv.y;
