@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -570,6 +572,49 @@ TEST(Kernel, FoldTailClearIsTheWalksOwnEnd) {
         }
     EXPECT_GT(clear, 1000);
     EXPECT_GT(walked, 0);
+}
+
+// On a surface whose curves are not monotone (the fold scene's cylinder made a
+// Bezier patch) the box of a tail's ends does not hold the tail, and the walker
+// does not test it; so foldTailClear, the walk's first steps, says no walk
+// ends at once there, for every ray, though many such tails fold in empty
+// space (a lean ray that could not take a slab walks on through it on any
+// curved surface).
+TEST(Kernel, FoldTailClearNeedsMonotoneCurves) {
+    std::ifstream in(std::filesystem::path(CZ_SOURCE_DIR) / "scenes" / "validation" / "fold.toml");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string cylinder = "surface = { kind = \"cylinder\" }";
+    ASSERT_NE(text.find(cylinder), std::string::npos);
+    text.replace(text.find(cylinder), cylinder.size(),
+                 "surface = { kind = \"bezier\", depths = [[1,6,6,1],[1,6,6,1],[1,6,6,1],[1,6,6,1]] }");
+    const Scene scene = parseScene(text, "fold-bezier.toml", ".");
+    const ResolvedScene rs = resolveScene(scene);
+    const EmbreeScene es(rs);
+    const Projection& model = rs.projections[0].model;
+    ASSERT_FALSE(model.curvesMonotone());
+    const auto range = es.subsetDepthRange(0);
+    const double z0 = std::max(range[0], rs.nearClip), z1 = range[1];
+    const auto b = es.subsetBounds(0);
+    const EyeBox box{b[0], b[1], &es.subsetCells(0)};
+    int folding = 0;
+    for (int j = 0; j < rs.height; j += 2)
+        for (int i = 0; i < rs.width; i += 2) {
+            const Vec2 x = rs.window.screenPoint(i + 0.5, j + 0.5, rs.width, rs.height);
+            // From the last of 64 depths before the curve folds, where the
+            // fold's end is near enough for foldDepth's Newton.
+            double za = std::numeric_limits<double>::quiet_NaN();
+            for (int k = 0; k <= 64; ++k) {
+                const double z = z0 * std::pow(z1 / z0, k / 64.0);
+                const Inverse q = model.inverse(x, z);
+                if (q.status == InverseStatus::Fold) break;
+                if (q.ok()) za = z;
+            }
+            if (!std::isfinite(za)) continue;
+            const Inverse a = model.inverse(x, za);
+            folding += std::isfinite(foldProbeNear(model, x, a.s, za, z1));
+            EXPECT_FALSE(foldTailClear(model, x, za, z1, box)) << i << "," << j;
+        }
+    EXPECT_GT(folding, 100);
 }
 
 // The box of a cut block's tails (foldTailsBox) holds every tail that

@@ -712,7 +712,10 @@ inline double foldProbeNear(const Projection& proj, const Vec2& X, const Vec2& s
     return zg > z0 && zb < z1 && std::abs(zb - zg) <= 1e-9 * zg ? zg : kNaN;
 }
 inline bool foldTailClear(const Projection& proj, const Vec2& X, double z0, double z1, const EyeBox& bounds) {
-    if (!(std::abs(z1 - z0) > 1e-9 * z0)) return false;
+    // The box of a tail's two ends holds it only where curves are monotone: the
+    // walker tests it there alone (and a lean ray that walks on from a slab it
+    // could not take may be on any curved surface).
+    if (!proj.curvesMonotone() || !(std::abs(z1 - z0) > 1e-9 * z0)) return false;
     const Inverse a = proj.inverse(X, z0);
     if (!a.ok()) return false;
     const double zg = foldProbeNear(proj, X, a.s, z0, z1);
