@@ -104,7 +104,6 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     // chord's three points give its shift (chordShift).
                     const SlabEnds& e = slabs[ray.next - 1];
                     const Vec3 lastEnd = ray.shift.b;
-                    Vec2 mean(0.0);
                     if (s.curved && e.certifiedAlready()) {
                         // Certified (planBlocks): the shift interpolated, no test.
                         ray.shift.a = bundleInterpolate(e.shiftA, w);
@@ -116,9 +115,7 @@ void ChordStream::trace(const Subset& s, const std::vector<SlabEnds>& slabs, War
                     } else {
                         // A plane: T is a scaling by g at each depth, J = g I, and
                         // the mean error is the corners' blend (SlabEnds::mean).
-                        const double u = ray.uv.x, v = ray.uv.y;
-                        mean = (1.0 - v) * ((1.0 - u) * e.mean[0] + u * e.mean[1]) +
-                               v * ((1.0 - u) * e.mean[2] + u * e.mean[3]);
+                        const Vec2 mean = bilinear(e.mean[0], e.mean[1], e.mean[2], e.mean[3], ray.uv.x, ray.uv.y);
                         if (e.sameShiftTest) {  // chordShifts' result, its tests known to hold
                             ray.shift.a = ray.joined ? Vec3(0.0) : Vec3(-(e.fa * mean.x), -(e.fa * mean.y), 0.0);
                             ray.shift.b = Vec3(-(e.fb * mean.x), -(e.fb * mean.y), 0.0);

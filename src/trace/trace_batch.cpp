@@ -6,7 +6,7 @@ namespace {
 
 // The lean path for subset p's bent rays (Share::Plans): rays over a trusted
 // plan as ChordStream's records; the rest into sc.toWalker, hits to refine into
-// sc.toRefine.
+// sc.toRefine, rays that walk on from a slab or a fold plan's cut into sc.toOnward.
 void traceLean(const RenderContext& ctx, const TileRect& t, const TilePlans& plans, int p, BatchScratch& sc,
                const Sample* samples, size_t n) {
     const ResolvedProjection& rp = ctx.rs.projections[size_t(p)];
@@ -70,9 +70,7 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, bool meet
             h = WarpedRayHit{};
             continue;
         }
-        // Traced unshifted (ChordShifts{}: + 0, as ChordStream adds it).
-        const Vec3 org = a.p + Vec3(0.0);
-        EmbreeScene::setSegment(sc.stream[sc.straight.size()], org, b + Vec3(0.0) - org, ctx.tfar);
+        EmbreeScene::setSegment(sc.stream[sc.straight.size()], a.p, b - a.p, ctx.tfar);
         StraightChord& c = sc.straight.emplace_back();
         c.sample = uint32_t(k), c.X = X, c.a = a.p, c.b = b, c.residual = miss;
     }
@@ -88,7 +86,7 @@ void traceStraight(const RenderContext& ctx, const NearEnds& nearEnds, bool meet
             continue;
         }
         const double known = Plane ? nearEnds.planeMiss(r.X, r.a) : r.residual;
-        const HitTest test = testHit(proj, ctx.metric, r.X, r.a + Vec3(0.0), r.b + Vec3(0.0), hit.t, tol, known);
+        const HitTest test = testHit(proj, ctx.metric, r.X, r.a, r.b, hit.t, tol, known);
         if (!test.accepted) {
             sc.toRefine.push_back({r.sample, 0, 0, r.a, r.b, ChordShifts{}, hit, 1});
             continue;

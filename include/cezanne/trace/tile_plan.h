@@ -31,11 +31,6 @@ enum class Share {
 constexpr int kGrid = 4;
 constexpr size_t kGridNodes = size_t(kGrid + 1) * size_t(kGrid + 1);
 
-// Bilinear in (u, v) in [0, 1]^2 over corners q00, q10 (u = 1), q01 and q11.
-inline Vec2 bilinear(const Vec2& q00, const Vec2& q10, const Vec2& q01, const Vec2& q11, double u, double v) {
-    return (1.0 - v) * ((1.0 - u) * q00 + u * q10) + v * ((1.0 - u) * q01 + u * q11);
-}
-
 // Whether the box [lo, hi] lies in `box` across the view (x and y). A chord's
 // box (chordClear's) holds its near end, so a chord whose near end lies so is
 // never clear of a box without cells (straight rays' boxes have none).

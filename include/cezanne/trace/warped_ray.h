@@ -203,6 +203,11 @@ inline double logZsBetween(double za, double la, double zb, double lb, double z)
     return la + std::log(z / za) / std::log(zb / za) * (lb - la);
 }
 
+// Bilinear in (u, v) in [0, 1]^2 over corners q00, q10 (u = 1), q01 and q11.
+inline Vec2 bilinear(const Vec2& q00, const Vec2& q10, const Vec2& q01, const Vec2& q11, double u, double v) {
+    return (1.0 - v) * ((1.0 - u) * q00 + u * q10) + v * ((1.0 - u) * q01 + u * q11);
+}
+
 // The biquadratic interpolation weights at uv of the bundle's points, in the
 // order bundleInterpolate sums them: once per ray, for all its interpolations.
 struct BundleWeights {
